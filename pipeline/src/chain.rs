@@ -1,0 +1,323 @@
+//! The stage chain and one time step of it: the clock picks Δt (DESIGN eq. 12), every
+//! stage runs in order on a copy of the state, and the result is checked for
+//! non-finite values and particles outside the domain. A failed step leaves the
+//! previous state untouched, so the last good step can always be checkpointed.
+
+use rayon::prelude::*;
+
+use crate::config::{BoxSpec, Case, ConfigErrors};
+use crate::material::Materials;
+use crate::scene;
+use crate::stage::{
+    BuildContext, DynStage, Field, StageRegistry, StageState, StepContext, SCENE_FIELDS,
+};
+use crate::table::{Kind, ParticleTable};
+
+/// Everything about a run that does not change while it runs: the case and the
+/// machinery built from it. All that changes is in [`RunState`].
+pub struct RunSetup {
+    pub case: Case,
+    pub materials: Materials,
+    pub domain: BoxSpec,
+    pub gravity: Vec<f64>,
+    pub stages: Vec<Box<dyn DynStage>>,
+}
+
+/// The state of a run: plain data, checkpointed whole.
+#[derive(Debug)]
+pub struct RunState {
+    pub step: u64,
+    pub time: f64,
+    pub table: ParticleTable,
+    pub stage_states: Vec<StageState>,
+}
+
+/// Why a step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    #[error(
+        "step {step} (t = {time:.6e} s): stage `{stage}` failed: {message}{}",
+        ids(particles)
+    )]
+    Stage {
+        step: u64,
+        time: f64,
+        stage: String,
+        message: String,
+        particles: Vec<u32>,
+    },
+    #[error(
+        "step {step} (t = {time:.6e} s): unstable: {message}{}",
+        ids(particles)
+    )]
+    Unstable {
+        step: u64,
+        time: f64,
+        message: String,
+        particles: Vec<u32>,
+    },
+}
+
+fn ids(p: &[u32]) -> String {
+    if p.is_empty() {
+        String::new()
+    } else {
+        let shown: Vec<String> = p.iter().take(8).map(|i| i.to_string()).collect();
+        let more = if p.len() > 8 {
+            format!(" and {} more", p.len() - 8)
+        } else {
+            String::new()
+        };
+        format!(" (particle ids {}{more})", shown.join(", "))
+    }
+}
+
+impl RunSetup {
+    /// Builds materials, stages and the domain, checks the chain's field flow and
+    /// builds the initial table. Every error is positioned in the case.
+    pub fn prepare(
+        case: Case,
+        registry: &StageRegistry,
+    ) -> Result<(RunSetup, ParticleTable), ConfigErrors> {
+        let c = &case.config;
+        let materials = Materials::from_config(c);
+        let bctx = BuildContext {
+            config: c,
+            materials: &materials,
+        };
+        let mut errors = Vec::new();
+        let mut stages: Vec<Box<dyn DynStage>> = Vec::new();
+        for (i, (name, params)) in c.stage_list().into_iter().enumerate() {
+            match registry.build(name, params, &bctx) {
+                None => errors.push(case.error_at(
+                    &format!("stages[{i}].{name}"),
+                    format!(
+                        "unknown stage `{name}` (known: {})",
+                        registry.names().join(", ")
+                    ),
+                )),
+                Some(Err((key, msg))) => {
+                    let path = if key.is_empty() {
+                        format!("stages[{i}].{name}")
+                    } else {
+                        format!("stages[{i}].{name}.{key}")
+                    };
+                    errors.push(case.error_at(&path, msg));
+                }
+                Some(Ok(s)) => stages.push(s),
+            }
+        }
+        if errors.is_empty() {
+            let mut have: Vec<Field> = SCENE_FIELDS.to_vec();
+            for (i, s) in stages.iter().enumerate() {
+                for f in s.reads() {
+                    if !have.contains(f) && !s.writes().contains(f) {
+                        errors.push(case.error_at(
+                            &format!("stages[{i}].{}", s.name()),
+                            format!(
+                                "stage `{}` reads `{}`, which neither the scene nor an earlier stage provides",
+                                s.name(),
+                                f.name()
+                            ),
+                        ));
+                    }
+                }
+                have.extend_from_slice(s.writes());
+            }
+        }
+        let table = match scene::build(c, &materials) {
+            Ok(t) => Some(t),
+            Err(es) => {
+                errors.extend(es.into_iter().map(|(k, m)| case.error_at(&k, m)));
+                None
+            }
+        };
+        if !errors.is_empty() {
+            return Err(ConfigErrors(errors));
+        }
+        let domain = c.domain.clone().unwrap_or_else(|| {
+            let mut b = scene::regions_bounds(c);
+            for a in 0..c.dimension {
+                b.min[a] -= 4.0 * c.r0;
+                b.max[a] += 4.0 * c.r0;
+            }
+            b
+        });
+        let gravity = c.gravity();
+        let setup = RunSetup {
+            case,
+            materials,
+            domain,
+            gravity,
+            stages,
+        };
+        Ok((setup, table.expect("no errors")))
+    }
+
+    /// Particles the result file must have room for.
+    pub fn capacity(&self, initial: usize) -> usize {
+        initial + self.stages.iter().map(|s| s.capacity()).sum::<usize>()
+    }
+
+    pub fn context(&self, step: u64, time: f64, dt: f64) -> StepContext<'_> {
+        let c = &self.case.config;
+        StepContext {
+            step,
+            time,
+            dt,
+            dim: c.dimension,
+            r0: c.r0,
+            gravity: &self.gravity,
+            kernel: &c.kernel,
+            materials: &self.materials,
+            domain: &self.domain,
+        }
+    }
+
+    /// The state at t = 0.
+    pub fn initial_state(&self, table: ParticleTable) -> RunState {
+        let ctx = self.context(0, 0.0, 0.0);
+        let stage_states = self
+            .stages
+            .iter()
+            .map(|s| s.initial_state(&table, &ctx))
+            .collect();
+        RunState {
+            step: 0,
+            time: 0.0,
+            table,
+            stage_states,
+        }
+    }
+
+    /// Δt for the next step from the Courant condition, dt_max, the stages' limits
+    /// and the end time (DESIGN eq. 12). Below `time.dt_min` is an error.
+    pub fn next_dt(&self, s: &RunState) -> Result<f64, StepError> {
+        let t = &self.case.config.time;
+        let r0 = self.case.config.r0;
+        let umax = max_speed(&s.table);
+        let mut dt = t.dt_max;
+        let mut limiter = "time.dt_max".to_string();
+        if umax > 0.0 && t.courant * r0 / umax < dt {
+            dt = t.courant * r0 / umax;
+            limiter = format!("Courant (|u|max = {umax:.4e} m/s)");
+        }
+        let ctx = self.context(s.step + 1, s.time, 0.0);
+        for (st, ss) in self.stages.iter().zip(&s.stage_states) {
+            if let Some(lim) = st.max_dt(&s.table, ss, &ctx) {
+                if lim < dt {
+                    dt = lim;
+                    limiter = format!("stage `{}`", st.name());
+                }
+            }
+        }
+        if !(dt >= t.dt_min) {
+            return Err(StepError::Unstable {
+                step: s.step + 1,
+                time: s.time,
+                message: format!(
+                    "Δt = {dt:.3e} s fell below time.dt_min = {:.3e} s, limited by {limiter}",
+                    t.dt_min
+                ),
+                particles: fastest(&s.table, umax),
+            });
+        }
+        Ok(dt.min(t.end - s.time))
+    }
+
+    /// One step from `from` into `to` (whose buffers are reused). On error `from` is
+    /// still the last good state.
+    pub fn step(&self, from: &RunState, to: &mut RunState) -> Result<f64, StepError> {
+        let dt = self.next_dt(from)?;
+        to.table.clone_from(&from.table);
+        to.stage_states.clear();
+        for (st, ss) in self.stages.iter().zip(&from.stage_states) {
+            to.stage_states.push(st.clone_state(ss));
+        }
+        let ctx = self.context(from.step + 1, from.time, dt);
+        for (st, ss) in self.stages.iter().zip(to.stage_states.iter_mut()) {
+            st.apply(&mut to.table, ss, &ctx)
+                .map_err(|e| StepError::Stage {
+                    step: ctx.step,
+                    time: from.time,
+                    stage: st.name().to_string(),
+                    message: e.message,
+                    particles: e.particles,
+                })?;
+        }
+        to.step = from.step + 1;
+        to.time = from.time + dt;
+        self.check_state(to)?;
+        Ok(dt)
+    }
+
+    /// Non-finite values and particles outside the domain stop the run.
+    fn check_state(&self, s: &RunState) -> Result<(), StepError> {
+        let t = &s.table;
+        let d = t.dim;
+        let bad: Vec<u32> = (0..t.len())
+            .into_par_iter()
+            .filter(|&i| {
+                t.pos(i).iter().chain(t.vel(i)).any(|x| !x.is_finite())
+                    || !t.pressure[i].is_finite()
+                    || !t.enthalpy[i].is_finite()
+                    || !t.temperature[i].is_finite()
+            })
+            .map(|i| t.id[i])
+            .collect();
+        if !bad.is_empty() {
+            return Err(StepError::Unstable {
+                step: s.step,
+                time: s.time,
+                message: "non-finite position, velocity, pressure, enthalpy or temperature".into(),
+                particles: bad,
+            });
+        }
+        let dom = &self.domain;
+        let out: Vec<u32> = (0..t.len())
+            .into_par_iter()
+            .filter(|&i| {
+                t.kind[i] != Kind::Air
+                    && (0..d).any(|a| {
+                        t.position[i * d + a] < dom.min[a] || t.position[i * d + a] > dom.max[a]
+                    })
+            })
+            .map(|i| t.id[i])
+            .collect();
+        if !out.is_empty() {
+            return Err(StepError::Unstable {
+                step: s.step,
+                time: s.time,
+                message: format!("particles left the domain {:?} .. {:?}", dom.min, dom.max),
+                particles: out,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Largest speed of a moving (liquid) particle.
+pub fn max_speed(t: &ParticleTable) -> f64 {
+    let d = t.dim;
+    (0..t.len())
+        .filter(|&i| t.kind[i] == Kind::Liquid)
+        .map(|i| (0..d).map(|a| t.velocity[i * d + a].powi(2)).sum::<f64>())
+        .fold(0.0f64, f64::max)
+        .sqrt()
+}
+
+fn fastest(t: &ParticleTable, umax: f64) -> Vec<u32> {
+    let d = t.dim;
+    (0..t.len())
+        .filter(|&i| {
+            t.kind[i] == Kind::Liquid
+                && (0..d)
+                    .map(|a| t.velocity[i * d + a].powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    >= 0.5 * umax
+        })
+        .map(|i| t.id[i])
+        .take(8)
+        .collect()
+}

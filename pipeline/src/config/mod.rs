@@ -1,0 +1,13 @@
+//! The YAML case: schema, loading with positioned errors, `--set` overrides and
+//! validation of physical values. Nothing here touches the file system except
+//! reading the case itself.
+
+mod load;
+mod locate;
+mod schema;
+mod validate;
+
+pub use load::{load_str, parse_override, Case, ConfigError, ConfigErrors, Origin, Override};
+pub use locate::{LocationIndex, Position};
+pub use schema::*;
+pub use validate::validate;

@@ -1,0 +1,531 @@
+//! Runs a prepared case to its end: result file, frames on the `output.every` grid,
+//! checkpoints every N steps or T seconds and at the end, Ctrl-C handling, and
+//! `summary.json`. The only module besides the sinks that writes files.
+//!
+//! Output folder: `result.nc`, `summary.json`, `checkpoints/step_NNNNNNNNNN.ckpt`.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::chain::{RunSetup, RunState, StepError};
+use crate::checkpoint::{self, CheckpointError, Snapshot};
+use crate::config::{load_str, ConfigErrors, Override};
+use crate::sink::netcdf::{FileInfo, NetcdfSink, SinkError};
+use crate::stage::StageRegistry;
+use crate::table::Kind;
+
+/// How many checkpoints a run keeps.
+pub const KEEP_CHECKPOINTS: usize = 3;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{0}")]
+    Config(#[from] ConfigErrors),
+    #[error("{dir}: holds the result of another run ({what}); choose another --out or pass --force to replace it")]
+    Occupied { dir: PathBuf, what: String },
+    #[error("{path}: {message}: {source}")]
+    Io {
+        path: PathBuf,
+        message: String,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error("{error}\nthe last good step is saved in {checkpoint}")]
+    Failed {
+        error: StepError,
+        checkpoint: PathBuf,
+    },
+    #[error("interrupted at step {step} (t = {time:.6e} s); checkpoint written to {checkpoint}\nresume with: mpscast resume {checkpoint}")]
+    Interrupted {
+        step: u64,
+        time: f64,
+        checkpoint: PathBuf,
+    },
+    #[error("resume: {0}")]
+    Resume(String),
+}
+
+/// Progress of a run, for the progress bar or log lines.
+pub struct Progress {
+    pub step: u64,
+    pub time: f64,
+    pub end: f64,
+    pub dt: f64,
+    pub wall_seconds: f64,
+}
+
+/// How the run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Finished,
+    MaxSteps,
+    Interrupted,
+    Failed,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub status: Status,
+    pub case: String,
+    pub config_file: String,
+    pub steps: u64,
+    pub simulated_time: f64,
+    pub wall_seconds: f64,
+    pub threads: usize,
+    pub particles: std::collections::BTreeMap<String, usize>,
+    pub particles_total: usize,
+    pub capacity: usize,
+    /// Σ m over metal, kg (kg/m in 2-D).
+    pub total_mass: f64,
+    /// Σ m h over all particles, J (J/m in 2-D).
+    pub total_energy: f64,
+    /// Σ r0^d over metal, m³ (m² in 2-D).
+    pub metal_volume: f64,
+    pub dt: DtStats,
+    pub frames: u64,
+    pub result: PathBuf,
+    pub last_checkpoint: Option<PathBuf>,
+    pub stages: std::collections::BTreeMap<String, crate::stage::Figures>,
+    pub error: Option<String>,
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct DtStats {
+    pub min: f64,
+    pub max: f64,
+    pub last: f64,
+}
+
+/// A run in an output folder: machinery, state, and where it writes.
+pub struct Runner {
+    pub setup: RunSetup,
+    pub state: RunState,
+    scratch: Option<RunState>,
+    dir: PathBuf,
+    run_id: String,
+    capacity: usize,
+    sink: Option<NetcdfSink>,
+    frames_on_grid: u64,
+    next_checkpoint_time: f64,
+    wall_before: f64,
+    dt_stats: (f64, f64, f64),
+    last_checkpoint: Option<PathBuf>,
+}
+
+fn io(path: &Path, message: &str) -> impl FnOnce(std::io::Error) -> RunError {
+    let path = path.to_path_buf();
+    let message = message.to_string();
+    move |source| RunError::Io {
+        path,
+        message,
+        source,
+    }
+}
+
+fn result_path(dir: &Path) -> PathBuf {
+    dir.join("result.nc")
+}
+
+fn checkpoint_dir(dir: &Path) -> PathBuf {
+    dir.join("checkpoints")
+}
+
+/// Refuses a folder that holds another run's files (unless `force`) or that cannot
+/// be written. Writes nothing but a probe file it removes again.
+fn claim_dir(dir: &Path, force: bool) -> Result<(), RunError> {
+    fs::create_dir_all(dir).map_err(io(dir, "cannot create the output folder"))?;
+    let result = result_path(dir);
+    let ckpts = checkpoint::list(&checkpoint_dir(dir));
+    let mut found = vec![];
+    if result.exists() {
+        found.push("result.nc".to_string());
+    }
+    if !ckpts.is_empty() {
+        found.push(format!("{} checkpoint(s)", ckpts.len()));
+    }
+    if !found.is_empty() && !force {
+        return Err(RunError::Occupied {
+            dir: dir.to_path_buf(),
+            what: found.join(", "),
+        });
+    }
+    let probe = dir.join(".mpscast-write-probe");
+    fs::write(&probe, b"probe").map_err(io(dir, "the output folder cannot be written"))?;
+    fs::remove_file(&probe).map_err(io(dir, "the output folder cannot be written"))?;
+    if force {
+        if result.exists() {
+            fs::remove_file(&result).map_err(io(&result, "cannot remove the old result"))?;
+        }
+        for p in ckpts {
+            fs::remove_file(&p).map_err(io(&p, "cannot remove the old checkpoint"))?;
+        }
+        let _ = fs::remove_file(dir.join("summary.json"));
+    }
+    fs::create_dir_all(checkpoint_dir(dir))
+        .map_err(io(dir, "cannot create the checkpoint folder"))?;
+    Ok(())
+}
+
+fn make_run_id(text: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let mut h = crc32fast::Hasher::new();
+    h.update(text.as_bytes());
+    h.update(&nanos.to_le_bytes());
+    h.update(&std::process::id().to_le_bytes());
+    format!("{:08x}-{:x}", h.finalize(), nanos)
+}
+
+impl Runner {
+    /// Starts a new run of `setup` in `dir`: claims the folder, creates the result
+    /// file and writes the initial frame.
+    pub fn start(
+        setup: RunSetup,
+        table: crate::table::ParticleTable,
+        dir: &Path,
+        force: bool,
+    ) -> Result<Runner, RunError> {
+        claim_dir(dir, force)?;
+        let capacity = setup.capacity(table.len());
+        let case = &setup.case;
+        let run_id = make_run_id(&case.text);
+        let overrides: Vec<String> = case.overrides.iter().map(|o| o.to_string()).collect();
+        let materials: Vec<String> = setup
+            .materials
+            .list
+            .iter()
+            .map(|m| m.name.clone())
+            .collect();
+        let sink = NetcdfSink::create(
+            &result_path(dir),
+            &FileInfo {
+                capacity,
+                dim: case.config.dimension,
+                config_text: &case.text,
+                config_file: &case.file,
+                overrides: &overrides.join("\n"),
+                run_id: &run_id,
+                title: &case.config.name,
+                materials: &materials,
+            },
+        )?;
+        let state = setup.initial_state(table);
+        let mut r = Runner {
+            next_checkpoint_time: setup
+                .case
+                .config
+                .checkpoint
+                .every_time
+                .unwrap_or(f64::INFINITY),
+            setup,
+            state,
+            scratch: None,
+            dir: dir.to_path_buf(),
+            run_id,
+            capacity,
+            sink: Some(sink),
+            frames_on_grid: 0,
+            wall_before: 0.0,
+            dt_stats: (f64::INFINITY, 0.0, 0.0),
+            last_checkpoint: None,
+        };
+        r.write_frame(0)?;
+        r.frames_on_grid = 1;
+        Ok(r)
+    }
+
+    /// Resumes the run saved in `checkpoint`, writing on into the same folder.
+    /// `overrides` may change only `time.*`, `output.every` and `checkpoint.*` (for
+    /// example to run further); anything else would not be the same run.
+    pub fn resume(
+        path: &Path,
+        overrides: &[Override],
+        registry: &StageRegistry,
+    ) -> Result<Runner, RunError> {
+        for o in overrides {
+            let ok = o.path.starts_with("time.") || o.path.starts_with("checkpoint.");
+            if !ok {
+                return Err(RunError::Resume(format!(
+                    "--set {o}: only time.* and checkpoint.* can change when resuming"
+                )));
+            }
+        }
+        let snap = checkpoint::read(path)?;
+        let ckdir = path.parent().unwrap_or(Path::new("."));
+        let dir = ckdir.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let mut all = snap.overrides.clone();
+        all.extend_from_slice(overrides);
+        let case = load_str(&snap.config_text, &snap.config_file, &all)?;
+        let (setup, _) = RunSetup::prepare(case, registry)?;
+        if setup.stages.len() != snap.stage_states.len() {
+            return Err(RunError::Resume(
+                "the checkpoint's stage count differs from its case".into(),
+            ));
+        }
+        let mut stage_states = Vec::new();
+        for (st, bytes) in setup.stages.iter().zip(&snap.stage_states) {
+            stage_states.push(st.decode_state(bytes).map_err(|e| {
+                RunError::Checkpoint(CheckpointError::Decode {
+                    path: path.to_path_buf(),
+                    message: format!("state of stage `{}`: {e}", st.name()),
+                })
+            })?);
+        }
+        let sink = NetcdfSink::reopen(
+            &result_path(&dir),
+            &snap.run_id,
+            snap.capacity,
+            snap.table.dim,
+        )?;
+        let state = RunState {
+            step: snap.step,
+            time: snap.time,
+            table: snap.table,
+            stage_states,
+        };
+        let next_checkpoint_time = match setup.case.config.checkpoint.every_time {
+            Some(_) => snap.next_checkpoint_time,
+            None => f64::INFINITY,
+        };
+        Ok(Runner {
+            setup,
+            state,
+            scratch: None,
+            dir,
+            run_id: snap.run_id,
+            capacity: snap.capacity,
+            sink: Some(sink),
+            frames_on_grid: snap.frames_on_grid,
+            next_checkpoint_time,
+            wall_before: snap.wall_seconds,
+            dt_stats: snap.dt_stats,
+            last_checkpoint: Some(path.to_path_buf()),
+        })
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    pub fn result_path(&self) -> PathBuf {
+        result_path(&self.dir)
+    }
+
+    fn write_frame(&mut self, index: u64) -> Result<(), RunError> {
+        let sink = self.sink.as_mut().expect("sink open");
+        sink.write_frame(index as usize, self.state.time, &self.state.table)?;
+        Ok(())
+    }
+
+    fn snapshot(&self, wall: f64) -> Snapshot {
+        let case = &self.setup.case;
+        Snapshot {
+            config_text: case.text.clone(),
+            config_file: case.file.clone(),
+            overrides: case.overrides.clone(),
+            run_id: self.run_id.clone(),
+            step: self.state.step,
+            time: self.state.time,
+            table: self.state.table.clone(),
+            stage_states: self
+                .setup
+                .stages
+                .iter()
+                .zip(&self.state.stage_states)
+                .map(|(s, ss)| s.encode_state(ss))
+                .collect(),
+            frames_on_grid: self.frames_on_grid,
+            next_checkpoint_time: self.next_checkpoint_time,
+            capacity: self.capacity,
+            wall_seconds: wall,
+            dt_stats: self.dt_stats,
+        }
+    }
+
+    /// Writes a checkpoint of the current state.
+    pub fn checkpoint(&mut self, wall: f64) -> Result<PathBuf, RunError> {
+        let p = checkpoint::write(
+            &checkpoint_dir(&self.dir),
+            &self.snapshot(wall),
+            KEEP_CHECKPOINTS,
+        )?;
+        self.last_checkpoint = Some(p.clone());
+        Ok(p)
+    }
+
+    /// Runs until the end time (or `time.max_steps`), Ctrl-C (`interrupt`), or a
+    /// failure. Always leaves a checkpoint and a closed result file.
+    pub fn run(
+        &mut self,
+        interrupt: &AtomicBool,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<Summary, RunError> {
+        let t0 = Instant::now();
+        let wall = |me: &Runner| me.wall_before + t0.elapsed().as_secs_f64();
+        let cfg = self.setup.case.config.clone();
+        let every = cfg.output.every;
+        let eps = 1e-9 * every;
+        let mut last_frame_time = self.state.time;
+        let end_reached = |s: &RunState| s.time >= cfg.time.end - 1e-12 * cfg.time.end;
+        let outcome: Result<Status, RunError> = loop {
+            if end_reached(&self.state) {
+                break Ok(Status::Finished);
+            }
+            if cfg.time.max_steps.is_some_and(|m| self.state.step >= m) {
+                break Ok(Status::MaxSteps);
+            }
+            if interrupt.load(Ordering::SeqCst) {
+                break Ok(Status::Interrupted);
+            }
+            let mut next = self.scratch.take().unwrap_or_else(|| RunState {
+                step: 0,
+                time: 0.0,
+                table: crate::table::ParticleTable::new(cfg.dimension),
+                stage_states: vec![],
+            });
+            match self.setup.step(&self.state, &mut next) {
+                Ok(dt) => {
+                    let old = std::mem::replace(&mut self.state, next);
+                    self.scratch = Some(old);
+                    self.dt_stats = (self.dt_stats.0.min(dt), self.dt_stats.1.max(dt), dt);
+                }
+                Err(e) => {
+                    self.scratch = Some(next);
+                    break Err(RunError::Failed {
+                        error: e,
+                        checkpoint: PathBuf::new(),
+                    });
+                }
+            }
+            if self.state.time + eps >= self.frames_on_grid as f64 * every {
+                if let Err(e) = self.write_frame(self.frames_on_grid) {
+                    break Err(e);
+                }
+                last_frame_time = self.state.time;
+                self.frames_on_grid += 1;
+            }
+            let by_steps = cfg
+                .checkpoint
+                .every_steps
+                .is_some_and(|n| self.state.step % n == 0);
+            let by_time = self.state.time + eps >= self.next_checkpoint_time;
+            if by_time {
+                let every_t = cfg.checkpoint.every_time.unwrap_or(f64::INFINITY);
+                while self.next_checkpoint_time <= self.state.time + eps {
+                    self.next_checkpoint_time += every_t;
+                }
+            }
+            if by_steps || by_time {
+                if let Err(e) = self.checkpoint(wall(self)) {
+                    break Err(e);
+                }
+            }
+            progress(&Progress {
+                step: self.state.step,
+                time: self.state.time,
+                end: cfg.time.end,
+                dt: self.dt_stats.2,
+                wall_seconds: wall(self),
+            });
+        };
+        // Whatever happened, the current state is a good one: save it and close the file.
+        let status = match &outcome {
+            Ok(s) => *s,
+            Err(_) => Status::Failed,
+        };
+        let mut extra_frame = None;
+        if matches!(status, Status::Finished | Status::MaxSteps)
+            && self.state.time > last_frame_time
+        {
+            // An end frame off the output grid; a resumed run writes over it.
+            extra_frame = Some(self.write_frame(self.frames_on_grid));
+        }
+        let ck = self.checkpoint(wall(self));
+        let close = self.sink.take().map(|s| s.close()).unwrap_or(Ok(()));
+        let error = outcome.as_ref().err().map(|e| match (e, &ck) {
+            (RunError::Failed { error, .. }, Ok(p)) => {
+                format!("{error}\nthe last good step is saved in {}", p.display())
+            }
+            (e, _) => e.to_string(),
+        });
+        let summary = self.summary(status, wall(self), error);
+        let summary_write = serde_json::to_vec_pretty(&summary)
+            .map_err(std::io::Error::other)
+            .and_then(|b| checkpoint::write_atomic(&self.dir.join("summary.json"), &b));
+        let ck = ck?;
+        if let Some(Err(e)) = extra_frame {
+            return Err(e);
+        }
+        close?;
+        summary_write.map_err(io(
+            &self.dir.join("summary.json"),
+            "cannot write the summary",
+        ))?;
+        match outcome {
+            Ok(Status::Interrupted) => Err(RunError::Interrupted {
+                step: self.state.step,
+                time: self.state.time,
+                checkpoint: ck,
+            }),
+            Ok(_) => Ok(summary),
+            Err(RunError::Failed { error, .. }) => Err(RunError::Failed {
+                error,
+                checkpoint: ck,
+            }),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The run's figures as they stand.
+    pub fn summary(&self, status: Status, wall: f64, error: Option<String>) -> Summary {
+        let t = &self.state.table;
+        let counts = t.count_by_kind();
+        let particles = Kind::ALL
+            .iter()
+            .map(|k| (k.name().to_string(), counts[*k as usize]))
+            .collect();
+        let stages = self
+            .setup
+            .stages
+            .iter()
+            .zip(&self.state.stage_states)
+            .map(|(s, ss)| (s.name().to_string(), s.figures(ss)))
+            .collect();
+        Summary {
+            status,
+            case: self.setup.case.config.name.clone(),
+            config_file: self.setup.case.file.clone(),
+            steps: self.state.step,
+            simulated_time: self.state.time,
+            wall_seconds: wall,
+            threads: rayon::current_num_threads(),
+            particles,
+            particles_total: t.len(),
+            capacity: self.capacity,
+            total_mass: t.metal_mass(),
+            total_energy: t.total_energy(),
+            metal_volume: t.metal_volume(),
+            dt: DtStats {
+                min: self.dt_stats.0,
+                max: self.dt_stats.1,
+                last: self.dt_stats.2,
+            },
+            frames: self.frames_on_grid,
+            result: self.result_path(),
+            last_checkpoint: self.last_checkpoint.clone(),
+            stages,
+            error,
+        }
+    }
+}

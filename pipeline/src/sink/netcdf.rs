@@ -1,0 +1,371 @@
+//! The NetCDF-4 result file (DESIGN §7): dimensions `time` (unlimited), `particle`
+//! (capacity: the initial particles plus all the inflow will emit; a particle's id is
+//! its index) and `spatial`; CF attributes; the case's YAML as a global attribute.
+//! A particle not alive at a frame holds the fill value there.
+
+use std::path::{Path, PathBuf};
+
+use crate::table::{Kind, ParticleTable};
+
+/// NetCDF's default fill values (NC_FILL_DOUBLE, NC_FILL_BYTE).
+pub const FILL_F64: f64 = 9.969_209_968_386_869e36;
+pub const FILL_I8: i8 = -127;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    #[error("{path}: NetCDF error: {source}")]
+    Netcdf {
+        path: PathBuf,
+        source: netcdf::Error,
+    },
+    #[error("{path}: {message}")]
+    Mismatch { path: PathBuf, message: String },
+}
+
+/// Metadata written once when the file is created.
+pub struct FileInfo<'a> {
+    pub capacity: usize,
+    pub dim: usize,
+    pub config_text: &'a str,
+    pub config_file: &'a str,
+    pub overrides: &'a str,
+    pub run_id: &'a str,
+    pub title: &'a str,
+    pub materials: &'a [String],
+}
+
+/// An open result file.
+pub struct NetcdfSink {
+    file: netcdf::FileMut,
+    path: PathBuf,
+    capacity: usize,
+    dim: usize,
+}
+
+const FLOAT_VARS: &[(&str, &str, &str, Option<&str>)] = &[
+    ("pressure", "Pa", "pressure", None),
+    ("temperature", "K", "temperature", Some("temperature")),
+    ("solid_fraction", "1", "solid volume fraction", None),
+    ("density", "kg m-3", "density", None),
+    ("enthalpy", "J kg-1", "specific enthalpy (0 at 0 K)", None),
+    ("r0", "m", "particle size (m/rho)^(1/d)", None),
+];
+
+const RECORD_VARS: &[(&str, &str, &str)] = &[
+    (
+        "freezing_time",
+        "s",
+        "simulated time at which the particle froze",
+    ),
+    (
+        "freezing_gradient",
+        "K m-1",
+        "temperature gradient magnitude G at freezing",
+    ),
+    (
+        "freezing_cooling_rate",
+        "K s-1",
+        "cooling rate -dT/dt at freezing",
+    ),
+    (
+        "niyama",
+        "K0.5 s0.5 m-1",
+        "Niyama criterion G / sqrt(cooling rate) at freezing",
+    ),
+];
+
+impl NetcdfSink {
+    /// Creates a new result file (fails if `path` exists).
+    pub fn create(path: &Path, info: &FileInfo) -> Result<Self, SinkError> {
+        let err = |source| SinkError::Netcdf {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut opts = netcdf::Options::NOCLOBBER;
+        opts.insert(netcdf::Options::NETCDF4);
+        let mut f = netcdf::create_with(path, opts).map_err(err)?;
+        f.add_unlimited_dimension("time").map_err(err)?;
+        f.add_dimension("particle", info.capacity).map_err(err)?;
+        f.add_dimension("spatial", info.dim).map_err(err)?;
+        f.add_attribute("Conventions", "CF-1.8").map_err(err)?;
+        f.add_attribute("title", info.title).map_err(err)?;
+        f.add_attribute(
+            "source",
+            format!("mpscast {}", env!("CARGO_PKG_VERSION")).as_str(),
+        )
+        .map_err(err)?;
+        f.add_attribute("mpscast_version", env!("CARGO_PKG_VERSION"))
+            .map_err(err)?;
+        f.add_attribute("featureType", "trajectory").map_err(err)?;
+        f.add_attribute("config_yaml", info.config_text)
+            .map_err(err)?;
+        f.add_attribute("config_file", info.config_file)
+            .map_err(err)?;
+        f.add_attribute("config_overrides", info.overrides)
+            .map_err(err)?;
+        f.add_attribute("run_id", info.run_id).map_err(err)?;
+        f.add_attribute("dimension", info.dim as i32).map_err(err)?;
+
+        let mut v = f.add_variable::<f64>("time", &["time"]).map_err(err)?;
+        v.put_attribute("units", "s").map_err(err)?;
+        v.put_attribute("long_name", "simulated time")
+            .map_err(err)?;
+        v.put_attribute("standard_name", "time").map_err(err)?;
+        v.put_attribute("axis", "T").map_err(err)?;
+
+        let mut v = f.add_variable::<i32>("id", &["particle"]).map_err(err)?;
+        v.put_attribute("long_name", "stable particle id")
+            .map_err(err)?;
+        v.put_attribute("cf_role", "trajectory_id").map_err(err)?;
+        let ids: Vec<i32> = (0..info.capacity as i32).collect();
+        v.put_values(&ids, ..).map_err(err)?;
+
+        let mut v = f
+            .add_variable::<i32>("spatial", &["spatial"])
+            .map_err(err)?;
+        v.put_attribute(
+            "long_name",
+            "spatial axis (0 = x, 1 = y, 2 = z; the last is vertical)",
+        )
+        .map_err(err)?;
+        let ax: Vec<i32> = (0..info.dim as i32).collect();
+        v.put_values(&ax, ..).map_err(err)?;
+
+        for (name, units, long) in [
+            ("position", "m", "particle position"),
+            ("velocity", "m s-1", "particle velocity"),
+        ] {
+            let mut v = f
+                .add_variable::<f64>(name, &["time", "particle", "spatial"])
+                .map_err(err)?;
+            v.set_fill_value(FILL_F64).map_err(err)?;
+            v.put_attribute("units", units).map_err(err)?;
+            v.put_attribute("long_name", long).map_err(err)?;
+        }
+        for (name, units, long, std) in FLOAT_VARS {
+            let mut v = f
+                .add_variable::<f64>(name, &["time", "particle"])
+                .map_err(err)?;
+            v.set_fill_value(FILL_F64).map_err(err)?;
+            v.put_attribute("units", *units).map_err(err)?;
+            v.put_attribute("long_name", *long).map_err(err)?;
+            if let Some(s) = std {
+                v.put_attribute("standard_name", *s).map_err(err)?;
+            }
+        }
+        let mut v = f
+            .add_variable::<i8>("kind", &["time", "particle"])
+            .map_err(err)?;
+        v.set_fill_value(FILL_I8).map_err(err)?;
+        v.put_attribute("long_name", "particle kind").map_err(err)?;
+        v.put_attribute(
+            "flag_values",
+            Kind::ALL.iter().map(|k| *k as i8).collect::<Vec<i8>>(),
+        )
+        .map_err(err)?;
+        v.put_attribute(
+            "flag_meanings",
+            Kind::ALL.map(Kind::name).join(" ").as_str(),
+        )
+        .map_err(err)?;
+        let mut v = f
+            .add_variable::<i8>("material", &["time", "particle"])
+            .map_err(err)?;
+        v.set_fill_value(FILL_I8).map_err(err)?;
+        v.put_attribute("long_name", "material index")
+            .map_err(err)?;
+        v.put_attribute(
+            "flag_values",
+            (0..info.materials.len() as i8).collect::<Vec<i8>>(),
+        )
+        .map_err(err)?;
+        let names: Vec<String> = info
+            .materials
+            .iter()
+            .map(|m| m.replace(char::is_whitespace, "_"))
+            .collect();
+        v.put_attribute("flag_meanings", names.join(" ").as_str())
+            .map_err(err)?;
+
+        let mut v = f.add_variable::<f64>("mass", &["particle"]).map_err(err)?;
+        v.set_fill_value(FILL_F64).map_err(err)?;
+        v.put_attribute("units", if info.dim == 2 { "kg m-1" } else { "kg" })
+            .map_err(err)?;
+        v.put_attribute(
+            "long_name",
+            if info.dim == 2 {
+                "particle mass per unit depth"
+            } else {
+                "particle mass"
+            },
+        )
+        .map_err(err)?;
+        for (name, units, long) in RECORD_VARS {
+            let mut v = f.add_variable::<f64>(name, &["particle"]).map_err(err)?;
+            v.set_fill_value(FILL_F64).map_err(err)?;
+            v.put_attribute("units", *units).map_err(err)?;
+            v.put_attribute("long_name", *long).map_err(err)?;
+        }
+        f.sync().map_err(err)?;
+        Ok(NetcdfSink {
+            file: f,
+            path: path.to_path_buf(),
+            capacity: info.capacity,
+            dim: info.dim,
+        })
+    }
+
+    /// Reopens a run's result to continue it; checks that it belongs to `run_id`.
+    pub fn reopen(
+        path: &Path,
+        run_id: &str,
+        capacity: usize,
+        dim: usize,
+    ) -> Result<Self, SinkError> {
+        let err = |source| SinkError::Netcdf {
+            path: path.to_path_buf(),
+            source,
+        };
+        let f = netcdf::append(path).map_err(err)?;
+        let found = f
+            .attribute("run_id")
+            .and_then(|a| a.value().ok())
+            .and_then(|v| match v {
+                netcdf::AttributeValue::Str(s) => Some(s),
+                _ => None,
+            })
+            .unwrap_or_default();
+        if found != run_id {
+            return Err(SinkError::Mismatch {
+                path: path.to_path_buf(),
+                message: format!("belongs to run `{found}`, the checkpoint to run `{run_id}`"),
+            });
+        }
+        if f.dimension_len("particle") != Some(capacity) || f.dimension_len("spatial") != Some(dim)
+        {
+            return Err(SinkError::Mismatch {
+                path: path.to_path_buf(),
+                message: "particle or spatial dimension differs from the checkpoint".into(),
+            });
+        }
+        Ok(NetcdfSink {
+            file: f,
+            path: path.to_path_buf(),
+            capacity,
+            dim,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Number of frames in the file.
+    pub fn frames(&self) -> usize {
+        self.file.dimension_len("time").unwrap_or(0)
+    }
+
+    /// Writes frame `index` (overwriting a frame already there) and the freezing
+    /// records, then syncs so that the file is readable whatever happens next.
+    pub fn write_frame(
+        &mut self,
+        index: usize,
+        time: f64,
+        t: &ParticleTable,
+    ) -> Result<(), SinkError> {
+        let path = self.path.clone();
+        let err = |source| SinkError::Netcdf {
+            path: path.clone(),
+            source,
+        };
+        let cap = self.capacity;
+        let d = self.dim;
+        if t.next_id as usize > cap {
+            return Err(SinkError::Mismatch {
+                path: self.path.clone(),
+                message: format!(
+                    "particle id {} exceeds the file's capacity {cap}",
+                    t.next_id - 1
+                ),
+            });
+        }
+        let rows = || t.id.iter().enumerate().map(|(row, &id)| (row, id as usize));
+        let put_vec =
+            |f: &mut netcdf::FileMut, name: &str, col: &[f64]| -> Result<(), netcdf::Error> {
+                let mut buf = vec![FILL_F64; cap * d];
+                for (row, id) in rows() {
+                    buf[id * d..(id + 1) * d].copy_from_slice(&col[row * d..(row + 1) * d]);
+                }
+                f.variable_mut(name)
+                    .expect("variable")
+                    .put_values(&buf, [index..index + 1, 0..cap, 0..d])
+            };
+        let put = |f: &mut netcdf::FileMut, name: &str, col: &[f64]| -> Result<(), netcdf::Error> {
+            let mut buf = vec![FILL_F64; cap];
+            for (row, id) in rows() {
+                buf[id] = col[row];
+            }
+            f.variable_mut(name)
+                .expect("variable")
+                .put_values(&buf, [index..index + 1, 0..cap])
+        };
+        let put_i8 = |f: &mut netcdf::FileMut,
+                      name: &str,
+                      col: &dyn Fn(usize) -> i8|
+         -> Result<(), netcdf::Error> {
+            let mut buf = vec![FILL_I8; cap];
+            for (row, id) in rows() {
+                buf[id] = col(row);
+            }
+            f.variable_mut(name)
+                .expect("variable")
+                .put_values(&buf, [index..index + 1, 0..cap])
+        };
+        let f = &mut self.file;
+        f.variable_mut("time")
+            .expect("time")
+            .put_values(&[time], [index..index + 1])
+            .map_err(err)?;
+        put_vec(f, "position", &t.position).map_err(err)?;
+        put_vec(f, "velocity", &t.velocity).map_err(err)?;
+        put(f, "pressure", &t.pressure).map_err(err)?;
+        put(f, "temperature", &t.temperature).map_err(err)?;
+        put(f, "solid_fraction", &t.solid_fraction).map_err(err)?;
+        put(f, "density", &t.density).map_err(err)?;
+        put(f, "enthalpy", &t.enthalpy).map_err(err)?;
+        put(f, "r0", &t.r0).map_err(err)?;
+        put_i8(f, "kind", &|r| t.kind[r] as i8).map_err(err)?;
+        put_i8(f, "material", &|r| t.material[r] as i8).map_err(err)?;
+        // Per-particle records: kept up to date at every frame, so they are complete
+        // in an interrupted run's file too. Removed particles keep their last values.
+        let mut per = |name: &str, value: &dyn Fn(usize) -> f64| -> Result<(), netcdf::Error> {
+            let v = f.variable_mut(name).expect("variable");
+            let mut buf: Vec<f64> = v.get_values(0..cap)?;
+            for (row, id) in rows() {
+                let x = value(row);
+                buf[id] = if x.is_finite() { x } else { FILL_F64 };
+            }
+            f.variable_mut(name)
+                .expect("variable")
+                .put_values(&buf, 0..cap)
+        };
+        per("mass", &|r| t.mass[r]).map_err(err)?;
+        per("freezing_time", &|r| t.freeze_time[r]).map_err(err)?;
+        per("freezing_gradient", &|r| t.freeze_gradient[r]).map_err(err)?;
+        per("freezing_cooling_rate", &|r| t.freeze_cooling_rate[r]).map_err(err)?;
+        per("niyama", &|r| {
+            t.freeze_gradient[r] / t.freeze_cooling_rate[r].sqrt()
+        })
+        .map_err(err)?;
+        self.file.sync().map_err(err)?;
+        Ok(())
+    }
+
+    /// Flushes and closes the file.
+    pub fn close(self) -> Result<(), SinkError> {
+        let path = self.path.clone();
+        self.file
+            .close()
+            .map_err(|source| SinkError::Netcdf { path, source })
+    }
+}

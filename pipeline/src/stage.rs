@@ -1,0 +1,332 @@
+//! The stage interface (DESIGN §1): a stage is a function of the particle table, its
+//! own checkpointed state and a step context. It declares the fields it reads and
+//! writes so that the chain can be checked before it runs, and it holds no hidden
+//! state: everything it carries from one step to the next is its `State`, which the
+//! checkpoint stores.
+
+use std::any::Any;
+use std::collections::BTreeMap;
+use std::fmt;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{BoxSpec, KernelConfig};
+use crate::material::Materials;
+use crate::table::ParticleTable;
+
+/// Columns of the particle table, for read/write declarations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Field {
+    Kind,
+    Material,
+    Position,
+    Velocity,
+    Pressure,
+    Mass,
+    Enthalpy,
+    Temperature,
+    SolidFraction,
+    Density,
+    R0,
+    /// freeze_time, freeze_gradient, freeze_cooling_rate.
+    FreezeRecord,
+}
+
+impl Field {
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Kind => "kind",
+            Field::Material => "material",
+            Field::Position => "position",
+            Field::Velocity => "velocity",
+            Field::Pressure => "pressure",
+            Field::Mass => "mass",
+            Field::Enthalpy => "enthalpy",
+            Field::Temperature => "temperature",
+            Field::SolidFraction => "solid_fraction",
+            Field::Density => "density",
+            Field::R0 => "r0",
+            Field::FreezeRecord => "freeze_record",
+        }
+    }
+}
+
+/// Fields the scene builder sets for every particle.
+pub const SCENE_FIELDS: &[Field] = &[
+    Field::Kind,
+    Field::Material,
+    Field::Position,
+    Field::Velocity,
+    Field::Mass,
+    Field::Enthalpy,
+    Field::Temperature,
+    Field::SolidFraction,
+    Field::Density,
+    Field::R0,
+];
+
+/// What a stage sees of the run besides the table.
+#[derive(Clone, Copy, Debug)]
+pub struct StepContext<'a> {
+    /// Index of the step being taken (the first step is 1).
+    pub step: u64,
+    /// Simulated time at the start of the step, s.
+    pub time: f64,
+    /// Length of the step, s.
+    pub dt: f64,
+    pub dim: usize,
+    /// Lattice spacing at creation, m.
+    pub r0: f64,
+    pub gravity: &'a [f64],
+    pub kernel: &'a KernelConfig,
+    pub materials: &'a Materials,
+    pub domain: &'a BoxSpec,
+}
+
+/// A stage's failure. `particles` names the ids involved, when there are any.
+#[derive(Debug, thiserror::Error)]
+#[error("{message}")]
+pub struct StageError {
+    pub message: String,
+    pub particles: Vec<u32>,
+}
+
+impl StageError {
+    pub fn new(message: impl Into<String>) -> Self {
+        StageError {
+            message: message.into(),
+            particles: vec![],
+        }
+    }
+    pub fn with_particles(mut self, ids: Vec<u32>) -> Self {
+        self.particles = ids;
+        self
+    }
+}
+
+/// Figures a stage reports for `summary.json` and the log.
+pub type Figures = BTreeMap<String, serde_json::Value>;
+
+/// A physics (or other) stage with a typed state.
+pub trait Stage: Send + Sync + 'static {
+    /// What the stage carries between steps; part of every checkpoint.
+    type State: Serialize + DeserializeOwned + Default + Clone + fmt::Debug + Send + Sync + 'static;
+
+    /// The name used in YAML.
+    fn name(&self) -> &'static str;
+    fn reads(&self) -> &'static [Field];
+    fn writes(&self) -> &'static [Field];
+
+    /// The state at the start of a run (default: `State::default()`).
+    fn initial_state(&self, _table: &ParticleTable, _ctx: &StepContext) -> Self::State {
+        Self::State::default()
+    }
+
+    /// The largest Δt this stage allows for the next step, if it limits Δt.
+    fn max_dt(
+        &self,
+        _table: &ParticleTable,
+        _state: &Self::State,
+        _ctx: &StepContext,
+    ) -> Option<f64> {
+        None
+    }
+
+    /// How many particles the stage may add over the whole run (NetCDF capacity).
+    fn capacity(&self) -> usize {
+        0
+    }
+
+    /// Advances the table by one step.
+    fn apply(
+        &self,
+        table: &mut ParticleTable,
+        state: &mut Self::State,
+        ctx: &StepContext,
+    ) -> Result<(), StageError>;
+
+    /// Figures for the summary.
+    fn figures(&self, _state: &Self::State) -> Figures {
+        Figures::new()
+    }
+}
+
+/// A stage's state, type-erased so that the chain can hold stages of any kind.
+pub struct StageState(Box<dyn Any + Send + Sync>);
+
+impl fmt::Debug for StageState {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("StageState")
+    }
+}
+
+/// Object-safe face of [`Stage`]; implemented for every `Stage`.
+pub trait DynStage: Send + Sync {
+    fn name(&self) -> &'static str;
+    fn reads(&self) -> &'static [Field];
+    fn writes(&self) -> &'static [Field];
+    fn capacity(&self) -> usize;
+    fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState;
+    fn max_dt(&self, table: &ParticleTable, state: &StageState, ctx: &StepContext) -> Option<f64>;
+    fn apply(
+        &self,
+        table: &mut ParticleTable,
+        state: &mut StageState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError>;
+    fn figures(&self, state: &StageState) -> Figures;
+    fn clone_state(&self, state: &StageState) -> StageState;
+    fn encode_state(&self, state: &StageState) -> Vec<u8>;
+    fn decode_state(&self, bytes: &[u8]) -> Result<StageState, String>;
+}
+
+fn typed<S: Stage>(s: &StageState) -> &S::State {
+    s.0.downcast_ref().expect("stage state of another stage")
+}
+
+impl<S: Stage> DynStage for S {
+    fn name(&self) -> &'static str {
+        Stage::name(self)
+    }
+    fn reads(&self) -> &'static [Field] {
+        Stage::reads(self)
+    }
+    fn writes(&self) -> &'static [Field] {
+        Stage::writes(self)
+    }
+    fn capacity(&self) -> usize {
+        Stage::capacity(self)
+    }
+    fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState {
+        StageState(Box::new(Stage::initial_state(self, table, ctx)))
+    }
+    fn max_dt(&self, table: &ParticleTable, state: &StageState, ctx: &StepContext) -> Option<f64> {
+        Stage::max_dt(self, table, typed::<S>(state), ctx)
+    }
+    fn apply(
+        &self,
+        table: &mut ParticleTable,
+        state: &mut StageState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let st = state
+            .0
+            .downcast_mut()
+            .expect("stage state of another stage");
+        Stage::apply(self, table, st, ctx)
+    }
+    fn figures(&self, state: &StageState) -> Figures {
+        Stage::figures(self, typed::<S>(state))
+    }
+    fn clone_state(&self, state: &StageState) -> StageState {
+        StageState(Box::new(typed::<S>(state).clone()))
+    }
+    fn encode_state(&self, state: &StageState) -> Vec<u8> {
+        bincode::serde::encode_to_vec(typed::<S>(state), bincode::config::standard())
+            .expect("stage state encodes")
+    }
+    fn decode_state(&self, bytes: &[u8]) -> Result<StageState, String> {
+        let (v, _): (S::State, usize) =
+            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+                .map_err(|e| e.to_string())?;
+        Ok(StageState(Box::new(v)))
+    }
+}
+
+/// What a stage factory is given besides its own parameters.
+pub struct BuildContext<'a> {
+    pub config: &'a crate::config::Config,
+    pub materials: &'a Materials,
+}
+
+/// A parameter error inside a stage's map: (path below the stage's key, message).
+pub type ParamError = (String, String);
+
+type Factory = Box<
+    dyn Fn(&serde_json::Value, &BuildContext) -> Result<Box<dyn DynStage>, ParamError>
+        + Send
+        + Sync,
+>;
+
+/// Stage names → factories. Library users register their own stages here.
+#[derive(Default)]
+pub struct StageRegistry {
+    factories: BTreeMap<String, Factory>,
+}
+
+impl StageRegistry {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Registers a stage under `name`; `make` builds it from its YAML parameters.
+    pub fn register<F>(&mut self, name: &str, make: F)
+    where
+        F: Fn(&serde_json::Value, &BuildContext) -> Result<Box<dyn DynStage>, ParamError>
+            + Send
+            + Sync
+            + 'static,
+    {
+        self.factories.insert(name.to_string(), Box::new(make));
+    }
+
+    pub fn names(&self) -> Vec<&str> {
+        self.factories.keys().map(String::as_str).collect()
+    }
+
+    pub fn build(
+        &self,
+        name: &str,
+        params: &serde_json::Value,
+        ctx: &BuildContext,
+    ) -> Option<Result<Box<dyn DynStage>, ParamError>> {
+        self.factories.get(name).map(|f| f(params, ctx))
+    }
+}
+
+/// Deserialises a stage's parameter map (`null` or absent counts as empty), with the
+/// path of a bad key for the error message.
+pub fn params<P: DeserializeOwned>(value: &serde_json::Value) -> Result<P, ParamError> {
+    let empty = serde_json::Value::Object(Default::default());
+    let v = if value.is_null() { &empty } else { value };
+    serde_path_to_error::deserialize(v).map_err(|e| {
+        let mut key = e.path().to_string();
+        if key == "." {
+            key.clear();
+        }
+        let message = e.inner().to_string();
+        if let Some(name) = message
+            .strip_prefix("unknown field `")
+            .and_then(|r| r.split('`').next())
+        {
+            if !key.ends_with(name) {
+                key = if key.is_empty() {
+                    name.to_string()
+                } else {
+                    format!("{key}.{name}")
+                };
+            }
+        }
+        (key, message)
+    })
+}
+
+/// A convenience for factories: builds `S` from parameters `P` with `make`.
+pub fn factory<P, S, F>(
+    make: F,
+) -> impl Fn(&serde_json::Value, &BuildContext) -> Result<Box<dyn DynStage>, ParamError>
+       + Send
+       + Sync
+       + 'static
+where
+    P: DeserializeOwned,
+    S: Stage,
+    F: Fn(P, &BuildContext) -> Result<S, ParamError> + Send + Sync + 'static,
+{
+    move |v, ctx| {
+        let p: P = params(v)?;
+        Ok(Box::new(make(p, ctx)?) as Box<dyn DynStage>)
+    }
+}

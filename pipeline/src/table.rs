@@ -1,0 +1,259 @@
+//! The particle table: plain data, struct of arrays, one row per live particle.
+//!
+//! Every vector field is stored flat with stride `dim` (2 or 3), so the table is the
+//! same type in 2-D and 3-D while the hot operators are monomorphised over the
+//! dimension (see [`crate::dim`]). A particle's `id` is assigned once and never reused;
+//! it is also its index along the `particle` dimension of the NetCDF result, so one
+//! particle can be followed through time even when rows are removed (air leaving the
+//! domain) or appended (inflow).
+
+use serde::{Deserialize, Serialize};
+
+/// What a particle is for the solvers (DESIGN §1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+#[repr(u8)]
+pub enum Kind {
+    /// Metal that moves with the flow.
+    Liquid = 0,
+    /// Metal fixed in space after freezing; a wall for the flow.
+    Solid = 1,
+    /// Fixed mold material; wall or dummy for the flow, conductor for heat.
+    Mold = 2,
+    /// Moved only by the air coupling; invisible to the flow solve.
+    Air = 3,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 4] = [Kind::Liquid, Kind::Solid, Kind::Mold, Kind::Air];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Liquid => "liquid",
+            Kind::Solid => "solid",
+            Kind::Mold => "mold",
+            Kind::Air => "air",
+        }
+    }
+
+    /// Fixed particles never move (solid metal and mold).
+    pub fn is_fixed(self) -> bool {
+        matches!(self, Kind::Solid | Kind::Mold)
+    }
+
+    /// Metal particles carry mass that is conserved and freezing records.
+    pub fn is_metal(self) -> bool {
+        matches!(self, Kind::Liquid | Kind::Solid)
+    }
+}
+
+/// The particle table (struct of arrays). All columns have one entry per row
+/// (`position`, `velocity`: `dim` entries per row).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ParticleTable {
+    /// Spatial dimension, 2 or 3.
+    pub dim: usize,
+    /// Stable identity; index along the NetCDF `particle` dimension.
+    pub id: Vec<u32>,
+    pub kind: Vec<Kind>,
+    /// Index into the run's material list (order of the YAML `materials` map).
+    pub material: Vec<u8>,
+    /// m, flat `[x0, y0, (z0,) x1, ...]`.
+    pub position: Vec<f64>,
+    /// m/s, flat like `position`.
+    pub velocity: Vec<f64>,
+    /// Pa.
+    pub pressure: Vec<f64>,
+    /// kg per particle (per unit depth in 2-D); never changes.
+    pub mass: Vec<f64>,
+    /// Specific enthalpy, J/kg (h = 0 at T = 0 K).
+    pub enthalpy: Vec<f64>,
+    /// K.
+    pub temperature: Vec<f64>,
+    /// 0 (liquid) … 1 (solid).
+    pub solid_fraction: Vec<f64>,
+    /// kg/m³.
+    pub density: Vec<f64>,
+    /// Particle size, m: r0_i = (m_i/ρ_i)^(1/d) (DESIGN eq. 13).
+    pub r0: Vec<f64>,
+    /// Simulated time at which the particle froze, s; NaN while it has not.
+    pub freeze_time: Vec<f64>,
+    /// |∇T| at freezing, K/m; NaN while not frozen.
+    pub freeze_gradient: Vec<f64>,
+    /// −dT/dt at freezing, K/s; NaN while not frozen.
+    pub freeze_cooling_rate: Vec<f64>,
+    /// The id the next created particle gets.
+    pub next_id: u32,
+}
+
+/// One particle's values, for building tables row by row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Particle {
+    pub kind: Kind,
+    pub material: u8,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub mass: f64,
+    pub enthalpy: f64,
+    pub temperature: f64,
+    pub solid_fraction: f64,
+    pub density: f64,
+    pub r0: f64,
+}
+
+impl ParticleTable {
+    pub fn new(dim: usize) -> Self {
+        assert!(dim == 2 || dim == 3, "dimension must be 2 or 3");
+        ParticleTable {
+            dim,
+            ..Default::default()
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Appends a particle with a fresh id and returns that id.
+    pub fn push(&mut self, p: Particle) -> u32 {
+        assert_eq!(p.position.len(), self.dim);
+        assert_eq!(p.velocity.len(), self.dim);
+        let id = self.next_id;
+        self.next_id += 1;
+        self.id.push(id);
+        self.kind.push(p.kind);
+        self.material.push(p.material);
+        self.position.extend_from_slice(&p.position);
+        self.velocity.extend_from_slice(&p.velocity);
+        self.pressure.push(0.0);
+        self.mass.push(p.mass);
+        self.enthalpy.push(p.enthalpy);
+        self.temperature.push(p.temperature);
+        self.solid_fraction.push(p.solid_fraction);
+        self.density.push(p.density);
+        self.r0.push(p.r0);
+        self.freeze_time.push(f64::NAN);
+        self.freeze_gradient.push(f64::NAN);
+        self.freeze_cooling_rate.push(f64::NAN);
+        id
+    }
+
+    /// Keeps the rows for which `keep` is true, in order. Ids are not reused.
+    pub fn retain(&mut self, keep: &[bool]) {
+        assert_eq!(keep.len(), self.len());
+        let d = self.dim;
+        fn filter<T: Copy>(v: &mut Vec<T>, keep: &[bool], stride: usize) {
+            let mut w = 0;
+            for (i, &k) in keep.iter().enumerate() {
+                if k {
+                    for c in 0..stride {
+                        v[w * stride + c] = v[i * stride + c];
+                    }
+                    w += 1;
+                }
+            }
+            v.truncate(w * stride);
+        }
+        filter(&mut self.id, keep, 1);
+        filter(&mut self.kind, keep, 1);
+        filter(&mut self.material, keep, 1);
+        filter(&mut self.position, keep, d);
+        filter(&mut self.velocity, keep, d);
+        filter(&mut self.pressure, keep, 1);
+        filter(&mut self.mass, keep, 1);
+        filter(&mut self.enthalpy, keep, 1);
+        filter(&mut self.temperature, keep, 1);
+        filter(&mut self.solid_fraction, keep, 1);
+        filter(&mut self.density, keep, 1);
+        filter(&mut self.r0, keep, 1);
+        filter(&mut self.freeze_time, keep, 1);
+        filter(&mut self.freeze_gradient, keep, 1);
+        filter(&mut self.freeze_cooling_rate, keep, 1);
+    }
+
+    /// Position of row `i` as a slice of length `dim`.
+    pub fn pos(&self, i: usize) -> &[f64] {
+        &self.position[i * self.dim..(i + 1) * self.dim]
+    }
+
+    pub fn vel(&self, i: usize) -> &[f64] {
+        &self.velocity[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// Number of rows of each kind, in [`Kind::ALL`] order.
+    pub fn count_by_kind(&self) -> [usize; 4] {
+        let mut c = [0; 4];
+        for k in &self.kind {
+            c[*k as usize] += 1;
+        }
+        c
+    }
+
+    /// Σ m over metal particles (fixed-order sum).
+    pub fn metal_mass(&self) -> f64 {
+        self.kind
+            .iter()
+            .zip(&self.mass)
+            .filter(|(k, _)| k.is_metal())
+            .map(|(_, m)| m)
+            .sum()
+    }
+
+    /// Σ m h over all particles, J (per unit depth in 2-D); fixed-order sum.
+    pub fn total_energy(&self) -> f64 {
+        self.mass
+            .iter()
+            .zip(&self.enthalpy)
+            .map(|(m, h)| m * h)
+            .sum()
+    }
+
+    /// Σ r0^d over metal particles: the metal volume (area in 2-D).
+    pub fn metal_volume(&self) -> f64 {
+        let d = self.dim as i32;
+        self.kind
+            .iter()
+            .zip(&self.r0)
+            .filter(|(k, _)| k.is_metal())
+            .map(|(_, r)| r.powi(d))
+            .sum()
+    }
+
+    /// Checks that every column has the right length; used after deserialising.
+    pub fn check_consistent(&self) -> Result<(), String> {
+        let n = self.len();
+        let cols: [(&str, usize, usize); 15] = [
+            ("kind", self.kind.len(), 1),
+            ("material", self.material.len(), 1),
+            ("position", self.position.len(), self.dim),
+            ("velocity", self.velocity.len(), self.dim),
+            ("pressure", self.pressure.len(), 1),
+            ("mass", self.mass.len(), 1),
+            ("enthalpy", self.enthalpy.len(), 1),
+            ("temperature", self.temperature.len(), 1),
+            ("solid_fraction", self.solid_fraction.len(), 1),
+            ("density", self.density.len(), 1),
+            ("r0", self.r0.len(), 1),
+            ("freeze_time", self.freeze_time.len(), 1),
+            ("freeze_gradient", self.freeze_gradient.len(), 1),
+            ("freeze_cooling_rate", self.freeze_cooling_rate.len(), 1),
+            ("id", self.id.len(), 1),
+        ];
+        for (name, len, stride) in cols {
+            if len != n * stride {
+                return Err(format!(
+                    "column {name} has {len} entries, expected {}",
+                    n * stride
+                ));
+            }
+        }
+        if self.id.iter().any(|&id| id >= self.next_id) {
+            return Err("an id is not below next_id".into());
+        }
+        Ok(())
+    }
+}

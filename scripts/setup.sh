@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Installs what building and testing mpscast needs beyond the Rust toolchain:
+# the NetCDF C library (libnetcdf-dev, linked by the netcdf crate), ncdump
+# (netcdf-bin, used by the tests) and pkg-config. Debian/Ubuntu; uses sudo when not root.
+set -euo pipefail
+need=()
+dpkg -s libnetcdf-dev >/dev/null 2>&1 || need+=(libnetcdf-dev)
+dpkg -s netcdf-bin >/dev/null 2>&1 || need+=(netcdf-bin)
+command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+if [ ${#need[@]} -gt 0 ]; then
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  echo "setup: installing ${need[*]}" >&2
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${need[@]}" >/dev/null
+fi

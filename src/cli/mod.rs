@@ -1,0 +1,90 @@
+//! The command line: parses arguments, sets up logging and threads, and maps the
+//! library's typed errors to messages and exit codes.
+
+mod check;
+mod progress;
+mod run;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// The embedded default case run by `mpscast run` without a config.
+pub const DEFAULT_CASE: &str = include_str!("../../configs/default.yaml");
+pub const DEFAULT_CASE_NAME: &str = "configs/default.yaml (embedded)";
+
+#[derive(Parser)]
+#[command(
+    name = "mpscast",
+    version,
+    about = "Casting simulation (pouring, flow, freezing, shrinkage) by the MPS particle method"
+)]
+struct Cli {
+    /// Worker threads (default: RAYON_NUM_THREADS or all cores).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case (the embedded default case when CONFIG is omitted).
+    Run {
+        config: Option<PathBuf>,
+        /// Output folder (default: runs/<case file name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a YAML value: --set time.end=2.0 (the value is YAML).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Replace the result of another run in the output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Continue a run from one of its checkpoints, into the same output folder.
+    Resume {
+        checkpoint: PathBuf,
+        /// Change time.* or checkpoint.* (for example --set time.end=10).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Validate a case and print what it would run.
+    Check {
+        config: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    progress::init_logging();
+    if let Some(n) = cli.threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+        {
+            eprintln!("error: cannot set {n} threads: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let result = match cli.command {
+        Command::Run {
+            config,
+            out,
+            set,
+            force,
+        } => run::run(config, out, &set, force),
+        Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set),
+        Command::Check { config, set } => check::check(&config, &set),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,113 @@
+//! `mpscast run` and `mpscast resume`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use mpscast_pipeline::config::{load_str, parse_override, Case, Override};
+use mpscast_pipeline::{RunError, RunSetup, Runner};
+
+use super::progress::Reporter;
+use super::{DEFAULT_CASE, DEFAULT_CASE_NAME};
+
+/// Parses `--set` arguments.
+pub fn overrides(set: &[String]) -> Result<Vec<Override>> {
+    set.iter()
+        .map(|s| parse_override(s).map_err(|e| anyhow::anyhow!("--set {e}")))
+        .collect()
+}
+
+/// Reads and validates a case file (or the embedded default).
+pub fn load_case(config: Option<&Path>, set: &[String]) -> Result<Case> {
+    let ov = overrides(set)?;
+    let (text, name) = match config {
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read the case file {}", p.display()))?,
+            p.display().to_string(),
+        ),
+        None => (DEFAULT_CASE.to_string(), DEFAULT_CASE_NAME.to_string()),
+    };
+    Ok(load_str(&text, &name, &ov)?)
+}
+
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    // A second Ctrl-C while the checkpoint is being written is ignored on purpose:
+    // stopping then could leave the result file half-closed.
+    let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
+    flag
+}
+
+fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
+    let flag = interrupt_flag();
+    let mut rep = Reporter::new(
+        runner.setup.case.config.time.end,
+        runner.state.step,
+        runner.state.time,
+    );
+    let result = runner.run(&flag, &mut |p| rep.update(p));
+    rep.finish();
+    match result {
+        Ok(s) => {
+            eprintln!(
+                "{what}: {} steps to t = {:.6} s in {:.1} s wall ({} particles); results in {}",
+                s.steps,
+                s.simulated_time,
+                s.wall_seconds,
+                s.particles_total,
+                runner.dir().display()
+            );
+            println!("{}", runner.dir().display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e @ RunError::Interrupted { .. }) => {
+            eprintln!("{e}");
+            Ok(ExitCode::from(130))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+pub fn run(
+    config: Option<PathBuf>,
+    out: Option<PathBuf>,
+    set: &[String],
+    force: bool,
+) -> Result<ExitCode> {
+    let case = load_case(config.as_deref(), set)?;
+    let registry = mpscast_stages::registry();
+    let (setup, table) = RunSetup::prepare(case, &registry)?;
+    let dir = out.unwrap_or_else(|| {
+        let stem = config
+            .as_deref()
+            .and_then(|p| p.file_stem())
+            .and_then(|s| s.to_str())
+            .unwrap_or("default");
+        PathBuf::from("runs").join(stem)
+    });
+    if config.is_none() {
+        eprintln!(
+            "no case given: running the embedded default case ({DEFAULT_CASE_NAME}) into {}",
+            dir.display()
+        );
+    }
+    let mut runner = Runner::start(setup, table, &dir, force)?;
+    finish(&mut runner, "finished")
+}
+
+pub fn resume(checkpoint: &Path, set: &[String]) -> Result<ExitCode> {
+    let ov = overrides(set)?;
+    let registry = mpscast_stages::registry();
+    let mut runner = Runner::resume(checkpoint, &ov, &registry)?;
+    eprintln!(
+        "resuming at step {} (t = {:.6} s) into {}",
+        runner.state.step,
+        runner.state.time,
+        runner.dir().display()
+    );
+    finish(&mut runner, "finished")
+}

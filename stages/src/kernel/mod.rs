@@ -1,0 +1,8 @@
+//! MPS kernel: weight functions (the article's eqs. 1–2) and the lattice constants
+//! n0 and λ (DESIGN §2).
+
+mod lattice;
+mod weight;
+
+pub use lattice::{lattice_constants, LatticeConstants};
+pub use weight::{Weight, WeightFn};

@@ -1,0 +1,3 @@
+//! Stages that move particles without solving for pressure.
+
+pub mod ballistic;

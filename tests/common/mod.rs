@@ -1,0 +1,100 @@
+//! Helpers shared by the integration tests: running the binary, reading results.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mpscast"));
+    c.env("MPSCAST_LOG", "warn");
+    c
+}
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn run_ok(args: &[&str]) -> Output {
+    let out = bin().args(args).output().expect("binary runs");
+    assert!(
+        out.status.success(),
+        "mpscast {args:?} failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Replaces a temporary folder's path by `[DIR]` so messages snapshot stably.
+pub fn redact(s: &str, dir: &Path) -> String {
+    s.replace(&dir.display().to_string(), "[DIR]")
+}
+
+/// All f64 values of a variable at one frame.
+pub fn frame_f64(path: &Path, var: &str, frame: usize) -> Vec<f64> {
+    let f = netcdf::open(path).unwrap();
+    let v = f.variable(var).unwrap();
+    let dims: Vec<usize> = v.dimensions().iter().map(|d| d.len()).collect();
+    let mut ext: Vec<netcdf::Extent> = vec![(frame..frame + 1).into()];
+    for _ in 1..dims.len() {
+        ext.push((..).into());
+    }
+    v.get_values::<f64, _>(ext).unwrap()
+}
+
+pub fn frame_i8(path: &Path, var: &str, frame: usize) -> Vec<i8> {
+    let f = netcdf::open(path).unwrap();
+    let v = f.variable(var).unwrap();
+    v.get_values::<i8, _>([(frame..frame + 1).into(), netcdf::Extent::from(..)])
+        .unwrap()
+}
+
+pub fn times(path: &Path) -> Vec<f64> {
+    let f = netcdf::open(path).unwrap();
+    f.variable("time")
+        .unwrap()
+        .get_values::<f64, _>(..)
+        .unwrap()
+}
+
+pub const FRAME_F64_VARS: &[&str] = &[
+    "position",
+    "velocity",
+    "pressure",
+    "temperature",
+    "solid_fraction",
+    "density",
+    "enthalpy",
+    "r0",
+];
+
+/// Asserts that the last frames of two results are equal bit for bit.
+pub fn assert_last_frames_identical(a: &Path, b: &Path) {
+    let (ta, tb) = (times(a), times(b));
+    let (la, lb) = (ta.len() - 1, tb.len() - 1);
+    assert_eq!(ta[la].to_bits(), tb[lb].to_bits(), "final times differ");
+    for v in FRAME_F64_VARS {
+        let (x, y) = (frame_f64(a, v, la), frame_f64(b, v, lb));
+        assert_eq!(x.len(), y.len());
+        for (i, (p, q)) in x.iter().zip(&y).enumerate() {
+            assert_eq!(p.to_bits(), q.to_bits(), "{v}[{i}] differs: {p} vs {q}");
+        }
+    }
+    for v in ["kind", "material"] {
+        assert_eq!(frame_i8(a, v, la), frame_i8(b, v, lb), "{v} differs");
+    }
+}
+
+pub fn newest_checkpoint(dir: &Path) -> PathBuf {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
+        .collect();
+    v.sort();
+    v.pop().expect("a checkpoint")
+}

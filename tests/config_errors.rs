@@ -1,0 +1,126 @@
+//! Bad cases are refused before anything runs, with file, line, column and key, and
+//! nothing is written to the output folder.
+
+mod common;
+
+use common::*;
+
+const GOOD: &str = include_str!("../configs/default.yaml");
+
+/// Runs `mpscast run` on `yaml` (plus `--set` args) and returns the error text; checks
+/// that the run failed and wrote nothing.
+fn refuse(yaml: &str, set: &[&str]) -> String {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("case.yaml");
+    std::fs::write(&case, yaml).unwrap();
+    let out_dir = tmp.path().join("out");
+    let mut args = vec![
+        "run".to_string(),
+        case.display().to_string(),
+        "--out".into(),
+        out_dir.display().to_string(),
+    ];
+    for s in set {
+        args.push("--set".into());
+        args.push(s.to_string());
+    }
+    let o = bin().args(&args).output().unwrap();
+    assert!(!o.status.success(), "a bad case ran: {yaml}");
+    assert!(
+        !out_dir.exists(),
+        "the output folder was created for a refused case"
+    );
+    redact(&stderr(&o), tmp.path()).trim().to_string()
+}
+
+fn edit(from: &str, to: &str) -> String {
+    assert!(GOOD.contains(from), "{from}");
+    GOOD.replacen(from, to, 1)
+}
+
+#[test]
+fn unknown_key() {
+    insta::assert_snapshot!(refuse(
+        &edit("  dt_max: 0.001", "  dt_max: 0.001\n  dt_maxx: 2"),
+        &[]
+    ));
+}
+
+#[test]
+fn wrong_type() {
+    insta::assert_snapshot!(refuse(&edit("  end: 0.05", "  end: soon"), &[]));
+}
+
+#[test]
+fn unknown_stage() {
+    insta::assert_snapshot!(refuse(
+        &edit(
+            "  - ballistic_motion: {}",
+            "  - ballistic_motion: {}\n  - flow_stepp: {}"
+        ),
+        &[]
+    ));
+}
+
+#[test]
+fn unknown_stage_parameter() {
+    insta::assert_snapshot!(refuse(
+        &edit(
+            "  - ballistic_motion: {}",
+            "  - ballistic_motion: {gravity_scale: 2}"
+        ),
+        &[]
+    ));
+}
+
+#[test]
+fn unknown_material() {
+    insta::assert_snapshot!(refuse(
+        &edit("    material: tin", "    material: tinn"),
+        &[]
+    ));
+}
+
+#[test]
+fn non_physical_values() {
+    let y = edit("r0: 0.002", "r0: -0.002");
+    let y = y.replacen("    density: 1600", "    density: 0", 1);
+    insta::assert_snapshot!(refuse(&y, &["time.end=0"]));
+}
+
+#[test]
+fn overlapping_regions() {
+    insta::assert_snapshot!(refuse(
+        &edit("min: [0.01, 0.03]", "min: [-0.004, 0.03]"),
+        &[]
+    ));
+}
+
+#[test]
+fn yaml_syntax() {
+    insta::assert_snapshot!(refuse(&edit("  every: 0.01", "  every: [0.01"), &[]));
+}
+
+#[test]
+fn bad_override() {
+    insta::assert_snapshot!(refuse(GOOD, &["time.courant=2"]));
+    let e = refuse(GOOD, &["nonsense"]);
+    assert!(e.contains("key.path=value"), "{e}");
+}
+
+#[test]
+fn override_is_applied_with_yaml_value() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    run_ok(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.end=0.02",
+        "--set",
+        "output.format=[netcdf]",
+    ]);
+    let t = times(&out.join("result.nc"));
+    assert!((t[t.len() - 1] - 0.02).abs() < 1e-12, "{t:?}");
+}
