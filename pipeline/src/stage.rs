@@ -32,6 +32,8 @@ pub enum Field {
     R0,
     /// freeze_time, freeze_gradient, freeze_cooling_rate.
     FreezeRecord,
+    /// dh/dt of the last thermal step.
+    EnthalpyRate,
 }
 
 impl Field {
@@ -49,6 +51,7 @@ impl Field {
             Field::Density => "density",
             Field::R0 => "r0",
             Field::FreezeRecord => "freeze_record",
+            Field::EnthalpyRate => "enthalpy_rate",
         }
     }
 }

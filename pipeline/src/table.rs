@@ -82,6 +82,8 @@ pub struct ParticleTable {
     pub freeze_gradient: Vec<f64>,
     /// −dT/dt at freezing, K/s; NaN while not frozen.
     pub freeze_cooling_rate: Vec<f64>,
+    /// dh/dt over the last thermal step, J/(kg s).
+    pub enthalpy_rate: Vec<f64>,
     /// The id the next created particle gets.
     pub next_id: u32,
 }
@@ -139,6 +141,7 @@ impl ParticleTable {
         self.freeze_time.push(f64::NAN);
         self.freeze_gradient.push(f64::NAN);
         self.freeze_cooling_rate.push(f64::NAN);
+        self.enthalpy_rate.push(0.0);
         id
     }
 
@@ -173,6 +176,7 @@ impl ParticleTable {
         filter(&mut self.freeze_time, keep, 1);
         filter(&mut self.freeze_gradient, keep, 1);
         filter(&mut self.freeze_cooling_rate, keep, 1);
+        filter(&mut self.enthalpy_rate, keep, 1);
     }
 
     /// Position of row `i` as a slice of length `dim`.
@@ -226,7 +230,8 @@ impl ParticleTable {
     /// Checks that every column has the right length; used after deserialising.
     pub fn check_consistent(&self) -> Result<(), String> {
         let n = self.len();
-        let cols: [(&str, usize, usize); 15] = [
+        let cols: [(&str, usize, usize); 16] = [
+            ("enthalpy_rate", self.enthalpy_rate.len(), 1),
             ("kind", self.kind.len(), 1),
             ("material", self.material.len(), 1),
             ("position", self.position.len(), self.dim),

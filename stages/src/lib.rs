@@ -1,10 +1,16 @@
 //! mpscast's stages and the MPS operators they share.
 //!
 //! - [`kernel`]: weight functions, n0 and λ (DESIGN §2).
+//! - [`neighbour`]: cell-linked list and neighbour lists.
+//! - [`operators`]: the mixed-size weight (eq. 14).
 //! - [`motion`]: `ballistic_motion`, free fall without pressure (a test stage).
+//! - [`thermal`]: `thermal_step` and `shrinkage_update` (DESIGN §4–5).
 
 pub mod kernel;
 pub mod motion;
+pub mod neighbour;
+pub mod operators;
+pub mod thermal;
 
 use mpscast_pipeline::stage::{factory, StageRegistry};
 
@@ -20,5 +26,13 @@ pub fn register_all(r: &mut StageRegistry) {
     r.register(
         "ballistic_motion",
         factory(|_: motion::ballistic::BallisticParams, _| Ok(motion::ballistic::BallisticMotion)),
+    );
+    r.register(
+        "thermal_step",
+        factory(thermal::conduction::ThermalStep::build),
+    );
+    r.register(
+        "shrinkage_update",
+        factory(thermal::shrinkage::ShrinkageUpdate::build),
     );
 }

@@ -1,4 +1,9 @@
 //! Weight functions of DESIGN §2 (the article's eqs. 1 and 2), for 0 < r < re.
+//!
+//! The spline is used without its normalisation A: every operator divides by n0, so
+//! a constant factor cancels, and A ∝ re^-d would not be constant once particles
+//! have their own sizes (eq. 14). Without it both weights depend on r/re only, so
+//! n0 is the same for any lattice spacing and shrinking particles keep their n0.
 
 use mpscast_pipeline::config::WeightKind;
 
@@ -20,6 +25,11 @@ impl Weight {
     pub fn new(kind: WeightKind, re: f64, dim: usize) -> Self {
         Weight { kind, re, dim }
     }
+
+    /// The same weight with another effective radius.
+    pub fn with_re(&self, re: f64) -> Self {
+        Weight { re, ..*self }
+    }
 }
 
 impl WeightFn for Weight {
@@ -32,15 +42,10 @@ impl WeightFn for Weight {
             WeightKind::Mps => self.re / r - 1.0,
             WeightKind::Spline => {
                 let q = r / self.re;
-                let a = if self.dim == 2 {
-                    40.0 / (7.0 * std::f64::consts::PI * self.re * self.re)
-                } else {
-                    8.0 / (std::f64::consts::PI * self.re.powi(3))
-                };
                 if q < 0.5 {
-                    a * (1.0 - 6.0 * q * q + 6.0 * q * q * q)
+                    1.0 - 6.0 * q * q + 6.0 * q * q * q
                 } else {
-                    a * 2.0 * (1.0 - q).powi(3)
+                    2.0 * (1.0 - q).powi(3)
                 }
             }
         }

@@ -1,0 +1,239 @@
+//! Cell-linked list with cell size ≥ the search radius (DESIGN §2, issue 3 item 2).
+
+use rayon::prelude::*;
+
+/// Particles binned into cubic cells of side `h`.
+#[derive(Clone, Debug, Default)]
+pub struct CellList {
+    dim: usize,
+    h: f64,
+    origin: [f64; 3],
+    cells: [usize; 3],
+    /// `start[c]..start[c + 1]` indexes `sorted` for cell c.
+    start: Vec<usize>,
+    /// Rows sorted by cell, ascending row within a cell.
+    sorted: Vec<u32>,
+    /// Cell of each row.
+    cell_of: Vec<usize>,
+}
+
+/// Neighbours of each row within a radius: `index[start[i]..start[i + 1]]`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NeighbourList {
+    pub start: Vec<usize>,
+    pub index: Vec<u32>,
+}
+
+impl NeighbourList {
+    #[inline]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.index[self.start[i]..self.start[i + 1]]
+    }
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Total number of (i, j) entries.
+    pub fn pairs(&self) -> usize {
+        self.index.len()
+    }
+}
+
+impl CellList {
+    /// Bins the rows of flat positions (`dim` per row) for which `include` is true
+    /// (all rows if None) into cells of side `h`.
+    pub fn build(position: &[f64], dim: usize, h: f64, include: Option<&[bool]>) -> Self {
+        assert!(h > 0.0);
+        let n = position.len() / dim;
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for i in 0..n {
+            if include.is_some_and(|f| !f[i]) {
+                continue;
+            }
+            for a in 0..dim {
+                lo[a] = lo[a].min(position[i * dim + a]);
+                hi[a] = hi[a].max(position[i * dim + a]);
+            }
+        }
+        let mut cells = [1usize; 3];
+        let mut origin = [0.0; 3];
+        for a in 0..dim {
+            if lo[a].is_finite() {
+                origin[a] = lo[a] - 0.5 * h;
+                cells[a] = (((hi[a] - origin[a]) / h).floor() as usize + 1).max(1);
+            }
+        }
+        let ncell = cells[0] * cells[1] * cells[2];
+        let cell_of: Vec<usize> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if include.is_some_and(|f| !f[i]) {
+                    return usize::MAX;
+                }
+                let mut c = 0;
+                for a in (0..dim).rev() {
+                    let k = ((position[i * dim + a] - origin[a]) / h).floor() as usize;
+                    c = c * cells[a] + k.min(cells[a] - 1);
+                }
+                c
+            })
+            .collect();
+        // counting sort by cell
+        let mut start = vec![0usize; ncell + 1];
+        for &c in &cell_of {
+            if c != usize::MAX {
+                start[c + 1] += 1;
+            }
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut sorted = vec![0u32; start[ncell]];
+        for (i, &c) in cell_of.iter().enumerate() {
+            if c != usize::MAX {
+                sorted[fill[c]] = i as u32;
+                fill[c] += 1;
+            }
+        }
+        CellList {
+            dim,
+            h,
+            origin,
+            cells,
+            start,
+            sorted,
+            cell_of,
+        }
+    }
+
+    /// Calls `f(j)` for every binned row j in the cells around point `p`
+    /// (candidates; the caller tests the distance).
+    #[inline]
+    pub fn for_candidates(&self, p: &[f64], mut f: impl FnMut(usize)) {
+        let d = self.dim;
+        let mut k = [0i64; 3];
+        for a in 0..d {
+            k[a] = ((p[a] - self.origin[a]) / self.h).floor() as i64;
+        }
+        let range = |a: usize| {
+            if a < d {
+                (k[a] - 1).max(0)..=(k[a] + 1).min(self.cells[a] as i64 - 1)
+            } else {
+                0..=0
+            }
+        };
+        for z in range(2) {
+            for y in range(1) {
+                for x in range(0) {
+                    let c = (z as usize * self.cells[1] + y as usize) * self.cells[0] + x as usize;
+                    for &j in &self.sorted[self.start[c]..self.start[c + 1]] {
+                        f(j as usize);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Neighbour lists of the rows with `query[i]` (all rows if None): binned rows j ≠ i
+    /// with |r_j − r_i| < radius (radius ≤ h).
+    pub fn neighbours(
+        &self,
+        position: &[f64],
+        radius: f64,
+        query: Option<&[bool]>,
+    ) -> NeighbourList {
+        assert!(
+            radius <= self.h * (1.0 + 1e-12),
+            "search radius exceeds the cell size"
+        );
+        let d = self.dim;
+        let n = position.len() / d;
+        let r2max = radius * radius;
+        let lists: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut v = Vec::new();
+                if query.is_some_and(|q| !q[i]) {
+                    return v;
+                }
+                let pi = &position[i * d..(i + 1) * d];
+                self.for_candidates(pi, |j| {
+                    if j != i {
+                        let mut r2 = 0.0;
+                        for a in 0..d {
+                            let x = position[j * d + a] - pi[a];
+                            r2 += x * x;
+                        }
+                        if r2 < r2max {
+                            v.push(j as u32);
+                        }
+                    }
+                });
+                v
+            })
+            .collect();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        let mut total = 0;
+        for l in &lists {
+            total += l.len();
+            start.push(total);
+        }
+        let mut index = Vec::with_capacity(total);
+        for l in lists {
+            index.extend_from_slice(&l);
+        }
+        NeighbourList { start, index }
+    }
+
+    /// The cell of each row (usize::MAX if not binned).
+    pub fn cell_of(&self) -> &[usize] {
+        &self.cell_of
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matches_brute_force() {
+        // a jittered 3-D cloud
+        let mut pos = vec![];
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..600 {
+            for _ in 0..3 {
+                pos.push(rnd());
+            }
+        }
+        let r = 0.17;
+        let cl = CellList::build(&pos, 3, r, None);
+        let nl = cl.neighbours(&pos, r, None);
+        for i in 0..600 {
+            let mut want: Vec<u32> = (0..600)
+                .filter(|&j| {
+                    j != i
+                        && (0..3)
+                            .map(|a| (pos[j * 3 + a] - pos[i * 3 + a]).powi(2))
+                            .sum::<f64>()
+                            < r * r
+                })
+                .map(|j| j as u32)
+                .collect();
+            let mut got = nl.of(i).to_vec();
+            want.sort();
+            got.sort();
+            assert_eq!(got, want, "row {i}");
+        }
+    }
+}

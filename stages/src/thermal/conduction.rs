@@ -1,0 +1,316 @@
+//! `thermal_step`: explicit enthalpy update of every particle (metal, mold, air) by
+//! the corrected eq. (8) of DESIGN §4,
+//!
+//! ```text
+//! ρ_i dh_i/dt = 2d/n0 Σ_j k_ij (T_j − T_i) / |r_ij|² w_ij,
+//! k_ij = 1 / ( 1/(2k_i) + 1/(2k_j) + R_ij/|r_ij| ),
+//! ```
+//!
+//! written as pairwise heat flows Q_ij = (2d/n0) k_ij (T_j − T_i) S_ij / |r_ij|² with
+//! the symmetric pair volume S_ij = r0_i^d w_ij (eq. 14), so that Q_ij = −Q_ji to the
+//! bit and m_i dh_i/dt = Σ_j Q_ij conserves Σ m h to round-off. T and f_s follow
+//! from h through the material's enthalpy relation. The stage sub-cycles when Δt
+//! exceeds the explicit limit (Gershgorin bound of the conduction operator).
+//!
+//! Particles of `held` materials keep their temperature (Dirichlet walls); the heat
+//! that flows into them is booked per material, so the energy balance stays closed.
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::{Field, ParticleTable, Stage, StageError, StepContext};
+
+use crate::neighbour::CellList;
+
+/// Rows per parallel task: small tables run on one thread (no scheduling cost per
+/// sub-step); the result is the same either way.
+const MIN_LEN: usize = 2048;
+use crate::operators::MixedKernel;
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThermalParams {
+    /// Fraction of the explicit stability limit used per sub-step (0, 1].
+    #[serde(default = "default_safety")]
+    pub safety: f64,
+    /// Materials whose particles keep their temperature.
+    #[serde(default)]
+    pub held: Vec<String>,
+}
+
+fn default_safety() -> f64 {
+    0.9
+}
+
+pub struct ThermalStep {
+    safety: f64,
+    held: Vec<bool>,
+    held_names: Vec<String>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ThermalState {
+    pub steps: u64,
+    pub substeps: u64,
+    pub max_substeps: u64,
+    /// Σ m h after the last step, J (J/m in 2-D).
+    pub energy: f64,
+    /// Σ m h at the start of the run.
+    pub energy_initial: f64,
+    /// Heat that flowed into each held material since the start, J.
+    pub held_heat: BTreeMap<String, f64>,
+    /// Heat flow into each held material over the last step, W.
+    pub held_power: BTreeMap<String, f64>,
+}
+
+impl ThermalStep {
+    pub fn build(p: ThermalParams, ctx: &BuildContext) -> Result<Self, ParamError> {
+        if !(p.safety > 0.0 && p.safety <= 1.0) {
+            return Err((
+                "safety".into(),
+                format!("must lie in (0, 1], not {}", p.safety),
+            ));
+        }
+        let mut held = vec![false; ctx.materials.list.len()];
+        for (i, name) in p.held.iter().enumerate() {
+            let Some(m) = ctx.config.material_index(name) else {
+                return Err((format!("held[{i}]"), format!("unknown material `{name}`")));
+            };
+            held[m as usize] = true;
+        }
+        Ok(ThermalStep {
+            safety: p.safety,
+            held,
+            held_names: p.held,
+        })
+    }
+}
+
+/// Pair data that stays fixed while the particles do not move (one call).
+struct Pairs {
+    nl: crate::neighbour::NeighbourList,
+    /// (2d/n0) S_ij / r², per entry of `nl`.
+    geom: Vec<f64>,
+    /// R_ij / r, per entry.
+    resist: Vec<f64>,
+}
+
+fn pairs(t: &ParticleTable, ctx: &StepContext) -> Pairs {
+    let d = t.dim;
+    let kernel = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_laplacian, d);
+    let n0 = kernel.lattice(ctx.r0).n0;
+    let c = 2.0 * d as f64 / n0;
+    let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
+    let radius = kernel.search_radius(max_r0);
+    let cl = CellList::build(&t.position, d, radius, None);
+    let nl = cl.neighbours(&t.position, radius, None);
+    let vol: Vec<f64> = t.r0.iter().map(|r| r.powi(d as i32)).collect();
+    let entries: Vec<(f64, f64)> = (0..t.len())
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let pi = &t.position[i * d..(i + 1) * d];
+            let (vol, nl) = (&vol, &nl);
+            nl.of(i).iter().map(move |&j| {
+                let j = j as usize;
+                let mut r2 = 0.0;
+                for a in 0..d {
+                    let x = t.position[j * d + a] - pi[a];
+                    r2 += x * x;
+                }
+                let r = r2.sqrt();
+                let s = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                let res = ctx.materials.resistance(t.material[i], t.material[j]);
+                (c * s / r2, res / r)
+            })
+        })
+        .collect();
+    let (geom, resist) = entries.into_iter().unzip();
+    Pairs { nl, geom, resist }
+}
+
+#[inline]
+fn conductance(ki: f64, kj: f64, resist: f64) -> f64 {
+    // symmetric in (i, j) bit for bit: the sum is formed in the same order
+    let (a, b) = if ki <= kj { (ki, kj) } else { (kj, ki) };
+    1.0 / (0.5 / a + 0.5 / b + resist)
+}
+
+impl Stage for ThermalStep {
+    type State = ThermalState;
+
+    fn name(&self) -> &'static str {
+        "thermal_step"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[
+            Field::Position,
+            Field::Material,
+            Field::Mass,
+            Field::R0,
+            Field::Enthalpy,
+            Field::Temperature,
+            Field::SolidFraction,
+        ]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[
+            Field::Enthalpy,
+            Field::Temperature,
+            Field::SolidFraction,
+            Field::EnthalpyRate,
+        ]
+    }
+
+    fn initial_state(&self, t: &ParticleTable, _ctx: &StepContext) -> ThermalState {
+        let e = t.total_energy();
+        ThermalState {
+            energy: e,
+            energy_initial: e,
+            held_heat: self.held_names.iter().map(|n| (n.clone(), 0.0)).collect(),
+            held_power: self.held_names.iter().map(|n| (n.clone(), 0.0)).collect(),
+            ..Default::default()
+        }
+    }
+
+    fn apply(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut ThermalState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let n = t.len();
+        let p = pairs(t, ctx);
+        let mats = ctx.materials;
+        let held: Vec<bool> = t.material.iter().map(|&m| self.held[m as usize]).collect();
+        // Explicit limit: Δt Σ_j a_ij ≤ 1 with a_ij = geom k_ij / (m_i c_i), taking the
+        // larger phase conductivity and the smaller specific heat (Gershgorin bound).
+        let kmax: Vec<f64> = t
+            .material
+            .iter()
+            .map(|&m| {
+                let m = mats.get(m);
+                m.conductivity_liquid.max(m.conductivity_solid)
+            })
+            .collect();
+        let rate_max = (0..n)
+            .into_par_iter()
+            .filter(|&i| !held[i])
+            .map(|i| {
+                let mut sum = 0.0;
+                for (e, &j) in (p.nl.start[i]..p.nl.start[i + 1]).zip(p.nl.of(i)) {
+                    sum += p.geom[e] * conductance(kmax[i], kmax[j as usize], p.resist[e]);
+                }
+                sum / (t.mass[i] * mats.get(t.material[i]).min_specific_heat())
+            })
+            .reduce(|| 0.0, f64::max);
+        let nsub = if rate_max > 0.0 {
+            (ctx.dt * rate_max / self.safety).ceil().max(1.0) as u64
+        } else {
+            1
+        };
+        let h = ctx.dt / nsub as f64;
+        let h_start = t.enthalpy.clone();
+        let mut q = vec![0.0; n];
+        let mut k = vec![0.0; n];
+        let nmat = mats.list.len();
+        let mut held_heat = vec![0.0; nmat];
+        let held_rows: Vec<usize> = (0..n).filter(|&i| held[i]).collect();
+        for _ in 0..nsub {
+            k.par_iter_mut()
+                .with_min_len(MIN_LEN)
+                .enumerate()
+                .for_each(|(i, ki)| {
+                    *ki = mats.get(t.material[i]).conductivity(t.solid_fraction[i])
+                });
+            let temp = &t.temperature;
+            q.par_iter_mut()
+                .with_min_len(MIN_LEN)
+                .enumerate()
+                .for_each(|(i, qi)| {
+                    let mut sum = 0.0;
+                    let (a, b) = (p.nl.start[i], p.nl.start[i + 1]);
+                    for (&j, (&g, &res)) in p.nl.index[a..b]
+                        .iter()
+                        .zip(p.geom[a..b].iter().zip(&p.resist[a..b]))
+                    {
+                        let j = j as usize;
+                        sum += g * conductance(k[i], k[j], res) * (temp[j] - temp[i]);
+                    }
+                    *qi = sum;
+                });
+            for &i in &held_rows {
+                held_heat[t.material[i] as usize] += q[i] * h;
+            }
+            let (hh, tt, ff) = (&mut t.enthalpy, &mut t.temperature, &mut t.solid_fraction);
+            hh.par_iter_mut()
+                .zip(tt.par_iter_mut())
+                .zip(ff.par_iter_mut())
+                .with_min_len(MIN_LEN)
+                .enumerate()
+                .for_each(|(i, ((hi, ti), fi))| {
+                    if held[i] {
+                        return;
+                    }
+                    *hi += h * q[i] / t.mass[i];
+                    let (tn, fnew) = mats.get(t.material[i]).state(*hi);
+                    *ti = tn;
+                    *fi = fnew;
+                });
+        }
+        for i in 0..n {
+            t.enthalpy_rate[i] = (t.enthalpy[i] - h_start[i]) / ctx.dt;
+        }
+        let held_heat: Vec<(String, f64)> = self
+            .held_names
+            .iter()
+            .map(|name| {
+                let m = ctx
+                    .materials
+                    .list
+                    .iter()
+                    .position(|m| &m.name == name)
+                    .expect("held material");
+                (name.clone(), held_heat[m])
+            })
+            .collect();
+        for (name, heat) in held_heat {
+            *s.held_heat.get_mut(&name).expect("held") += heat;
+            s.held_power.insert(name, heat / ctx.dt);
+        }
+        s.steps += 1;
+        s.substeps += nsub;
+        s.max_substeps = s.max_substeps.max(nsub);
+        s.energy = t.total_energy();
+        if nsub > 1 {
+            tracing::debug!(step = ctx.step, nsub, "thermal_step sub-cycles");
+        }
+        Ok(())
+    }
+
+    fn figures(&self, s: &ThermalState) -> Figures {
+        let mut f = Figures::new();
+        f.insert("steps".into(), s.steps.into());
+        f.insert("substeps".into(), s.substeps.into());
+        f.insert("max_substeps_per_step".into(), s.max_substeps.into());
+        f.insert("energy".into(), s.energy.into());
+        f.insert("energy_initial".into(), s.energy_initial.into());
+        let held: f64 = s.held_heat.values().sum();
+        f.insert(
+            "held_heat".into(),
+            serde_json::to_value(&s.held_heat).unwrap_or_default(),
+        );
+        f.insert(
+            "held_power".into(),
+            serde_json::to_value(&s.held_power).unwrap_or_default(),
+        );
+        let scale = s.energy_initial.abs().max(f64::MIN_POSITIVE);
+        f.insert(
+            "energy_balance_relative".into(),
+            ((s.energy - s.energy_initial + held) / scale).into(),
+        );
+        f
+    }
+}

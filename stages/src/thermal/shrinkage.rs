@@ -1,0 +1,221 @@
+//! `shrinkage_update` (DESIGN §4–5, eq. 13): density of every metal particle from its
+//! temperature and solid fraction, 1/ρ = f_s/ρ_s(T) + (1 − f_s)/ρ_l(T); particle size
+//! r0_i = (m_i/ρ_i)^(1/d) with the mass fixed; a liquid particle whose solid fraction
+//! reaches the threshold becomes `solid` (fixed in space, a wall for the flow), and
+//! its freezing record is written: time, G = |∇T| and Ṫ = −(dh/dt)/c_s at that moment.
+//!
+//! Ṫ uses c_s: at the moment f_s reaches 1 a pure metal's temperature is still T_m,
+//! and −ḣ/c_s is the rate at which it falls from then on. A solid particle stays
+//! solid (no remelting), as in the article.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+
+use crate::neighbour::CellList;
+use crate::operators::MixedKernel;
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShrinkageParams {
+    /// Solid fraction at which a liquid particle becomes solid (default 1.0).
+    #[serde(default = "default_threshold")]
+    pub solid_threshold: f64,
+}
+
+fn default_threshold() -> f64 {
+    1.0
+}
+
+pub struct ShrinkageUpdate {
+    threshold: f64,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ShrinkageState {
+    pub metal_particles: u64,
+    pub solid_particles: u64,
+    pub metal_volume: f64,
+    pub metal_volume_initial: f64,
+    pub metal_mass: f64,
+    pub metal_mass_initial: f64,
+    /// Time the last liquid metal particle froze, s.
+    pub all_solid_at: Option<f64>,
+}
+
+impl ShrinkageUpdate {
+    pub fn build(p: ShrinkageParams, _ctx: &BuildContext) -> Result<Self, ParamError> {
+        if !(p.solid_threshold > 0.0 && p.solid_threshold <= 1.0) {
+            return Err((
+                "solid_threshold".into(),
+                format!("must lie in (0, 1], not {}", p.solid_threshold),
+            ));
+        }
+        Ok(ShrinkageUpdate {
+            threshold: p.solid_threshold,
+        })
+    }
+}
+
+/// |∇T_i| by the MPS gradient over neighbours of the same material, DESIGN §2 (with
+/// T_j − T_i; no minimum correction, which is for pressure).
+fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> Vec<f64> {
+    let d = t.dim;
+    let kernel = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_pnd, d);
+    let n0 = kernel.lattice(ctx.r0).n0;
+    let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
+    let radius = kernel.search_radius(max_r0);
+    let metal: Vec<bool> = t.kind.iter().map(|k| k.is_metal()).collect();
+    let cl = CellList::build(&t.position, d, radius, Some(&metal));
+    rows.par_iter()
+        .map(|&i| {
+            let pi = &t.position[i * d..(i + 1) * d];
+            let vi = t.r0[i].powi(d as i32);
+            let mut g = [0.0; 3];
+            cl.for_candidates(pi, |j| {
+                if j == i || t.material[j] != t.material[i] {
+                    return;
+                }
+                let mut rij = [0.0; 3];
+                let mut r2 = 0.0;
+                for a in 0..d {
+                    rij[a] = t.position[j * d + a] - pi[a];
+                    r2 += rij[a] * rij[a];
+                }
+                let r = r2.sqrt();
+                let w = kernel.weight(r, t.r0[i], t.r0[j], vi, t.r0[j].powi(d as i32));
+                if w > 0.0 {
+                    let f = (t.temperature[j] - t.temperature[i]) / r2 * w;
+                    for a in 0..d {
+                        g[a] += f * rij[a];
+                    }
+                }
+            });
+            (d as f64 / n0) * g.iter().map(|x| x * x).sum::<f64>().sqrt()
+        })
+        .collect()
+}
+
+impl Stage for ShrinkageUpdate {
+    type State = ShrinkageState;
+
+    fn name(&self) -> &'static str {
+        "shrinkage_update"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[
+            Field::Kind,
+            Field::Material,
+            Field::Position,
+            Field::Mass,
+            Field::Temperature,
+            Field::SolidFraction,
+            Field::EnthalpyRate,
+            Field::R0,
+        ]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[
+            Field::Kind,
+            Field::Velocity,
+            Field::Density,
+            Field::R0,
+            Field::FreezeRecord,
+        ]
+    }
+
+    fn initial_state(&self, t: &ParticleTable, _ctx: &StepContext) -> ShrinkageState {
+        let counts = t.count_by_kind();
+        ShrinkageState {
+            metal_particles: (counts[Kind::Liquid as usize] + counts[Kind::Solid as usize]) as u64,
+            solid_particles: counts[Kind::Solid as usize] as u64,
+            metal_volume: t.metal_volume(),
+            metal_volume_initial: t.metal_volume(),
+            metal_mass: t.metal_mass(),
+            metal_mass_initial: t.metal_mass(),
+            all_solid_at: None,
+        }
+    }
+
+    fn apply(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut ShrinkageState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let d = t.dim;
+        let mats = ctx.materials;
+        let inv_d = 1.0 / d as f64;
+        {
+            let (kind, mat, temp, fs, mass) = (
+                &t.kind,
+                &t.material,
+                &t.temperature,
+                &t.solid_fraction,
+                &t.mass,
+            );
+            t.density
+                .par_iter_mut()
+                .zip(t.r0.par_iter_mut())
+                .enumerate()
+                .filter(|(i, _)| kind[*i].is_metal())
+                .for_each(|(i, (rho, r0))| {
+                    *rho = mats.get(mat[i]).density(temp[i], fs[i]);
+                    *r0 = (mass[i] / *rho).powf(inv_d);
+                });
+        }
+        let freezing: Vec<usize> = (0..t.len())
+            .filter(|&i| t.kind[i] == Kind::Liquid && t.solid_fraction[i] >= self.threshold - 1e-12)
+            .collect();
+        if !freezing.is_empty() {
+            let g = gradient_magnitude(t, ctx, &freezing);
+            let when = ctx.time + ctx.dt;
+            for (&i, gi) in freezing.iter().zip(g) {
+                t.kind[i] = Kind::Solid;
+                for a in 0..d {
+                    t.velocity[i * d + a] = 0.0;
+                }
+                t.freeze_time[i] = when;
+                t.freeze_gradient[i] = gi;
+                t.freeze_cooling_rate[i] =
+                    -t.enthalpy_rate[i] / mats.get(t.material[i]).specific_heat_solid;
+            }
+        }
+        let counts = t.count_by_kind();
+        s.metal_particles = (counts[Kind::Liquid as usize] + counts[Kind::Solid as usize]) as u64;
+        s.solid_particles = counts[Kind::Solid as usize] as u64;
+        s.metal_volume = t.metal_volume();
+        s.metal_mass = t.metal_mass();
+        if s.all_solid_at.is_none() && counts[Kind::Liquid as usize] == 0 && s.metal_particles > 0 {
+            s.all_solid_at = Some(ctx.time + ctx.dt);
+        }
+        Ok(())
+    }
+
+    fn figures(&self, s: &ShrinkageState) -> Figures {
+        let mut f = Figures::new();
+        f.insert("metal_particles".into(), s.metal_particles.into());
+        f.insert("solid_particles".into(), s.solid_particles.into());
+        let frac = if s.metal_particles > 0 {
+            s.solid_particles as f64 / s.metal_particles as f64
+        } else {
+            0.0
+        };
+        f.insert("frozen_fraction".into(), frac.into());
+        f.insert("metal_volume".into(), s.metal_volume.into());
+        f.insert("metal_volume_initial".into(), s.metal_volume_initial.into());
+        f.insert(
+            "volume_change_relative".into(),
+            (s.metal_volume / s.metal_volume_initial - 1.0).into(),
+        );
+        f.insert("metal_mass".into(), s.metal_mass.into());
+        f.insert(
+            "metal_mass_change_relative".into(),
+            (s.metal_mass / s.metal_mass_initial - 1.0).into(),
+        );
+        f.insert("all_solid_at".into(), s.all_solid_at.into());
+        f
+    }
+}
