@@ -182,7 +182,15 @@ impl Material {
             self.expansion_reference.unwrap_or(tl),
             t,
         );
-        1.0 / (fs / rs + (1.0 - fs) / rl)
+        // the pure phases exactly, so that a fully liquid or solid particle has the
+        // tabulated density to the bit
+        if fs <= 0.0 {
+            rl
+        } else if fs >= 1.0 {
+            rs
+        } else {
+            1.0 / (fs / rs + (1.0 - fs) / rl)
+        }
     }
 
     /// Conductivity, weighted by solid fraction.
