@@ -24,7 +24,13 @@ fn ncdump_reads_the_header() {
     };
     let _ = o;
     let tmp = tempfile::tempdir().unwrap();
-    common::run_ok(&["run", "--out", tmp.path().join("r").to_str().unwrap()]);
+    common::run_ok(&[
+        "run",
+        "--out",
+        tmp.path().join("r").to_str().unwrap(),
+        "--set",
+        "time.end=20",
+    ]);
     let o = std::process::Command::new("ncdump")
         .arg("-h")
         .arg(tmp.path().join("r/result.nc"))

@@ -41,22 +41,22 @@ fn edit(from: &str, to: &str) -> String {
 #[test]
 fn unknown_key() {
     insta::assert_snapshot!(refuse(
-        &edit("  dt_max: 0.001", "  dt_max: 0.001\n  dt_maxx: 2"),
+        &edit("  dt_max: 0.5", "  dt_max: 0.5\n  dt_maxx: 2"),
         &[]
     ));
 }
 
 #[test]
 fn wrong_type() {
-    insta::assert_snapshot!(refuse(&edit("  end: 0.05", "  end: soon"), &[]));
+    insta::assert_snapshot!(refuse(&edit("  end: 400", "  end: soon"), &[]));
 }
 
 #[test]
 fn unknown_stage() {
     insta::assert_snapshot!(refuse(
         &edit(
-            "  - ballistic_motion: {}",
-            "  - ballistic_motion: {}\n  - flow_stepp: {}"
+            "  - thermal_step: {}",
+            "  - thermal_step: {}\n  - flow_stepp: {}"
         ),
         &[]
     ));
@@ -65,10 +65,7 @@ fn unknown_stage() {
 #[test]
 fn unknown_stage_parameter() {
     insta::assert_snapshot!(refuse(
-        &edit(
-            "  - ballistic_motion: {}",
-            "  - ballistic_motion: {gravity_scale: 2}"
-        ),
+        &edit("  - thermal_step: {}", "  - thermal_step: {safety: 2}"),
         &[]
     ));
 }
@@ -90,15 +87,19 @@ fn non_physical_values() {
 
 #[test]
 fn overlapping_regions() {
+    // the melt's box reaches into the mold wall
     insta::assert_snapshot!(refuse(
-        &edit("min: [0.01, 0.03]", "min: [-0.004, 0.03]"),
+        &edit(
+            "box: {min: [0.0, 0.0], max: [0.036, 0.036]}}",
+            "box: {min: [-0.004, 0.0], max: [0.036, 0.036]}}"
+        ),
         &[]
     ));
 }
 
 #[test]
 fn yaml_syntax() {
-    insta::assert_snapshot!(refuse(&edit("  every: 0.01", "  every: [0.01"), &[]));
+    insta::assert_snapshot!(refuse(&edit("  every: 10", "  every: [10"), &[]));
 }
 
 #[test]

@@ -117,7 +117,14 @@ fn existing_result_is_not_overwritten_without_force() {
         stderr(&o)
     );
     assert_eq!(before, std::fs::read(out.join("result.nc")).unwrap());
-    run_ok(&["run", "--out", out.to_str().unwrap(), "--force"]);
+    run_ok(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--force",
+        "--set",
+        "time.end=5",
+    ]);
 }
 
 #[test]

@@ -21,15 +21,24 @@ output: {every: 1}
 stages:
 "#;
 
-/// Runs one step of `stage_yaml` (a chain item) on the scene and prints the table.
-fn one_step(stage_yaml: &str) -> String {
+/// Runs one step of the chain items `stage_yaml` on the scene, with `set` overrides,
+/// and prints the table.
+fn one_step_with(stage_yaml: &str, set: &[&str]) -> String {
     let text = format!("{SCENE}  - {stage_yaml}\n");
-    let case = load_str(&text, "snapshot", &[]).unwrap();
+    let set: Vec<_> = set
+        .iter()
+        .map(|s| mpscast_pipeline::config::parse_override(s).unwrap())
+        .collect();
+    let case = load_str(&text, "snapshot", &set).unwrap();
     let (setup, table) = RunSetup::prepare(case, &mpscast_stages::registry()).unwrap();
     let s0 = setup.initial_state(table);
     let mut s1 = setup.initial_state(ParticleTable::new(2));
     let dt = setup.step(&s0, &mut s1).unwrap();
     format!("dt = {dt:e}\n{}", print(&s1.table))
+}
+
+fn one_step(stage_yaml: &str) -> String {
+    one_step_with(stage_yaml, &[])
 }
 
 fn print(t: &ParticleTable) -> String {
@@ -58,4 +67,25 @@ fn print(t: &ParticleTable) -> String {
 #[test]
 fn ballistic_motion() {
     insta::assert_snapshot!(one_step("ballistic_motion: {}"));
+}
+
+#[test]
+fn thermal_step() {
+    insta::assert_snapshot!(one_step("thermal_step: {}"));
+}
+
+/// Tin at its melting point over cold sand for 1 s; the threshold is set low so that
+/// the bottom row freezes and records its freezing data.
+#[test]
+fn thermal_step_then_shrinkage_update() {
+    let out = one_step_with(
+        "thermal_step: {}\n  - shrinkage_update: {solid_threshold: 0.05}",
+        &[
+            "time.dt_max=1",
+            "regions[1].temperature=505.08",
+            "regions[1].velocity=[0, 0]",
+        ],
+    );
+    assert!(out.contains(" solid "), "nothing froze:\n{out}");
+    insta::assert_snapshot!(out);
 }

@@ -5,11 +5,13 @@
 //! - [`operators`]: the mixed-size weight (eq. 14).
 //! - [`motion`]: `ballistic_motion`, free fall without pressure (a test stage).
 //! - [`thermal`]: `thermal_step` and `shrinkage_update` (DESIGN §4–5).
+//! - [`probe`]: read-only validation probes writing errors to the summary.
 
 pub mod kernel;
 pub mod motion;
 pub mod neighbour;
 pub mod operators;
+pub mod probe;
 pub mod thermal;
 
 use mpscast_pipeline::stage::{factory, StageRegistry};
@@ -23,9 +25,10 @@ pub fn registry() -> StageRegistry {
 
 /// Registers every stage of this crate by its YAML name.
 pub fn register_all(r: &mut StageRegistry) {
+    use motion::ballistic::{BallisticMotion, BallisticParams};
     r.register(
         "ballistic_motion",
-        factory(|_: motion::ballistic::BallisticParams, _| Ok(motion::ballistic::BallisticMotion)),
+        factory(|_: BallisticParams, _| Ok(BallisticMotion)),
     );
     r.register(
         "thermal_step",
@@ -35,4 +38,6 @@ pub fn register_all(r: &mut StageRegistry) {
         "shrinkage_update",
         factory(thermal::shrinkage::ShrinkageUpdate::build),
     );
+    r.register("probe_erfc", factory(probe::erfc::ProbeErfc::build));
+    r.register("probe_stefan", factory(probe::stefan::ProbeStefan::build));
 }

@@ -1,0 +1,116 @@
+//! Validation probes: read-only stages that compare the run with an analytical
+//! solution as it goes and write the error into their figures (`summary.json`).
+//! They change nothing in the table.
+
+pub mod erfc;
+pub mod stefan;
+
+use serde::{Deserialize, Serialize};
+
+/// One comparison with the analytical solution.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct ProbeRecord {
+    /// Simulated time of the comparison, s.
+    pub time: f64,
+    /// The probe's error measure (each probe says which).
+    pub error: f64,
+    /// What was measured, for the report.
+    pub measured: f64,
+    /// What the analytical solution gives.
+    pub expected: f64,
+}
+
+/// Is row i inside the lateral band (the other axes than `axis`, each in [min, max])?
+pub(crate) fn in_band(
+    t: &mpscast_pipeline::ParticleTable,
+    i: usize,
+    axis: usize,
+    band: Option<&[[f64; 2]]>,
+) -> bool {
+    let Some(band) = band else { return true };
+    let others = (0..t.dim).filter(|&a| a != axis);
+    others.zip(band).all(|(a, [lo, hi])| {
+        let x = t.position[i * t.dim + a];
+        *lo <= x && x <= *hi
+    })
+}
+
+/// Records due at the end of a step from `time` to `time + dt`: the indices of the
+/// requested times `at` passed in that step.
+pub(crate) fn due(at: &[f64], done: usize, t_end_of_step: f64) -> Vec<usize> {
+    (done..at.len())
+        .take_while(|&k| at[k] <= t_end_of_step * (1.0 + 1e-12))
+        .collect()
+}
+
+/// erf(x), Abramowitz & Stegun 7.1.26 is too coarse (1.5e-7) near the 1 % checks'
+/// small differences; this is the continued-fraction / series pair accurate to ~1e-15.
+pub fn erf(x: f64) -> f64 {
+    if x < 0.0 {
+        return -erf(-x);
+    }
+    if x < 2.5 {
+        // Maclaurin series: erf x = 2/√π Σ (−1)^n x^(2n+1) / (n! (2n+1))
+        let mut term = x;
+        let mut sum = x;
+        let x2 = x * x;
+        let mut n = 0.0;
+        loop {
+            n += 1.0;
+            term *= -x2 / n;
+            let add = term / (2.0 * n + 1.0);
+            sum += add;
+            if add.abs() < 1e-17 * sum.abs() {
+                break;
+            }
+        }
+        2.0 / std::f64::consts::PI.sqrt() * sum
+    } else {
+        1.0 - erfc_cf(x)
+    }
+}
+
+/// erfc(x) for x ≥ 2.5 by its continued fraction (Lentz).
+fn erfc_cf(x: f64) -> f64 {
+    // erfc x = exp(−x²)/√π · 1/(x + 1/2/(x + 1/(x + 3/2/(x + 2/(x + ...)))))
+    let mut f = x;
+    let tiny = 1e-300;
+    let mut c = x;
+    let mut d = 0.0;
+    for k in 1..200 {
+        let a = k as f64 * 0.5;
+        d = x + a * d;
+        if d.abs() < tiny {
+            d = tiny;
+        }
+        c = x + a / c;
+        if c.abs() < tiny {
+            c = tiny;
+        }
+        d = 1.0 / d;
+        let delta = c * d;
+        f *= delta;
+        if (delta - 1.0).abs() < 1e-16 {
+            break;
+        }
+    }
+    (-x * x).exp() / std::f64::consts::PI.sqrt() / f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::erf;
+
+    #[test]
+    fn erf_values() {
+        // tabulated values
+        for (x, v) in [
+            (0.5, 0.520_499_877_813_046_5),
+            (1.0, 0.842_700_792_949_714_9),
+            (2.0, 0.995_322_265_018_952_7),
+            (3.0, 0.999_977_909_503_001_4),
+        ] {
+            assert!((erf(x) - v).abs() < 1e-14, "erf({x}) = {}", erf(x));
+        }
+    }
+}
