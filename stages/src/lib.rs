@@ -1,5 +1,7 @@
 //! mpscast's stages and the MPS operators they share.
 //!
+//! - [`flow`]: `flow_step`, the semi-implicit MPS step (DESIGN §3).
+//! - [`solver`]: PCG for the pressure Poisson equation.
 //! - [`kernel`]: weight functions, n0 and λ (DESIGN §2).
 //! - [`neighbour`]: cell-linked list and neighbour lists.
 //! - [`operators`]: the mixed-size weight (eq. 14).
@@ -7,11 +9,13 @@
 //! - [`thermal`]: `thermal_step` and `shrinkage_update` (DESIGN §4–5).
 //! - [`probe`]: read-only validation probes writing errors to the summary.
 
+pub mod flow;
 pub mod kernel;
 pub mod motion;
 pub mod neighbour;
 pub mod operators;
 pub mod probe;
+pub mod solver;
 pub mod thermal;
 
 use mpscast_pipeline::stage::{factory, StageRegistry};
@@ -30,6 +34,7 @@ pub fn register_all(r: &mut StageRegistry) {
         "ballistic_motion",
         factory(|_: BallisticParams, _| Ok(BallisticMotion)),
     );
+    r.register("flow_step", factory(flow::step::FlowStep::build));
     r.register(
         "thermal_step",
         factory(thermal::conduction::ThermalStep::build),
@@ -39,5 +44,13 @@ pub fn register_all(r: &mut StageRegistry) {
         factory(thermal::shrinkage::ShrinkageUpdate::build),
     );
     r.register("probe_erfc", factory(probe::erfc::ProbeErfc::build));
+    r.register(
+        "probe_hydrostatic",
+        factory(probe::hydrostatic::ProbeHydrostatic::build),
+    );
     r.register("probe_stefan", factory(probe::stefan::ProbeStefan::build));
+    r.register(
+        "probe_surge_front",
+        factory(probe::surge::ProbeSurge::build),
+    );
 }

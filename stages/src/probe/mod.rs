@@ -3,7 +3,9 @@
 //! They change nothing in the table.
 
 pub mod erfc;
+pub mod hydrostatic;
 pub mod stefan;
+pub mod surge;
 
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,671 @@
+//! The semi-implicit step (DESIGN §3). With u, r the liquid's velocity and position:
+//!
+//! 1. u* = u + Δt (ν ∇²u + κ g), r* = r + Δt u* (creep flow, Hirata & Anzai 2011:
+//!    u* = Δt (ν ∇²u + κ g), the inertia of the last step dropped; κ the gravity
+//!    adjustment coefficient, 1 by default);
+//! 2. n*_i at r* over liquid and fixed particles (air is absent for the flow);
+//! 3. fixed particles within re of a liquid particle are walls (pressure solved), the
+//!    others dummy; liquid and wall particles with n*_i < β n0 are free surface (p = 0);
+//! 4. the PPE (eq. 10), rows scaled by V_i so the matrix is symmetric with mixed sizes,
+//!    `C Σ_j S_ij (p_i − p_j) = V_i (ρ/Δt²)(n*_i − n0)/n0` (`pnd`), or
+//!    `V_i [−(ρ/Δt) ∇·u* + γ (ρ/Δt²)(n*_i − n0)/n0]` (`mixed`, Tanaka & Masunaga 2010),
+//!    solved by PCG from the last pressure; p < 0 clamped to 0;
+//! 5. u = u* − (Δt/ρ) ∇p (minimum-pressure gradient), r = r* + Δt (u − u*);
+//!    `corrections` > 1 repeats 2–5 from the corrected state (Hirata & Anzai 2017);
+//! 6. the collision guard.
+//!
+//! The PPE and viscosity use the Laplacian radius (λ, n0 of `kernel.re_laplacian`);
+//! number density, walls and gradient the PND radius.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+
+use super::collision;
+use crate::neighbour::{CellList, NeighbourList};
+use crate::operators::MixedKernel;
+use crate::solver::{Csr, Pcg, Preconditioner};
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PpeSource {
+    #[default]
+    Pnd,
+    Mixed,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfaceTest {
+    /// n*/n0 < β only.
+    #[default]
+    Density,
+    /// Also require an asymmetric neighbourhood: |Σ r_ij w_ij| / n0 > `asymmetry` r0.
+    NeighbourDistribution,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowParams {
+    #[serde(default = "d_beta")]
+    pub beta: f64,
+    /// With `neighbour_distribution`: n*/n0 below this is free surface whatever the
+    /// neighbourhood (an isolated particle has no asymmetry to show).
+    #[serde(default = "d_beta_low")]
+    pub beta_low: f64,
+    #[serde(default)]
+    pub surface_test: SurfaceTest,
+    #[serde(default = "d_asym")]
+    pub asymmetry: f64,
+    #[serde(default)]
+    pub ppe_source: PpeSource,
+    /// γ of the mixed source.
+    #[serde(default = "d_gamma")]
+    pub relaxation: f64,
+    /// Coefficient on the PPE source (Hirata & Anzai 2017's adjusting coefficient).
+    #[serde(default = "one")]
+    pub source_scale: f64,
+    /// Pressure corrections per step (1: the plain method).
+    #[serde(default = "one_u")]
+    pub corrections: usize,
+    #[serde(default = "d_tol")]
+    pub tolerance: f64,
+    #[serde(default = "d_iter")]
+    pub max_iterations: usize,
+    #[serde(default)]
+    pub preconditioner: Preconditioner,
+    /// α: collision distance as a fraction of r0.
+    #[serde(default = "d_alpha")]
+    pub collision_distance: f64,
+    #[serde(default = "d_e")]
+    pub restitution: f64,
+    /// Creep flow (no inertia term), Hirata & Anzai 2011.
+    #[serde(default)]
+    pub creep: bool,
+    /// κ, the gravity adjustment coefficient.
+    #[serde(default = "one")]
+    pub gravity_scale: f64,
+    /// Viscous limit Δt ≤ viscous_number r0²/ν.
+    #[serde(default = "d_visc")]
+    pub viscous_number: f64,
+}
+
+fn d_beta() -> f64 {
+    0.97
+}
+fn d_beta_low() -> f64 {
+    0.8
+}
+fn d_asym() -> f64 {
+    0.2
+}
+fn d_gamma() -> f64 {
+    0.01
+}
+fn one() -> f64 {
+    1.0
+}
+fn one_u() -> usize {
+    1
+}
+fn d_tol() -> f64 {
+    1e-8
+}
+fn d_iter() -> usize {
+    2000
+}
+fn d_alpha() -> f64 {
+    0.5
+}
+fn d_e() -> f64 {
+    0.2
+}
+fn d_visc() -> f64 {
+    0.2
+}
+
+pub struct FlowStep {
+    p: FlowParams,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct FlowState {
+    pub steps: u64,
+    pub solves: u64,
+    pub iterations: u64,
+    pub max_iterations: u64,
+    pub last_iterations: u64,
+    pub last_residual: f64,
+    pub last_unknowns: u64,
+    pub last_surface: u64,
+    pub last_walls: u64,
+    pub collisions: u64,
+    /// Wall seconds by part: neighbour search, PPE assembly, PPE solve, the rest.
+    /// Not checkpointed physics: timings only (they differ run to run).
+    pub seconds: [f64; 4],
+}
+
+impl FlowStep {
+    pub fn build(p: FlowParams, _ctx: &BuildContext) -> Result<Self, ParamError> {
+        let bad = |k: &str, m: String| Err((k.to_string(), m));
+        if !(p.beta > 0.0 && p.beta < 1.0) {
+            return bad("beta", format!("must lie in (0, 1), not {}", p.beta));
+        }
+        if !(p.tolerance > 0.0 && p.tolerance < 1.0) {
+            return bad(
+                "tolerance",
+                format!("must lie in (0, 1), not {}", p.tolerance),
+            );
+        }
+        if p.max_iterations == 0 || p.corrections == 0 {
+            return bad(
+                "max_iterations",
+                "max_iterations and corrections must be at least 1".into(),
+            );
+        }
+        if !(p.collision_distance >= 0.0 && p.collision_distance < 1.0) {
+            return bad(
+                "collision_distance",
+                format!("must lie in [0, 1), not {}", p.collision_distance),
+            );
+        }
+        if !(0.0..=1.0).contains(&p.restitution) {
+            return bad(
+                "restitution",
+                format!("must lie in [0, 1], not {}", p.restitution),
+            );
+        }
+        if !(p.relaxation >= 0.0 && p.relaxation <= 1.0) {
+            return bad(
+                "relaxation",
+                format!("must lie in [0, 1], not {}", p.relaxation),
+            );
+        }
+        Ok(FlowStep { p })
+    }
+}
+
+/// Kernel constants for one step.
+struct Kernels {
+    pnd: MixedKernel,
+    lap: MixedKernel,
+    n0_pnd: f64,
+    n0_lap: f64,
+    lambda_lap: f64,
+}
+
+#[inline]
+fn dist2(pos: &[f64], d: usize, i: usize, j: usize, rij: &mut [f64; 3]) -> f64 {
+    let mut r2 = 0.0;
+    for a in 0..d {
+        rij[a] = pos[j * d + a] - pos[i * d + a];
+        r2 += rij[a] * rij[a];
+    }
+    r2
+}
+
+fn merge(a: &NeighbourList, b: &NeighbourList) -> NeighbourList {
+    let n = a.len();
+    let mut start = Vec::with_capacity(n + 1);
+    let mut index = Vec::with_capacity(a.pairs() + b.pairs());
+    start.push(0);
+    for i in 0..n {
+        index.extend_from_slice(a.of(i));
+        index.extend_from_slice(b.of(i));
+        start.push(index.len());
+    }
+    NeighbourList { start, index }
+}
+
+impl FlowStep {
+    /// Neighbours at `pos` within the Laplacian radius, of the liquid rows and of the
+    /// walls (fixed rows within the PND radius of a liquid row); returns the lists and
+    /// the wall flags.
+    fn search(
+        &self,
+        t: &ParticleTable,
+        pos: &[f64],
+        flow: &[bool],
+        liquid: &[bool],
+        k: &Kernels,
+        max_r0: f64,
+    ) -> (NeighbourList, Vec<bool>) {
+        let d = t.dim;
+        let rl = k.lap.search_radius(max_r0);
+        let rp = k.pnd.search_radius(max_r0);
+        let h = rl.max(rp);
+        let cl = CellList::build(pos, d, h, Some(flow));
+        let nl = cl.neighbours(pos, h, Some(liquid));
+        let mut wall = vec![false; t.len()];
+        let mut rij = [0.0; 3];
+        for i in 0..t.len() {
+            if !liquid[i] {
+                continue;
+            }
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if t.kind[j].is_fixed() && !wall[j] {
+                    let r = dist2(pos, d, i, j, &mut rij).sqrt();
+                    if r < k.pnd.search_radius(0.5 * (t.r0[i] + t.r0[j])) {
+                        wall[j] = true;
+                    }
+                }
+            }
+        }
+        let nw = cl.neighbours(pos, h, Some(&wall));
+        (merge(&nl, &nw), wall)
+    }
+}
+
+impl Stage for FlowStep {
+    type State = FlowState;
+
+    fn name(&self) -> &'static str {
+        "flow_step"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[
+            Field::Kind,
+            Field::Material,
+            Field::Position,
+            Field::Velocity,
+            Field::Pressure,
+            Field::Mass,
+            Field::Density,
+            Field::R0,
+        ]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[Field::Position, Field::Velocity, Field::Pressure]
+    }
+
+    fn max_dt(&self, t: &ParticleTable, _s: &FlowState, ctx: &StepContext) -> Option<f64> {
+        let nu = t
+            .kind
+            .iter()
+            .zip(&t.material)
+            .filter(|(k, _)| **k == Kind::Liquid)
+            .map(|(_, &m)| ctx.materials.get(m).kinematic_viscosity)
+            .fold(0.0, f64::max);
+        (nu > 0.0).then(|| self.p.viscous_number * ctx.r0 * ctx.r0 / nu)
+    }
+
+    fn apply(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut FlowState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let clock = std::time::Instant::now();
+        let mut timer = [0.0f64; 4];
+        let d = t.dim;
+        let n = t.len();
+        let dt = ctx.dt;
+        let liquid: Vec<bool> = t.kind.iter().map(|k| *k == Kind::Liquid).collect();
+        if !liquid.iter().any(|&l| l) {
+            s.steps += 1;
+            return Ok(());
+        }
+        let flow: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
+        let pnd = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_pnd, d);
+        let lap = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_laplacian, d);
+        let (lp, ll) = (pnd.lattice(ctx.r0), lap.lattice(ctx.r0));
+        let k = Kernels {
+            pnd,
+            lap,
+            n0_pnd: lp.n0,
+            n0_lap: ll.n0,
+            lambda_lap: ll.lambda,
+        };
+        let max_r0 = (0..n)
+            .filter(|&i| flow[i])
+            .map(|i| t.r0[i])
+            .fold(0.0, f64::max);
+        let vol: Vec<f64> = t.r0.iter().map(|r| r.powi(d as i32)).collect();
+        let mats = ctx.materials;
+
+        // 1. explicit viscosity and gravity at the current positions
+        let t0 = std::time::Instant::now();
+        let (nl0, _) = self.search(t, &t.position, &flow, &liquid, &k, max_r0);
+        timer[0] += t0.elapsed().as_secs_f64();
+        let cvis = 2.0 * d as f64 / (k.lambda_lap * k.n0_lap);
+        let g: Vec<f64> = ctx
+            .gravity
+            .iter()
+            .map(|x| x * self.p.gravity_scale)
+            .collect();
+        let mut ustar = t.velocity.clone();
+        {
+            let pos = &t.position;
+            ustar
+                .par_chunks_mut(d)
+                .with_min_len(256)
+                .enumerate()
+                .for_each(|(i, ui)| {
+                    if !liquid[i] {
+                        return;
+                    }
+                    let nu = mats.get(t.material[i]).kinematic_viscosity;
+                    let mut lapu = [0.0; 3];
+                    if nu > 0.0 {
+                        let mut rij = [0.0; 3];
+                        for &j in nl0.of(i) {
+                            let j = j as usize;
+                            let r = dist2(pos, d, i, j, &mut rij).sqrt();
+                            let w = k.lap.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                            if w > 0.0 {
+                                for a in 0..d {
+                                    // fixed neighbours have u = 0: no slip
+                                    let uj = if liquid[j] {
+                                        t.velocity[j * d + a]
+                                    } else {
+                                        0.0
+                                    };
+                                    lapu[a] += (uj - t.velocity[i * d + a]) * w;
+                                }
+                            }
+                        }
+                    }
+                    for a in 0..d {
+                        let base = if self.p.creep { 0.0 } else { ui[a] };
+                        ui[a] = base + dt * (nu * cvis * lapu[a] + g[a]);
+                    }
+                });
+        }
+        let mut pos = t.position.clone();
+        for i in 0..n {
+            if liquid[i] {
+                for a in 0..d {
+                    pos[i * d + a] += dt * ustar[i * d + a];
+                }
+            }
+        }
+        let mut vel = ustar.clone();
+        let mut pressure = t.pressure.clone();
+        let mut pcg = Pcg::default();
+        let mut csr = Csr::default();
+        let mut last_nl = nl0;
+        let c_lap = 2.0 * d as f64 / (k.lambda_lap * k.n0_lap);
+        for _pass in 0..self.p.corrections {
+            // 2–3. number density, free surface, walls at the predicted positions
+            let t0 = std::time::Instant::now();
+            let (nl, wall) = self.search(t, &pos, &flow, &liquid, &k, max_r0);
+            timer[0] += t0.elapsed().as_secs_f64();
+            let t1 = std::time::Instant::now();
+            let row_of = |i: usize| liquid[i] || wall[i];
+            let stats: Vec<(f64, f64)> = (0..n)
+                .into_par_iter()
+                .with_min_len(256)
+                .map(|i| {
+                    if !row_of(i) {
+                        return (0.0, 0.0);
+                    }
+                    let mut ni = 0.0;
+                    let mut c = [0.0; 3];
+                    let mut rij = [0.0; 3];
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        let r = dist2(&pos, d, i, j, &mut rij).sqrt();
+                        let w = k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                        ni += w;
+                        for a in 0..d {
+                            c[a] += rij[a] * w;
+                        }
+                    }
+                    let asym = c.iter().map(|x| x * x).sum::<f64>().sqrt() / k.n0_pnd;
+                    (ni, asym)
+                })
+                .collect();
+            // Walls take the same test: a wall particle above the liquid's surface,
+            // short of neighbours, is at p = 0 like the surface it touches.
+            let surface: Vec<bool> = (0..n)
+                .map(|i| {
+                    (liquid[i] || wall[i])
+                        && stats[i].0 < self.p.beta * k.n0_pnd
+                        && match self.p.surface_test {
+                            SurfaceTest::Density => true,
+                            SurfaceTest::NeighbourDistribution => {
+                                stats[i].0 < self.p.beta_low * k.n0_pnd
+                                    || stats[i].1 > self.p.asymmetry * t.r0[i]
+                            }
+                        }
+                })
+                .collect();
+            let unknown: Vec<bool> = (0..n)
+                .map(|i| (liquid[i] || wall[i]) && !surface[i])
+                .collect();
+            let mut index = vec![u32::MAX; n];
+            let mut rows = Vec::new();
+            for i in 0..n {
+                if unknown[i] {
+                    index[i] = rows.len() as u32;
+                    rows.push(i);
+                }
+            }
+            // 4. assemble: per row, diagonal first, then the unknown neighbours
+            let m = rows.len();
+            let entries: Vec<(Vec<(u32, f64)>, f64)> = rows
+                .par_iter()
+                .with_min_len(128)
+                .map(|&i| {
+                    let mut e: Vec<(u32, f64)> = Vec::with_capacity(nl.of(i).len() + 1);
+                    e.push((index[i], 0.0));
+                    let mut diag = 0.0;
+                    let mut rij = [0.0; 3];
+                    let mut rho_sum = 0.0;
+                    let mut rho_n = 0.0;
+                    let mut div = 0.0;
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        if !row_of(j) {
+                            continue;
+                        }
+                        let r2 = dist2(&pos, d, i, j, &mut rij);
+                        let r = r2.sqrt();
+                        let sij = k.lap.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                        if sij > 0.0 {
+                            let a = c_lap * sij;
+                            diag += a;
+                            if unknown[j] {
+                                e.push((index[j], -a));
+                            }
+                        }
+                        if liquid[j] {
+                            rho_sum += t.density[j];
+                            rho_n += 1.0;
+                        }
+                        if self.p.ppe_source == PpeSource::Mixed {
+                            let w = k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                            if w > 0.0 {
+                                let mut du = 0.0;
+                                for a in 0..d {
+                                    let uj = if liquid[j] { vel[j * d + a] } else { 0.0 };
+                                    let ui = if liquid[i] { vel[i * d + a] } else { 0.0 };
+                                    du += (uj - ui) * rij[a];
+                                }
+                                div += du / r2 * w;
+                            }
+                        }
+                    }
+                    if diag == 0.0 {
+                        // no neighbour in the stencil: the particle is alone, p = 0
+                        e.truncate(1);
+                        e[0].1 = 1.0;
+                        return (e, 0.0);
+                    }
+                    e[0].1 = diag;
+                    let rho = if liquid[i] {
+                        t.density[i]
+                    } else if rho_n > 0.0 {
+                        rho_sum / rho_n
+                    } else {
+                        0.0
+                    };
+                    let compress = (stats[i].0 - k.n0_pnd) / k.n0_pnd;
+                    let src = match self.p.ppe_source {
+                        PpeSource::Pnd => rho / (dt * dt) * compress,
+                        PpeSource::Mixed => {
+                            -rho / dt * (d as f64 / k.n0_pnd) * div
+                                + self.p.relaxation * rho / (dt * dt) * compress
+                        }
+                    };
+                    (e, vol[i] * self.p.source_scale * src)
+                })
+                .collect();
+            csr.clear(m);
+            let mut b = Vec::with_capacity(m);
+            for (e, bi) in entries {
+                for (c, v) in e {
+                    csr.col.push(c);
+                    csr.val.push(v);
+                }
+                csr.row_ptr.push(csr.col.len());
+                b.push(bi);
+            }
+            let mut x: Vec<f64> = rows.iter().map(|&i| pressure[i]).collect();
+            timer[1] += t1.elapsed().as_secs_f64();
+            let t2 = std::time::Instant::now();
+            let rep = pcg.solve(
+                &csr,
+                &b,
+                &mut x,
+                self.p.tolerance,
+                self.p.max_iterations,
+                self.p.preconditioner,
+            );
+            timer[2] += t2.elapsed().as_secs_f64();
+            debug_assert!(
+                {
+                    let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    !rep.converged
+                        || csr.true_residual(&x, &b)
+                            <= 10.0 * self.p.tolerance * bn.max(f64::MIN_POSITIVE)
+                },
+                "PCG true residual above its tolerance"
+            );
+            s.solves += 1;
+            s.iterations += rep.iterations as u64;
+            s.max_iterations = s.max_iterations.max(rep.iterations as u64);
+            s.last_iterations = rep.iterations as u64;
+            s.last_residual = rep.relative_residual;
+            s.last_unknowns = m as u64;
+            s.last_surface = surface.iter().filter(|&&x| x).count() as u64;
+            s.last_walls = wall.iter().filter(|&&x| x).count() as u64;
+            if !rep.converged {
+                return Err(StageError::new(format!(
+                    "the pressure solve did not converge: relative residual {:.3e} after {} iterations (tolerance {:.1e}, {} unknowns)",
+                    rep.relative_residual, rep.iterations, self.p.tolerance, m
+                )));
+            }
+            for i in 0..n {
+                pressure[i] = if unknown[i] {
+                    x[index[i] as usize].max(0.0)
+                } else {
+                    0.0
+                };
+            }
+            // 5. corrector with the minimum-pressure gradient
+            let cg = d as f64 / k.n0_pnd;
+            let du: Vec<[f64; 3]> = (0..n)
+                .into_par_iter()
+                .with_min_len(256)
+                .map(|i| {
+                    let mut grad = [0.0; 3];
+                    if !liquid[i] {
+                        return grad;
+                    }
+                    let mut rij = [0.0; 3];
+                    let mut pmin = pressure[i];
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        if row_of(j) {
+                            let r = dist2(&pos, d, i, j, &mut rij).sqrt();
+                            if k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]) > 0.0 {
+                                pmin = pmin.min(pressure[j]);
+                            }
+                        }
+                    }
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        if !row_of(j) {
+                            continue;
+                        }
+                        let r2 = dist2(&pos, d, i, j, &mut rij);
+                        let w = k.pnd.weight(r2.sqrt(), t.r0[i], t.r0[j], vol[i], vol[j]);
+                        if w > 0.0 {
+                            let f = (pressure[j] - pmin) / r2 * w;
+                            for a in 0..d {
+                                grad[a] += f * rij[a];
+                            }
+                        }
+                    }
+                    let c = -dt / t.density[i] * cg;
+                    [c * grad[0], c * grad[1], c * grad[2]]
+                })
+                .collect();
+            for i in 0..n {
+                if liquid[i] {
+                    for a in 0..d {
+                        vel[i * d + a] += du[i][a];
+                        pos[i * d + a] += dt * du[i][a];
+                    }
+                }
+            }
+            last_nl = nl;
+        }
+        // 6. collision guard
+        let before = pos.clone();
+        s.collisions += collision::guard(
+            t,
+            &before,
+            &mut vel,
+            &last_nl,
+            self.p.collision_distance,
+            self.p.restitution,
+            dt,
+            &mut pos,
+        ) as u64;
+        for i in 0..n {
+            if liquid[i] {
+                for a in 0..d {
+                    t.position[i * d + a] = pos[i * d + a];
+                    t.velocity[i * d + a] = vel[i * d + a];
+                }
+            }
+        }
+        t.pressure.copy_from_slice(&pressure);
+        s.steps += 1;
+        let total = clock.elapsed().as_secs_f64();
+        timer[3] = total - timer[0] - timer[1] - timer[2];
+        for (acc, x) in s.seconds.iter_mut().zip(timer) {
+            *acc += x;
+        }
+        Ok(())
+    }
+
+    fn figures(&self, s: &FlowState) -> Figures {
+        let mut f = Figures::new();
+        f.insert("steps".into(), s.steps.into());
+        f.insert("pressure_solves".into(), s.solves.into());
+        f.insert("cg_iterations_total".into(), s.iterations.into());
+        f.insert("cg_iterations_max".into(), s.max_iterations.into());
+        let mean = if s.solves > 0 {
+            s.iterations as f64 / s.solves as f64
+        } else {
+            0.0
+        };
+        f.insert("cg_iterations_mean".into(), mean.into());
+        f.insert("last_relative_residual".into(), s.last_residual.into());
+        f.insert("last_unknowns".into(), s.last_unknowns.into());
+        f.insert("last_free_surface".into(), s.last_surface.into());
+        f.insert("last_walls".into(), s.last_walls.into());
+        f.insert("collisions".into(), s.collisions.into());
+        f.insert(
+            "seconds".into(),
+            serde_json::json!({"neighbour_search": s.seconds[0], "ppe_assembly": s.seconds[1], "ppe_solve": s.seconds[2], "rest": s.seconds[3]}),
+        );
+        f
+    }
+}

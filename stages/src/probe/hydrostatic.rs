@@ -1,0 +1,135 @@
+//! `probe_hydrostatic`: a still liquid column of initial height H on a floor at
+//! `floor`. Measures, over the time window `average`, the mean pressure of the liquid
+//! particles of the bottom layer (y < floor + r0) inside the `middle` x-range (the
+//! middle half of the tank), against ρ g (H − y) at their mean height; also the
+//! largest speed at the end of the run and how many particles left the column's
+//! box (`column`, plus r0 of slack on every side).
+
+use serde::{Deserialize, Serialize};
+
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HydrostaticParams {
+    /// Initial column height H, m.
+    pub height: f64,
+    #[serde(default)]
+    pub floor: f64,
+    /// [min, max] per horizontal axis of the measured bottom particles.
+    pub middle: Vec<[f64; 2]>,
+    /// [t0, t1] of the time average, s.
+    pub average: [f64; 2],
+    /// The column's box (min, max per axis); a liquid particle outside it (by more
+    /// than r0) has left the column.
+    pub column: Vec<[f64; 2]>,
+}
+
+pub struct ProbeHydrostatic {
+    p: HydrostaticParams,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct HydrostaticState {
+    /// Σ over steps in the window of Δt × (mean measured pressure, expected pressure).
+    pub weighted: [f64; 2],
+    pub window: f64,
+    pub max_speed: f64,
+    pub left_column: u64,
+    pub steps_in_window: u64,
+}
+
+impl ProbeHydrostatic {
+    pub fn build(p: HydrostaticParams, ctx: &BuildContext) -> Result<Self, ParamError> {
+        let d = ctx.config.dimension;
+        if p.middle.len() != d - 1 || p.column.len() != d {
+            return Err((
+                "middle".into(),
+                format!("middle needs {} ranges and column {d}", d - 1),
+            ));
+        }
+        Ok(ProbeHydrostatic { p })
+    }
+}
+
+impl Stage for ProbeHydrostatic {
+    type State = HydrostaticState;
+    fn name(&self) -> &'static str {
+        "probe_hydrostatic"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[
+            Field::Kind,
+            Field::Position,
+            Field::Velocity,
+            Field::Pressure,
+            Field::Density,
+            Field::R0,
+        ]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[]
+    }
+    fn apply(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut HydrostaticState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let d = t.dim;
+        let now = ctx.time + ctx.dt;
+        let g = ctx.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let (mut psum, mut esum, mut count) = (0.0, 0.0, 0.0);
+        let mut vmax = 0.0f64;
+        let mut left = 0u64;
+        for i in 0..t.len() {
+            if t.kind[i] != Kind::Liquid {
+                continue;
+            }
+            let x = &t.position[i * d..(i + 1) * d];
+            let v: f64 = t.velocity[i * d..(i + 1) * d]
+                .iter()
+                .map(|u| u * u)
+                .sum::<f64>()
+                .sqrt();
+            vmax = vmax.max(v);
+            if (0..d).any(|a| {
+                x[a] < self.p.column[a][0] - t.r0[i] || x[a] > self.p.column[a][1] + t.r0[i]
+            }) {
+                left += 1;
+            }
+            let y = x[d - 1];
+            let inside =
+                (0..d - 1).all(|a| self.p.middle[a][0] <= x[a] && x[a] <= self.p.middle[a][1]);
+            if inside && y < self.p.floor + t.r0[i] {
+                psum += t.pressure[i];
+                esum += t.density[i] * g * (self.p.height - y);
+                count += 1.0;
+            }
+        }
+        s.max_speed = vmax;
+        s.left_column = s.left_column.max(left);
+        if now > self.p.average[0] && ctx.time < self.p.average[1] && count > 0.0 {
+            let w = now.min(self.p.average[1]) - ctx.time.max(self.p.average[0]);
+            s.weighted[0] += w * psum / count;
+            s.weighted[1] += w * esum / count;
+            s.window += w;
+            s.steps_in_window += 1;
+        }
+        Ok(())
+    }
+    fn figures(&self, s: &HydrostaticState) -> Figures {
+        let mut f = Figures::new();
+        if s.window > 0.0 {
+            let (p, e) = (s.weighted[0] / s.window, s.weighted[1] / s.window);
+            f.insert("bottom_pressure_mean".into(), p.into());
+            f.insert("bottom_pressure_expected".into(), e.into());
+            f.insert("error_relative".into(), ((p - e) / e).into());
+        }
+        f.insert("steps_averaged".into(), s.steps_in_window.into());
+        f.insert("max_speed_final".into(), s.max_speed.into());
+        f.insert("particles_left_column".into(), s.left_column.into());
+        f
+    }
+}

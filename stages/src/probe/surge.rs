@@ -1,0 +1,121 @@
+//! `probe_surge_front`: the dam break's surge front (Martin & Moyce 1952, Table 2):
+//! Z = x_front / a against T = t √(2g/a), x_front = largest x of a liquid particle
+//! plus r0/2. Error measure: max over the reference points with T ≥ `from` of
+//! |Z(T) − Z_ref| / Z_ref, Z(T) interpolated linearly between steps.
+
+use serde::{Deserialize, Serialize};
+
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurgeParams {
+    /// Column width a, m.
+    pub a: f64,
+    /// Position of the closed end wall, m (x is measured from it).
+    #[serde(default)]
+    pub wall: f64,
+    /// Reference points [T, Z].
+    pub reference: Vec<[f64; 2]>,
+    /// Compare the points with T ≥ this.
+    #[serde(default = "one")]
+    pub from: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+pub struct ProbeSurge {
+    p: SurgeParams,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct SurgeState {
+    /// (T, Z) after every step.
+    pub samples: Vec<[f64; 2]>,
+}
+
+impl ProbeSurge {
+    pub fn build(p: SurgeParams, _ctx: &BuildContext) -> Result<Self, ParamError> {
+        if !(p.a > 0.0) {
+            return Err(("a".into(), "must be positive".into()));
+        }
+        Ok(ProbeSurge { p })
+    }
+
+    /// (T_ref, Z_ref, Z_sim, relative error) for the reference points reached.
+    pub fn compare(&self, s: &SurgeState) -> Vec<[f64; 4]> {
+        let mut out = vec![];
+        for &[tr, zr] in self.p.reference.iter().filter(|r| r[0] >= self.p.from) {
+            let Some(k) = s.samples.iter().position(|x| x[0] >= tr) else {
+                continue;
+            };
+            let z = if k == 0 {
+                s.samples[0][1]
+            } else {
+                let ([t0, z0], [t1, z1]) = (s.samples[k - 1], s.samples[k]);
+                z0 + (z1 - z0) * (tr - t0) / (t1 - t0)
+            };
+            out.push([tr, zr, z, (z - zr) / zr]);
+        }
+        out
+    }
+}
+
+impl Stage for ProbeSurge {
+    type State = SurgeState;
+    fn name(&self) -> &'static str {
+        "probe_surge_front"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[Field::Kind, Field::Position, Field::R0]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[]
+    }
+    fn initial_state(&self, t: &ParticleTable, ctx: &StepContext) -> SurgeState {
+        let mut s = SurgeState::default();
+        s.samples.push([0.0, self.front(t) / self.p.a]);
+        let _ = ctx;
+        s
+    }
+    fn apply(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut SurgeState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let g = ctx.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let tt = (ctx.time + ctx.dt) * (2.0 * g / self.p.a).sqrt();
+        s.samples.push([tt, self.front(t) / self.p.a]);
+        Ok(())
+    }
+    fn figures(&self, s: &SurgeState) -> Figures {
+        let cmp = self.compare(s);
+        let worst = cmp.iter().map(|c| c[3].abs()).fold(0.0, f64::max);
+        let mut f = Figures::new();
+        f.insert(
+            "error_measure".into(),
+            "max |Z - Z_ref| / Z_ref over T >= from".into(),
+        );
+        f.insert("max_error_relative".into(), worst.into());
+        f.insert("points_compared".into(), cmp.len().into());
+        f.insert(
+            "comparison".into(),
+            serde_json::to_value(&cmp).unwrap_or_default(),
+        );
+        f
+    }
+}
+
+impl ProbeSurge {
+    fn front(&self, t: &ParticleTable) -> f64 {
+        let d = t.dim;
+        (0..t.len())
+            .filter(|&i| t.kind[i] == Kind::Liquid)
+            .map(|i| t.position[i * d] + 0.5 * t.r0[i] - self.p.wall)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}

@@ -1,0 +1,354 @@
+//! Preconditioned conjugate gradients for a sparse symmetric positive definite
+//! matrix in CSR form, warm-started from the previous solution. Matrix-vector
+//! products are parallel over rows and dot products use fixed-order reductions, so the
+//! iterates are the same bits for 1 or 2 threads.
+//!
+//! Preconditioners: Jacobi (diagonal) or incomplete Cholesky IC(0) (the factor has the
+//! matrix's pattern; its triangular solves are sequential).
+
+use rayon::prelude::*;
+use serde::Deserialize;
+
+use super::reduce::dot;
+
+/// A square sparse matrix, rows in CSR; the diagonal entry is first in each row.
+#[derive(Clone, Debug, Default)]
+pub struct Csr {
+    pub n: usize,
+    pub row_ptr: Vec<usize>,
+    pub col: Vec<u32>,
+    pub val: Vec<f64>,
+}
+
+impl Csr {
+    pub fn clear(&mut self, n: usize) {
+        self.n = n;
+        self.row_ptr.clear();
+        self.row_ptr.push(0);
+        self.col.clear();
+        self.val.clear();
+    }
+
+    /// y = A x.
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        y.par_iter_mut()
+            .with_min_len(1024)
+            .enumerate()
+            .for_each(|(i, yi)| {
+                let mut s = 0.0;
+                for k in self.row_ptr[i]..self.row_ptr[i + 1] {
+                    s += self.val[k] * x[self.col[k] as usize];
+                }
+                *yi = s;
+            });
+    }
+
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.n).map(|i| self.val[self.row_ptr[i]]).collect()
+    }
+
+    /// ‖b − A x‖ computed by faer's sparse product (an independent check of the
+    /// solver's recurrence residual). A is symmetric, so its CSR arrays are also
+    /// its CSC arrays.
+    pub fn true_residual(&self, x: &[f64], b: &[f64]) -> f64 {
+        use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+        let col: Vec<usize> = self.col.iter().map(|&c| c as usize).collect();
+        let sym = SymbolicSparseColMatRef::new_unsorted_checked(
+            self.n,
+            self.n,
+            &self.row_ptr,
+            None,
+            &col,
+        );
+        let a = SparseColMatRef::new(sym, &self.val);
+        let xm = faer::Mat::from_fn(self.n, 1, |i, _| x[i]);
+        let mut ax = faer::Mat::<f64>::zeros(self.n, 1);
+        faer::sparse::linalg::matmul::sparse_dense_matmul(
+            ax.as_mut(),
+            faer::Accum::Replace,
+            a,
+            xm.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
+        (0..self.n)
+            .map(|i| (b[i] - ax[(i, 0)]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preconditioner {
+    Jacobi,
+    #[default]
+    IncompleteCholesky,
+}
+
+/// The solver with its scratch buffers (machinery: no state carried between calls).
+#[derive(Default)]
+pub struct Pcg {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    /// IC(0) factor values on the lower-triangular pattern (row-wise, diagonal last).
+    l_ptr: Vec<usize>,
+    l_col: Vec<u32>,
+    l_val: Vec<f64>,
+    inv_diag: Vec<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PcgReport {
+    pub iterations: usize,
+    /// ‖r‖/‖b‖ at the end (recurrence residual).
+    pub relative_residual: f64,
+    pub converged: bool,
+}
+
+impl Pcg {
+    fn factor_ic0(&mut self, a: &Csr) {
+        // Lower triangle of A, row-wise, columns ascending, diagonal last.
+        self.l_ptr.clear();
+        self.l_col.clear();
+        self.l_val.clear();
+        self.l_ptr.push(0);
+        let mut row: Vec<(u32, f64)> = Vec::new();
+        for i in 0..a.n {
+            row.clear();
+            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
+                if (a.col[k] as usize) <= i {
+                    row.push((a.col[k], a.val[k]));
+                }
+            }
+            row.sort_by_key(|e| e.0);
+            for &(c, v) in &row {
+                self.l_col.push(c);
+                self.l_val.push(v);
+            }
+            self.l_ptr.push(self.l_col.len());
+        }
+        // IC(0): L_ij = (A_ij − Σ_{k<j} L_ik L_jk) / L_jj, L_ii = √(A_ii − Σ L_ik²).
+        let n = a.n;
+        let mut pos = vec![usize::MAX; n];
+        for i in 0..n {
+            let (s, e) = (self.l_ptr[i], self.l_ptr[i + 1]);
+            for k in s..e {
+                pos[self.l_col[k] as usize] = k;
+            }
+            for k in s..e - 1 {
+                let j = self.l_col[k] as usize;
+                // Σ_{m<j} L_im L_jm over the shared pattern
+                let mut acc = 0.0;
+                for kk in self.l_ptr[j]..self.l_ptr[j + 1] - 1 {
+                    let m = self.l_col[kk] as usize;
+                    let p = pos[m];
+                    if p != usize::MAX && p < k {
+                        acc += self.l_val[p] * self.l_val[kk];
+                    }
+                }
+                let ljj = self.l_val[self.l_ptr[j + 1] - 1];
+                self.l_val[k] = (self.l_val[k] - acc) / ljj;
+            }
+            let mut d = self.l_val[e - 1];
+            for k in s..e - 1 {
+                d -= self.l_val[k] * self.l_val[k];
+            }
+            // a breakdown falls back to the diagonal (keeps the factor positive)
+            let dd = if d > 1e-12 * self.l_val[e - 1].abs() {
+                d
+            } else {
+                a.val[a.row_ptr[i]]
+            };
+            self.l_val[e - 1] = dd.sqrt();
+            for k in s..e {
+                pos[self.l_col[k] as usize] = usize::MAX;
+            }
+        }
+    }
+
+    fn apply_preconditioner(&mut self, kind: Preconditioner) {
+        let n = self.r.len();
+        match kind {
+            Preconditioner::Jacobi => {
+                let (z, r, d) = (&mut self.z, &self.r, &self.inv_diag);
+                z.par_iter_mut()
+                    .with_min_len(4096)
+                    .enumerate()
+                    .for_each(|(i, zi)| *zi = r[i] * d[i]);
+            }
+            Preconditioner::IncompleteCholesky => {
+                // L y = r (forward), then Lᵀ z = y (backward, column-oriented on L's rows).
+                for i in 0..n {
+                    let (s, e) = (self.l_ptr[i], self.l_ptr[i + 1]);
+                    let mut v = self.r[i];
+                    for k in s..e - 1 {
+                        v -= self.l_val[k] * self.z[self.l_col[k] as usize];
+                    }
+                    self.z[i] = v / self.l_val[e - 1];
+                }
+                for i in (0..n).rev() {
+                    let (s, e) = (self.l_ptr[i], self.l_ptr[i + 1]);
+                    self.z[i] /= self.l_val[e - 1];
+                    let zi = self.z[i];
+                    for k in s..e - 1 {
+                        self.z[self.l_col[k] as usize] -= self.l_val[k] * zi;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Solves A x = b from the initial guess in `x`, to ‖r‖ ≤ tol ‖b‖ or `max_iter`.
+    pub fn solve(
+        &mut self,
+        a: &Csr,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        max_iter: usize,
+        kind: Preconditioner,
+    ) -> PcgReport {
+        let n = a.n;
+        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        let bnorm = dot(b, b).sqrt();
+        if n == 0 || bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            return PcgReport {
+                iterations: 0,
+                relative_residual: 0.0,
+                converged: true,
+            };
+        }
+        match kind {
+            Preconditioner::Jacobi => {
+                self.inv_diag = a.diagonal().iter().map(|d| 1.0 / d).collect();
+            }
+            Preconditioner::IncompleteCholesky => self.factor_ic0(a),
+        }
+        a.matvec(x, &mut self.q);
+        self.r
+            .par_iter_mut()
+            .with_min_len(4096)
+            .enumerate()
+            .for_each(|(i, ri)| *ri = b[i] - self.q[i]);
+        let mut rnorm = dot(&self.r, &self.r).sqrt();
+        if rnorm <= tol * bnorm {
+            return PcgReport {
+                iterations: 0,
+                relative_residual: rnorm / bnorm,
+                converged: true,
+            };
+        }
+        self.apply_preconditioner(kind);
+        self.p.copy_from_slice(&self.z);
+        let mut rz = dot(&self.r, &self.z);
+        for it in 1..=max_iter {
+            a.matvec(&self.p, &mut self.q);
+            let pq = dot(&self.p, &self.q);
+            if !(pq > 0.0) {
+                return PcgReport {
+                    iterations: it,
+                    relative_residual: rnorm / bnorm,
+                    converged: false,
+                };
+            }
+            let alpha = rz / pq;
+            {
+                let (p, q) = (&self.p, &self.q);
+                x.par_iter_mut()
+                    .zip(self.r.par_iter_mut())
+                    .with_min_len(4096)
+                    .enumerate()
+                    .for_each(|(i, (xi, ri))| {
+                        *xi += alpha * p[i];
+                        *ri -= alpha * q[i];
+                    });
+            }
+            rnorm = dot(&self.r, &self.r).sqrt();
+            if rnorm <= tol * bnorm {
+                return PcgReport {
+                    iterations: it,
+                    relative_residual: rnorm / bnorm,
+                    converged: true,
+                };
+            }
+            self.apply_preconditioner(kind);
+            let rz_new = dot(&self.r, &self.z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            let z = &self.z;
+            self.p
+                .par_iter_mut()
+                .with_min_len(4096)
+                .enumerate()
+                .for_each(|(i, pi)| *pi = z[i] + beta * *pi);
+        }
+        PcgReport {
+            iterations: max_iter,
+            relative_residual: rnorm / bnorm,
+            converged: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 2-D 5-point Laplacian with Dirichlet edges: SPD.
+    fn laplacian(m: usize) -> Csr {
+        let mut a = Csr::default();
+        a.clear(m * m);
+        for y in 0..m {
+            for x in 0..m {
+                a.col.push((y * m + x) as u32);
+                a.val.push(4.0);
+                for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                    if nx >= 0 && ny >= 0 && (nx as usize) < m && (ny as usize) < m {
+                        a.col.push((ny as usize * m + nx as usize) as u32);
+                        a.val.push(-1.0);
+                    }
+                }
+                a.row_ptr.push(a.col.len());
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn both_preconditioners_solve_to_tolerance() {
+        let a = laplacian(30);
+        let b: Vec<f64> = (0..a.n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        for kind in [Preconditioner::Jacobi, Preconditioner::IncompleteCholesky] {
+            let mut x = vec![0.0; a.n];
+            let rep = Pcg::default().solve(&a, &b, &mut x, 1e-10, 1000, kind);
+            assert!(rep.converged, "{kind:?}: {rep:?}");
+            let bn = dot(&b, &b).sqrt();
+            assert!(a.true_residual(&x, &b) <= 2e-10 * bn, "{kind:?}");
+        }
+        let mut xj = vec![0.0; a.n];
+        let mut xi = vec![0.0; a.n];
+        let j = Pcg::default().solve(&a, &b, &mut xj, 1e-10, 1000, Preconditioner::Jacobi);
+        let i = Pcg::default().solve(
+            &a,
+            &b,
+            &mut xi,
+            1e-10,
+            1000,
+            Preconditioner::IncompleteCholesky,
+        );
+        assert!(
+            i.iterations < j.iterations,
+            "IC(0) {} vs Jacobi {}",
+            i.iterations,
+            j.iterations
+        );
+    }
+}
