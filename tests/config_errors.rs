@@ -125,3 +125,9 @@ fn override_is_applied_with_yaml_value() {
     let t = times(&out.join("result.nc"));
     assert!((t[t.len() - 1] - 0.02).abs() < 1e-12, "{t:?}");
 }
+
+#[test]
+fn chain_reading_a_field_nobody_provides() {
+    // shrinkage_update reads enthalpy_rate, which only thermal_step writes
+    insta::assert_snapshot!(refuse(&edit("  - thermal_step: {}\n", ""), &[]));
+}

@@ -25,7 +25,13 @@ fn run_steps(out: &Path, steps: u64, threads: &str, case: &str) {
 
 /// The cases whose restart is checked: every chain the project ships a test case for.
 fn cases() -> Vec<String> {
-    vec![repo().join("configs/default.yaml").display().to_string()]
+    [
+        "configs/default.yaml",
+        "configs/validation/dam_break_2d.yaml",
+    ]
+    .iter()
+    .map(|c| repo().join(c).display().to_string())
+    .collect()
 }
 
 #[test]

@@ -89,3 +89,9 @@ fn thermal_step_then_shrinkage_update() {
     assert!(out.contains(" solid "), "nothing froze:\n{out}");
     insta::assert_snapshot!(out);
 }
+
+/// One semi-implicit step of the small scene: liquid over a sand row (the wall).
+#[test]
+fn flow_step() {
+    insta::assert_snapshot!(one_step_with("flow_step: {}", &["kernel.re_laplacian=2.1"]));
+}

@@ -13,8 +13,10 @@ use serde::Serialize;
 
 use crate::chain::{RunSetup, RunState, StepError};
 use crate::checkpoint::{self, CheckpointError, Snapshot};
+use crate::config::Format;
 use crate::config::{load_str, ConfigErrors, Override};
 use crate::sink::netcdf::{FileInfo, NetcdfSink, SinkError};
+use crate::sink::VtuSink;
 use crate::stage::StageRegistry;
 use crate::table::Kind;
 
@@ -114,6 +116,7 @@ pub struct Runner {
     run_id: String,
     capacity: usize,
     sink: Option<NetcdfSink>,
+    vtu: Option<VtuSink>,
     frames_on_grid: u64,
     next_checkpoint_time: f64,
     wall_before: f64,
@@ -149,6 +152,9 @@ fn claim_dir(dir: &Path, force: bool) -> Result<(), RunError> {
     if result.exists() {
         found.push("result.nc".to_string());
     }
+    if dir.join("result.pvd").exists() {
+        found.push("result.pvd".to_string());
+    }
     if !ckpts.is_empty() {
         found.push(format!("{} checkpoint(s)", ckpts.len()));
     }
@@ -169,10 +175,22 @@ fn claim_dir(dir: &Path, force: bool) -> Result<(), RunError> {
             fs::remove_file(&p).map_err(io(&p, "cannot remove the old checkpoint"))?;
         }
         let _ = fs::remove_file(dir.join("summary.json"));
+        let _ = fs::remove_file(dir.join("result.pvd"));
+        let _ = fs::remove_dir_all(dir.join("vtu"));
     }
     fs::create_dir_all(checkpoint_dir(dir))
         .map_err(io(dir, "cannot create the checkpoint folder"))?;
     Ok(())
+}
+
+fn vtu_sink(setup: &RunSetup, dir: &Path) -> Result<Option<VtuSink>, RunError> {
+    if setup.case.config.output.format.contains(&Format::Vtu) {
+        Ok(Some(
+            VtuSink::open(dir).map_err(io(dir, "cannot create the vtu folder"))?,
+        ))
+    } else {
+        Ok(None)
+    }
 }
 
 fn make_run_id(text: &str) -> String {
@@ -220,6 +238,7 @@ impl Runner {
                 materials: &materials,
             },
         )?;
+        let vtu = vtu_sink(&setup, dir)?;
         let state = setup.initial_state(table);
         let mut r = Runner {
             next_checkpoint_time: setup
@@ -235,6 +254,7 @@ impl Runner {
             run_id,
             capacity,
             sink: Some(sink),
+            vtu,
             frames_on_grid: 0,
             wall_before: 0.0,
             dt_stats: (f64::INFINITY, 0.0, 0.0),
@@ -288,6 +308,7 @@ impl Runner {
             snap.capacity,
             snap.table.dim,
         )?;
+        let vtu = vtu_sink(&setup, &dir)?;
         let state = RunState {
             step: snap.step,
             time: snap.time,
@@ -306,6 +327,7 @@ impl Runner {
             run_id: snap.run_id,
             capacity: snap.capacity,
             sink: Some(sink),
+            vtu,
             frames_on_grid: snap.frames_on_grid,
             next_checkpoint_time,
             wall_before: snap.wall_seconds,
@@ -325,6 +347,10 @@ impl Runner {
     fn write_frame(&mut self, index: u64) -> Result<(), RunError> {
         let sink = self.sink.as_mut().expect("sink open");
         sink.write_frame(index as usize, self.state.time, &self.state.table)?;
+        if let Some(v) = self.vtu.as_mut() {
+            v.write_frame(index as usize, self.state.time, &self.state.table)
+                .map_err(io(&self.dir, "cannot write the VTU frame"))?;
+        }
         Ok(())
     }
 

@@ -44,7 +44,8 @@ pub struct NetcdfSink {
 
 const FLOAT_VARS: &[(&str, &str, &str, Option<&str>)] = &[
     ("pressure", "Pa", "pressure", None),
-    ("temperature", "K", "temperature", Some("temperature")),
+    // CF has no standard name for the temperature of a metal or mold particle
+    ("temperature", "K", "temperature", None),
     ("solid_fraction", "1", "solid volume fraction", None),
     ("density", "kg m-3", "density", None),
     ("enthalpy", "J kg-1", "specific enthalpy (0 at 0 K)", None),
@@ -113,6 +114,13 @@ impl NetcdfSink {
         v.put_attribute("standard_name", "time").map_err(err)?;
         v.put_attribute("axis", "T").map_err(err)?;
 
+        // `particle` as a coordinate variable: xarray's sel(particle=id) selects by id
+        let mut v = f
+            .add_variable::<i32>("particle", &["particle"])
+            .map_err(err)?;
+        v.put_attribute("long_name", "particle id").map_err(err)?;
+        let ids: Vec<i32> = (0..info.capacity as i32).collect();
+        v.put_values(&ids, ..).map_err(err)?;
         let mut v = f.add_variable::<i32>("id", &["particle"]).map_err(err)?;
         v.put_attribute("long_name", "stable particle id")
             .map_err(err)?;
