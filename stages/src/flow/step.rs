@@ -87,6 +87,11 @@ pub struct FlowParams {
     /// κ, the gravity adjustment coefficient.
     #[serde(default = "one")]
     pub gravity_scale: f64,
+    /// Artificial compressibility α, 1/Pa (Ikeda et al. 2001): the PPE gains the term
+    /// (ρ α / Δt²) p on its diagonal side, ∇²p − (ρα/Δt²) p = source; 0 is the plain
+    /// incompressible equation.
+    #[serde(default)]
+    pub compressibility: f64,
     /// Viscous limit Δt ≤ viscous_number r0²/ν.
     #[serde(default = "d_visc")]
     pub viscous_number: f64,
@@ -495,7 +500,6 @@ impl Stage for FlowStep {
                         e[0].1 = 1.0;
                         return (e, 0.0);
                     }
-                    e[0].1 = diag;
                     let rho = if liquid[i] {
                         t.density[i]
                     } else if rho_n > 0.0 {
@@ -503,6 +507,7 @@ impl Stage for FlowStep {
                     } else {
                         0.0
                     };
+                    e[0].1 = diag + vol[i] * rho * self.p.compressibility / (dt * dt);
                     let compress = (stats[i].0 - k.n0_pnd) / k.n0_pnd;
                     let src = match self.p.ppe_source {
                         PpeSource::Pnd => rho / (dt * dt) * compress,

@@ -153,39 +153,48 @@ impl CellList {
         let d = self.dim;
         let n = position.len() / d;
         let r2max = radius * radius;
-        let lists: Vec<Vec<u32>> = (0..n)
+        // Rows in blocks: one allocation per block, not per row; blocks are
+        // concatenated in order, so the lists do not depend on the thread count.
+        const BLOCK: usize = 256;
+        let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
-            .map(|i| {
-                let mut v = Vec::new();
-                if query.is_some_and(|q| !q[i]) {
-                    return v;
-                }
-                let pi = &position[i * d..(i + 1) * d];
-                self.for_candidates(pi, |j| {
-                    if j != i {
-                        let mut r2 = 0.0;
-                        for a in 0..d {
-                            let x = position[j * d + a] - pi[a];
-                            r2 += x * x;
-                        }
-                        if r2 < r2max {
-                            v.push(j as u32);
-                        }
+            .map(|b| {
+                let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
+                let mut idx = Vec::with_capacity(rows.len() * 16);
+                let mut counts = Vec::with_capacity(rows.len());
+                for i in rows {
+                    let before = idx.len();
+                    if !query.is_some_and(|q| !q[i]) {
+                        let pi = &position[i * d..(i + 1) * d];
+                        self.for_candidates(pi, |j| {
+                            if j != i {
+                                let mut r2 = 0.0;
+                                for a in 0..d {
+                                    let x = position[j * d + a] - pi[a];
+                                    r2 += x * x;
+                                }
+                                if r2 < r2max {
+                                    idx.push(j as u32);
+                                }
+                            }
+                        });
                     }
-                });
-                v
+                    counts.push((idx.len() - before) as u32);
+                }
+                (idx, counts)
             })
             .collect();
         let mut start = Vec::with_capacity(n + 1);
         start.push(0);
-        let mut total = 0;
-        for l in &lists {
-            total += l.len();
-            start.push(total);
-        }
+        let total: usize = blocks.iter().map(|b| b.0.len()).sum();
         let mut index = Vec::with_capacity(total);
-        for l in lists {
-            index.extend_from_slice(&l);
+        let mut acc = 0;
+        for (idx, counts) in blocks {
+            for c in counts {
+                acc += c as usize;
+                start.push(acc);
+            }
+            index.extend_from_slice(&idx);
         }
         NeighbourList { start, index }
     }
