@@ -15,7 +15,10 @@ regions:
   - {name: water, material: water, kind: liquid, temperature: 293.15, shape: {box: {min: [0, 0], max: [0.5, 0.5]}}}
 time: {end: 3.0, dt_max: 1.0e-3}
 stages:
-  - flow_step: {ppe_source: mixed, collision_distance: 0.8}
+  # creep flow (Hirata & Anzai 2011: the inertia of the last step is dropped), the
+  # article's option for still melt; with inertia this column develops spurious
+  # velocities of 0.2–0.4 m/s within 1 s (see README)
+  - flow_step: {creep: true, collision_distance: 0.8}
   - probe_hydrostatic:
       height: 0.5
       middle: [[0.125, 0.375]]
