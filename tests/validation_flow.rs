@@ -7,7 +7,12 @@ use common::*;
 fn run_case(case: &str, set: &[&str]) -> serde_json::Value {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
-    let mut args = vec!["run".to_string(), repo().join(case).display().to_string(), "--out".into(), out.display().to_string()];
+    let mut args = vec![
+        "run".to_string(),
+        repo().join(case).display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
     for s in set {
         args.push("--set".into());
         args.push(s.to_string());
@@ -22,11 +27,17 @@ fn run_case(case: &str, set: &[&str]) -> serde_json::Value {
 /// ρ g (H − y); no particle leaves the column; largest speed below 0.01 m/s at 3 s.
 #[test]
 fn hydrostatic_2d_column() {
-    let s = run_case("configs/validation/hydrostatic_2d.yaml", &["r0=0.02", "regions[0].shape.box_shell.thickness=0.08"]);
+    let s = run_case(
+        "configs/validation/hydrostatic_2d.yaml",
+        &["r0=0.02", "regions[0].shape.box_shell.thickness=0.08"],
+    );
     let p = &s["stages"]["probe_hydrostatic"];
     let e = p["error_relative"].as_f64().unwrap();
     let v = p["max_speed_final"].as_f64().unwrap();
-    eprintln!("hydrostatic_2d: bottom pressure error {:.3} %, max speed {v:.2e} m/s", 100.0 * e);
+    eprintln!(
+        "hydrostatic_2d: bottom pressure error {:.3} %, max speed {v:.2e} m/s",
+        100.0 * e
+    );
     assert!(e.abs() < 0.02, "bottom pressure error {e}");
     assert!(v < 0.01, "max speed {v} m/s at t = 3 s");
     assert_eq!(p["particles_left_column"], 0);
@@ -35,7 +46,9 @@ fn hydrostatic_2d_column() {
 /// The case file's copy of Martin & Moyce's Table 2 is the shared data file.
 #[test]
 fn dam_break_reference_is_the_shared_table() {
-    let csv = std::fs::read_to_string(repo().join("../shared/data/martin_moyce_1952_surge_front.csv")).unwrap();
+    let csv =
+        std::fs::read_to_string(repo().join("../shared/data/martin_moyce_1952_surge_front.csv"))
+            .unwrap();
     let want: Vec<[f64; 2]> = csv
         .lines()
         .filter(|l| !l.starts_with('#') && !l.starts_with('T') && !l.is_empty())
@@ -44,8 +57,12 @@ fn dam_break_reference_is_the_shared_table() {
             [it.next().unwrap(), it.next().unwrap()]
         })
         .collect();
-    let yaml = std::fs::read_to_string(repo().join("configs/validation/dam_break_2d.yaml")).unwrap();
-    let line = yaml.lines().find(|l| l.trim_start().starts_with("reference:")).unwrap();
+    let yaml =
+        std::fs::read_to_string(repo().join("configs/validation/dam_break_2d.yaml")).unwrap();
+    let line = yaml
+        .lines()
+        .find(|l| l.trim_start().starts_with("reference:"))
+        .unwrap();
     let inner = line.split_once('[').unwrap().1;
     let got: Vec<[f64; 2]> = inner
         .split("], [")

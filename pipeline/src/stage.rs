@@ -294,26 +294,7 @@ impl StageRegistry {
 pub fn params<P: DeserializeOwned>(value: &serde_json::Value) -> Result<P, ParamError> {
     let empty = serde_json::Value::Object(Default::default());
     let v = if value.is_null() { &empty } else { value };
-    serde_path_to_error::deserialize(v).map_err(|e| {
-        let mut key = e.path().to_string();
-        if key == "." {
-            key.clear();
-        }
-        let message = e.inner().to_string();
-        if let Some(name) = message
-            .strip_prefix("unknown field `")
-            .and_then(|r| r.split('`').next())
-        {
-            if !key.ends_with(name) {
-                key = if key.is_empty() {
-                    name.to_string()
-                } else {
-                    format!("{key}.{name}")
-                };
-            }
-        }
-        (key, message)
-    })
+    crate::config::deserialize_with_path(v)
 }
 
 /// A convenience for factories: builds `S` from parameters `P` with `make`.

@@ -1,6 +1,7 @@
 //! The command line: parses arguments, sets up logging and threads, and maps the
 //! library's typed errors to messages and exit codes.
 
+mod bench;
 mod check;
 mod progress;
 mod run;
@@ -50,6 +51,14 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Time a case for a number of steps (written to a scratch folder, then removed).
+    Bench {
+        config: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long, default_value_t = 100)]
+        steps: u64,
+    },
     /// Validate a case and print what it would run.
     Check {
         config: PathBuf,
@@ -79,6 +88,7 @@ pub fn main() -> ExitCode {
         } => run::run(config, out, &set, force),
         Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set),
         Command::Check { config, set } => check::check(&config, &set),
+        Command::Bench { config, set, steps } => bench::bench(&config, &set, steps),
     };
     match result {
         Ok(code) => code,

@@ -168,25 +168,7 @@ pub fn load_str(text: &str, file: &str, overrides: &[Override]) -> Result<Case, 
             .map_err(|m| one(Origin::Override(o.to_string()), &o.path, m))?;
     }
     let index = LocationIndex::build(text);
-    let config: Config = serde_path_to_error::deserialize(&tree).map_err(|e| {
-        let mut key = e.path().to_string();
-        if key == "." {
-            key.clear();
-        }
-        let message = e.inner().to_string();
-        // An unknown key is reported at the key itself, not at its parent.
-        if let Some(name) = message
-            .strip_prefix("unknown field `")
-            .and_then(|r| r.split('`').next())
-        {
-            if !key.ends_with(name) {
-                key = if key.is_empty() {
-                    name.to_string()
-                } else {
-                    format!("{key}.{name}")
-                };
-            }
-        }
+    let config: Config = deserialize_with_path(&tree).map_err(|(key, message)| {
         ConfigErrors(vec![error_at(file, &index, overrides, &key, message)])
     })?;
     let case = Case {
@@ -206,6 +188,33 @@ pub fn load_str(text: &str, file: &str, overrides: &[Override]) -> Result<Case, 
         ));
     }
     Ok(case)
+}
+
+/// Deserialises a tree, giving a failure as (key path, message); an unknown key is
+/// reported at the key itself, not at the map that holds it.
+pub fn deserialize_with_path<T: serde::de::DeserializeOwned>(
+    tree: &serde_json::Value,
+) -> Result<T, (String, String)> {
+    serde_path_to_error::deserialize(tree).map_err(|e| {
+        let mut key = e.path().to_string();
+        if key == "." {
+            key.clear();
+        }
+        let message = e.inner().to_string();
+        if let Some(name) = message
+            .strip_prefix("unknown field `")
+            .and_then(|r| r.split('`').next())
+        {
+            if !key.ends_with(name) {
+                key = if key.is_empty() {
+                    name.to_string()
+                } else {
+                    format!("{key}.{name}")
+                };
+            }
+        }
+        (key, message)
+    })
 }
 
 /// The first line of a parser message, without the parser's own "error: line L

@@ -7,7 +7,10 @@ mod locate;
 mod schema;
 mod validate;
 
-pub use load::{load_str, parse_override, Case, ConfigError, ConfigErrors, Origin, Override};
+pub use load::{
+    deserialize_with_path, load_str, parse_override, Case, ConfigError, ConfigErrors, Origin,
+    Override,
+};
 pub use locate::{LocationIndex, Position};
 pub use schema::*;
 pub use validate::validate;

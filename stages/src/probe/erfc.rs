@@ -44,20 +44,13 @@ pub struct ErfcState {
 
 impl ProbeErfc {
     pub fn build(p: ErfcParams, ctx: &BuildContext) -> Result<Self, ParamError> {
-        let material = ctx.config.material_index(&p.material).ok_or((
-            "material".to_string(),
-            format!("unknown material `{}`", p.material),
-        ))?;
+        let (material, alpha) = super::material_and_diffusivity(&p.material, p.diffusivity, ctx)?;
         if p.axis >= ctx.config.dimension {
             return Err((
                 "axis".into(),
                 format!("must be below the dimension {}", ctx.config.dimension),
             ));
         }
-        let m = ctx.materials.get(material);
-        let alpha = p
-            .diffusivity
-            .unwrap_or(m.conductivity_solid / (m.density_solid * m.specific_heat_solid));
         Ok(ProbeErfc { p, material, alpha })
     }
 

@@ -22,6 +22,23 @@ pub struct ProbeRecord {
     pub expected: f64,
 }
 
+/// The index of material `name` and its solid diffusivity k/(ρ c) unless `given`.
+pub(crate) fn material_and_diffusivity(
+    name: &str,
+    given: Option<f64>,
+    ctx: &mpscast_pipeline::BuildContext,
+) -> Result<(u8, f64), mpscast_pipeline::stage::ParamError> {
+    let m = ctx
+        .config
+        .material_index(name)
+        .ok_or(("material".to_string(), format!("unknown material `{name}`")))?;
+    let mat = ctx.materials.get(m);
+    Ok((
+        m,
+        given.unwrap_or(mat.conductivity_solid / (mat.density_solid * mat.specific_heat_solid)),
+    ))
+}
+
 /// Is row i inside the lateral band (the other axes than `axis`, each in [min, max])?
 pub(crate) fn in_band(
     t: &mpscast_pipeline::ParticleTable,

@@ -44,14 +44,7 @@ pub struct StefanState {
 
 impl ProbeStefan {
     pub fn build(p: StefanParams, ctx: &BuildContext) -> Result<Self, ParamError> {
-        let material = ctx.config.material_index(&p.material).ok_or((
-            "material".to_string(),
-            format!("unknown material `{}`", p.material),
-        ))?;
-        let m = ctx.materials.get(material);
-        let alpha = p
-            .diffusivity
-            .unwrap_or(m.conductivity_solid / (m.density_solid * m.specific_heat_solid));
+        let (material, alpha) = super::material_and_diffusivity(&p.material, p.diffusivity, ctx)?;
         Ok(ProbeStefan { p, material, alpha })
     }
 }
