@@ -46,15 +46,15 @@ pub struct Snapshot {
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
-    #[error("{path}: cannot read the checkpoint: {source}")]
+    #[error("{path}: cannot read the checkpoint: {cause}")]
     Read {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    #[error("{path}: cannot write the checkpoint: {source}")]
+    #[error("{path}: cannot write the checkpoint: {cause}")]
     Write {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("{path}: not an mpscast checkpoint (wrong magic bytes)")]
     NotACheckpoint { path: PathBuf },
@@ -154,7 +154,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
 pub fn read(path: &Path) -> Result<Snapshot, CheckpointError> {
     let bytes = fs::read(path).map_err(|source| CheckpointError::Read {
         path: path.to_path_buf(),
-        source,
+        cause: source,
     })?;
     decode(&bytes, path)
 }
@@ -191,7 +191,7 @@ pub fn write(dir: &Path, s: &Snapshot, keep: usize) -> Result<PathBuf, Checkpoin
     let path = dir.join(format!("step_{:010}.ckpt", s.step));
     write_atomic(&path, &encode(s)).map_err(|source| CheckpointError::Write {
         path: path.clone(),
-        source,
+        cause: source,
     })?;
     let mut old = list(dir);
     old.retain(|p| p != &path);

@@ -29,11 +29,11 @@ pub enum RunError {
     Config(#[from] ConfigErrors),
     #[error("{dir}: holds the result of another run ({what}); choose another --out or pass --force to replace it")]
     Occupied { dir: PathBuf, what: String },
-    #[error("{path}: {message}: {source}")]
+    #[error("{path}: {message}: {cause}")]
     Io {
         path: PathBuf,
         message: String,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error(transparent)]
     Sink(#[from] SinkError),
@@ -130,7 +130,7 @@ fn io(path: &Path, message: &str) -> impl FnOnce(std::io::Error) -> RunError {
     move |source| RunError::Io {
         path,
         message,
-        source,
+        cause: source,
     }
 }
 

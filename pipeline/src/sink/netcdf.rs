@@ -13,11 +13,8 @@ pub const FILL_I8: i8 = -127;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SinkError {
-    #[error("{path}: NetCDF error: {source}")]
-    Netcdf {
-        path: PathBuf,
-        source: netcdf::Error,
-    },
+    #[error("{path}: NetCDF error: {cause}")]
+    Netcdf { path: PathBuf, cause: netcdf::Error },
     #[error("{path}: {message}")]
     Mismatch { path: PathBuf, message: String },
 }
@@ -80,7 +77,7 @@ impl NetcdfSink {
     pub fn create(path: &Path, info: &FileInfo) -> Result<Self, SinkError> {
         let err = |source| SinkError::Netcdf {
             path: path.to_path_buf(),
-            source,
+            cause: source,
         };
         let mut opts = netcdf::Options::NOCLOBBER;
         opts.insert(netcdf::Options::NETCDF4);
@@ -232,7 +229,7 @@ impl NetcdfSink {
     ) -> Result<Self, SinkError> {
         let err = |source| SinkError::Netcdf {
             path: path.to_path_buf(),
-            source,
+            cause: source,
         };
         let f = netcdf::append(path).map_err(err)?;
         let found = f
@@ -284,7 +281,7 @@ impl NetcdfSink {
         let path = self.path.clone();
         let err = |source| SinkError::Netcdf {
             path: path.clone(),
-            source,
+            cause: source,
         };
         let cap = self.capacity;
         let d = self.dim;
@@ -372,8 +369,9 @@ impl NetcdfSink {
     /// Flushes and closes the file.
     pub fn close(self) -> Result<(), SinkError> {
         let path = self.path.clone();
-        self.file
-            .close()
-            .map_err(|source| SinkError::Netcdf { path, source })
+        self.file.close().map_err(|source| SinkError::Netcdf {
+            path,
+            cause: source,
+        })
     }
 }
