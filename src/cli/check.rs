@@ -111,10 +111,20 @@ pub fn report(setup: &RunSetup, table: &ParticleTable) -> String {
     // two table copies (state and step buffer), neighbour lists (index + distance)
     // and one frame buffer of the result file
     let mem = capacity * (2 * per + lap.neighbours * 12 + c.dimension * 8);
+    let formats: Vec<&str> = c
+        .output
+        .format
+        .iter()
+        .map(|f| match f {
+            mpscast_pipeline::config::Format::Netcdf => "netcdf",
+            mpscast_pipeline::config::Format::Vtu => "vtu",
+        })
+        .collect();
     let _ = writeln!(
         s,
-        "output: {frames} frames, every {} s, formats {:?}",
-        c.output.every, c.output.format
+        "output: {frames} frames, every {} s, formats {}",
+        c.output.every,
+        formats.join(", ")
     );
     let _ = writeln!(
         s,
