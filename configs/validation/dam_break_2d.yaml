@@ -2,7 +2,8 @@
 # width a = 0.05715 m and height 2a against the closed wall at x = 0, tank 5a × 3a,
 # 20 particles across a. Reference: the surge front Z = x_front/a against
 # T = t √(2g/a) within 10 % at every tabulated T ≥ 1 (../shared/data/
-# martin_moyce_1952_surge_front.csv, Table 2; copied below, a test checks the copy).
+# martin_moyce_1952_surge_front.csv, Table 2, kept in configs/validation/data/;
+# copied below, a test checks the copies).
 # re = 2.1 r0 for PND, gradient and Laplacian, β 0.97, collision guard at 0.8 r0.
 name: dam break, Martin & Moyce 1952
 dimension: 2
