@@ -4,24 +4,6 @@ mod common;
 
 use common::*;
 
-fn run_case(case: &str, set: &[&str]) -> serde_json::Value {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("r");
-    let mut args = vec![
-        "run".to_string(),
-        repo().join(case).display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-    ];
-    for s in set {
-        args.push("--set".into());
-        args.push(s.to_string());
-    }
-    let a: Vec<&str> = args.iter().map(String::as_str).collect();
-    run_ok(&a);
-    serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
-}
-
 /// Hydrostatic column with the creep-flow option, at r0 = 0.02 m (the case file runs
 /// 0.01 m). References: bottom-layer pressure averaged over t = 1–3 s within 2 % of
 /// ρ g (H − y); no particle leaves the column; largest speed below 0.01 m/s at 3 s.
@@ -81,7 +63,7 @@ fn dam_break_reference_is_the_shared_table() {
 #[test]
 #[ignore = "front runs 11-18 % ahead for T < 2.3; issue 3 open"]
 fn dam_break_surge_front() {
-    let s = run_case("configs/validation/dam_break_2d.yaml", &[]);
+    let s = run_case::<&str>("configs/validation/dam_break_2d.yaml", &[]);
     let p = &s["stages"]["probe_surge_front"];
     let e = p["max_error_relative"].as_f64().unwrap();
     assert!(p["points_compared"].as_u64().unwrap() >= 12);

@@ -5,28 +5,6 @@ mod common;
 
 use common::*;
 
-fn summary(dir: &std::path::Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
-}
-
-fn run_case(case: &str, set: &[String]) -> serde_json::Value {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("r");
-    let mut args = vec![
-        "run".to_string(),
-        repo().join(case).display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-    ];
-    for s in set {
-        args.push("--set".into());
-        args.push(s.clone());
-    }
-    let a: Vec<&str> = args.iter().map(String::as_str).collect();
-    run_ok(&a);
-    summary(&out)
-}
-
 /// erfc solution: at 100 particles over the heated depth (r0 = 0.5 mm) the largest
 /// error is below 1 % of the temperature step; halving r0 lowers it (order > 0.8).
 #[test]
@@ -68,10 +46,7 @@ fn conduction_1d_against_erfc() {
 fn stefan_sn_front() {
     let s = run_case(
         "configs/validation/stefan_sn.yaml",
-        &[
-            "r0=0.0005".into(),
-            "stages[1].probe_stefan.wall=-0.00025".into(),
-        ],
+        &["r0=0.0005", "stages[1].probe_stefan.wall=-0.00025"],
     );
     let p = &s["stages"]["probe_stefan"];
     let (x, want, e) = (

@@ -98,3 +98,23 @@ pub fn newest_checkpoint(dir: &Path) -> PathBuf {
     v.sort();
     v.pop().expect("a checkpoint")
 }
+
+/// Runs a case of the repository with `--set` overrides into a temporary folder and
+/// returns its summary.json.
+pub fn run_case<S: AsRef<str>>(case: &str, set: &[S]) -> serde_json::Value {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let mut args = vec![
+        "run".to_string(),
+        repo().join(case).display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    for s in set {
+        args.push("--set".into());
+        args.push(s.as_ref().to_string());
+    }
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    run_ok(&a);
+    serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
+}
