@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use mpscast_pipeline::{Kind, ParticleTable};
 
 use crate::neighbour::NeighbourList;
+use crate::operators::separation;
 
 /// Velocity changes of the liquid rows from `nl` (neighbours at `pos`), for distance
 /// factor `alpha` (of the pair's mean r0) and restitution `e`. Returns how many
@@ -41,12 +42,7 @@ pub fn guard(
                     continue;
                 }
                 let rc = alpha * 0.5 * (t.r0[i] + t.r0[j]);
-                let mut rij = [0.0; 3];
-                let mut r2 = 0.0;
-                for a in 0..d {
-                    rij[a] = pos[j * d + a] - pos[i * d + a];
-                    r2 += rij[a] * rij[a];
-                }
+                let (rij, r2) = separation(pos, d, i, j);
                 if r2 >= rc * rc || r2 == 0.0 {
                     continue;
                 }

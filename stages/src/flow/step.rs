@@ -25,7 +25,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::collision;
 use crate::neighbour::{CellList, NeighbourList};
-use crate::operators::MixedKernel;
+use crate::operators::{gradient, separation, MixedKernel};
 use crate::solver::{Csr, Pcg, Preconditioner};
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -201,16 +201,6 @@ struct Kernels {
     lambda_lap: f64,
 }
 
-#[inline]
-fn dist2(pos: &[f64], d: usize, i: usize, j: usize, rij: &mut [f64; 3]) -> f64 {
-    let mut r2 = 0.0;
-    for a in 0..d {
-        rij[a] = pos[j * d + a] - pos[i * d + a];
-        r2 += rij[a] * rij[a];
-    }
-    r2
-}
-
 fn merge(a: &NeighbourList, b: &NeighbourList) -> NeighbourList {
     let n = a.len();
     let mut start = Vec::with_capacity(n + 1);
@@ -244,7 +234,6 @@ impl FlowStep {
         let cl = CellList::build(pos, d, h, Some(flow));
         let nl = cl.neighbours(pos, h, Some(liquid));
         let mut wall = vec![false; t.len()];
-        let mut rij = [0.0; 3];
         for i in 0..t.len() {
             if !liquid[i] {
                 continue;
@@ -252,7 +241,7 @@ impl FlowStep {
             for &j in nl.of(i) {
                 let j = j as usize;
                 if t.kind[j].is_fixed() && !wall[j] {
-                    let r = dist2(pos, d, i, j, &mut rij).sqrt();
+                    let r = separation(pos, d, i, j).1.sqrt();
                     if r < k.pnd.search_radius(0.5 * (t.r0[i] + t.r0[j])) {
                         wall[j] = true;
                     }
@@ -355,10 +344,9 @@ impl Stage for FlowStep {
                     let nu = mats.get(t.material[i]).kinematic_viscosity;
                     let mut lapu = [0.0; 3];
                     if nu > 0.0 {
-                        let mut rij = [0.0; 3];
                         for &j in nl0.of(i) {
                             let j = j as usize;
-                            let r = dist2(pos, d, i, j, &mut rij).sqrt();
+                            let r = separation(pos, d, i, j).1.sqrt();
                             let w = k.lap.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
                             if w > 0.0 {
                                 for a in 0..d {
@@ -409,10 +397,10 @@ impl Stage for FlowStep {
                     }
                     let mut ni = 0.0;
                     let mut c = [0.0; 3];
-                    let mut rij = [0.0; 3];
                     for &j in nl.of(i) {
                         let j = j as usize;
-                        let r = dist2(&pos, d, i, j, &mut rij).sqrt();
+                        let (rij, r2) = separation(&pos, d, i, j);
+                        let r = r2.sqrt();
                         let w = k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
                         ni += w;
                         for a in 0..d {
@@ -458,7 +446,6 @@ impl Stage for FlowStep {
                     let mut e: Vec<(u32, f64)> = Vec::with_capacity(nl.of(i).len() + 1);
                     e.push((index[i], 0.0));
                     let mut diag = 0.0;
-                    let mut rij = [0.0; 3];
                     let mut rho_sum = 0.0;
                     let mut rho_n = 0.0;
                     let mut div = 0.0;
@@ -467,7 +454,7 @@ impl Stage for FlowStep {
                         if !row_of(j) {
                             continue;
                         }
-                        let r2 = dist2(&pos, d, i, j, &mut rij);
+                        let (rij, r2) = separation(&pos, d, i, j);
                         let r = r2.sqrt();
                         let sij = k.lap.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
                         if sij > 0.0 {
@@ -572,41 +559,23 @@ impl Stage for FlowStep {
                 };
             }
             // 5. corrector with the minimum-pressure gradient
-            let cg = d as f64 / k.n0_pnd;
             let du: Vec<[f64; 3]> = (0..n)
                 .into_par_iter()
                 .with_min_len(256)
                 .map(|i| {
-                    let mut grad = [0.0; 3];
                     if !liquid[i] {
-                        return grad;
+                        return [0.0; 3];
                     }
-                    let mut rij = [0.0; 3];
+                    let w = |j: usize, r: f64| k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                    let near = || nl.of(i).iter().map(|&j| j as usize).filter(|&j| row_of(j));
                     let mut pmin = pressure[i];
-                    for &j in nl.of(i) {
-                        let j = j as usize;
-                        if row_of(j) {
-                            let r = dist2(&pos, d, i, j, &mut rij).sqrt();
-                            if k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]) > 0.0 {
-                                pmin = pmin.min(pressure[j]);
-                            }
+                    for j in near() {
+                        if w(j, separation(&pos, d, i, j).1.sqrt()) > 0.0 {
+                            pmin = pmin.min(pressure[j]);
                         }
                     }
-                    for &j in nl.of(i) {
-                        let j = j as usize;
-                        if !row_of(j) {
-                            continue;
-                        }
-                        let r2 = dist2(&pos, d, i, j, &mut rij);
-                        let w = k.pnd.weight(r2.sqrt(), t.r0[i], t.r0[j], vol[i], vol[j]);
-                        if w > 0.0 {
-                            let f = (pressure[j] - pmin) / r2 * w;
-                            for a in 0..d {
-                                grad[a] += f * rij[a];
-                            }
-                        }
-                    }
-                    let c = -dt / t.density[i] * cg;
+                    let grad = gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd);
+                    let c = -dt / t.density[i];
                     [c * grad[0], c * grad[1], c * grad[2]]
                 })
                 .collect();

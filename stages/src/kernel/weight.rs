@@ -25,11 +25,6 @@ impl Weight {
     pub fn new(kind: WeightKind, re: f64, dim: usize) -> Self {
         Weight { kind, re, dim }
     }
-
-    /// The same weight with another effective radius.
-    pub fn with_re(&self, re: f64) -> Self {
-        Weight { re, ..*self }
-    }
 }
 
 impl WeightFn for Weight {

@@ -13,8 +13,6 @@ pub struct CellList {
     start: Vec<usize>,
     /// Rows sorted by cell, ascending row within a cell.
     sorted: Vec<u32>,
-    /// Cell of each row.
-    cell_of: Vec<usize>,
 }
 
 /// Neighbours of each row within a radius: `index[start[i]..start[i + 1]]`.
@@ -106,7 +104,6 @@ impl CellList {
             cells,
             start,
             sorted,
-            cell_of,
         }
     }
 
@@ -197,11 +194,6 @@ impl CellList {
             index.extend_from_slice(&idx);
         }
         NeighbourList { start, index }
-    }
-
-    /// The cell of each row (usize::MAX if not binned).
-    pub fn cell_of(&self) -> &[usize] {
-        &self.cell_of
     }
 }
 

@@ -1,6 +1,10 @@
-//! MPS operators shared by the stages (DESIGN §2): the mixed-size pair weight of
-//! eq. (14) and the particle number density.
+//! MPS operators shared by the stages (DESIGN §2): the pair separation, the
+//! mixed-size pair weight of eq. (14) and the gradient.
 
+mod gradient;
 mod mixed;
+mod pair;
 
+pub use gradient::gradient;
 pub use mixed::MixedKernel;
+pub use pair::separation;

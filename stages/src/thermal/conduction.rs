@@ -28,7 +28,7 @@ use crate::neighbour::CellList;
 /// Rows per parallel task: small tables run on one thread (no scheduling cost per
 /// sub-step); the result is the same either way.
 const MIN_LEN: usize = 2048;
-use crate::operators::MixedKernel;
+use crate::operators::{separation, MixedKernel};
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -48,7 +48,8 @@ fn default_safety() -> f64 {
 pub struct ThermalStep {
     safety: f64,
     held: Vec<bool>,
-    held_names: Vec<String>,
+    /// (material index, name) of each held material, in the order given.
+    held_materials: Vec<(u8, String)>,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -84,7 +85,16 @@ impl ThermalStep {
         Ok(ThermalStep {
             safety: p.safety,
             held,
-            held_names: p.held,
+            held_materials: p
+                .held
+                .iter()
+                .map(|n| {
+                    (
+                        ctx.config.material_index(n).expect("checked above"),
+                        n.clone(),
+                    )
+                })
+                .collect(),
         })
     }
 }
@@ -111,15 +121,10 @@ fn pairs(t: &ParticleTable, ctx: &StepContext) -> Pairs {
     let entries: Vec<(f64, f64)> = (0..t.len())
         .into_par_iter()
         .flat_map_iter(|i| {
-            let pi = &t.position[i * d..(i + 1) * d];
             let (vol, nl) = (&vol, &nl);
             nl.of(i).iter().map(move |&j| {
                 let j = j as usize;
-                let mut r2 = 0.0;
-                for a in 0..d {
-                    let x = t.position[j * d + a] - pi[a];
-                    r2 += x * x;
-                }
+                let r2 = separation(&t.position, d, i, j).1;
                 let r = r2.sqrt();
                 let s = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
                 let res = ctx.materials.resistance(t.material[i], t.material[j]);
@@ -169,8 +174,16 @@ impl Stage for ThermalStep {
         ThermalState {
             energy: e,
             energy_initial: e,
-            held_heat: self.held_names.iter().map(|n| (n.clone(), 0.0)).collect(),
-            held_power: self.held_names.iter().map(|n| (n.clone(), 0.0)).collect(),
+            held_heat: self
+                .held_materials
+                .iter()
+                .map(|(_, n)| (n.clone(), 0.0))
+                .collect(),
+            held_power: self
+                .held_materials
+                .iter()
+                .map(|(_, n)| (n.clone(), 0.0))
+                .collect(),
             ..Default::default()
         }
     }
@@ -263,22 +276,10 @@ impl Stage for ThermalStep {
         for i in 0..n {
             t.enthalpy_rate[i] = (t.enthalpy[i] - h_start[i]) / ctx.dt;
         }
-        let held_heat: Vec<(String, f64)> = self
-            .held_names
-            .iter()
-            .map(|name| {
-                let m = ctx
-                    .materials
-                    .list
-                    .iter()
-                    .position(|m| &m.name == name)
-                    .expect("held material");
-                (name.clone(), held_heat[m])
-            })
-            .collect();
-        for (name, heat) in held_heat {
-            *s.held_heat.get_mut(&name).expect("held") += heat;
-            s.held_power.insert(name, heat / ctx.dt);
+        for (m, name) in &self.held_materials {
+            let heat = held_heat[*m as usize];
+            *s.held_heat.get_mut(name).expect("held") += heat;
+            s.held_power.insert(name.clone(), heat / ctx.dt);
         }
         s.steps += 1;
         s.substeps += nsub;

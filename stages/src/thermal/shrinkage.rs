@@ -15,7 +15,7 @@ use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
 use crate::neighbour::CellList;
-use crate::operators::MixedKernel;
+use crate::operators::{gradient, MixedKernel};
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -71,29 +71,26 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
     let cl = CellList::build(&t.position, d, radius, Some(&metal));
     rows.par_iter()
         .map(|&i| {
-            let pi = &t.position[i * d..(i + 1) * d];
-            let vi = t.r0[i].powi(d as i32);
-            let mut g = [0.0; 3];
-            cl.for_candidates(pi, |j| {
-                if j == i || t.material[j] != t.material[i] {
-                    return;
-                }
-                let mut rij = [0.0; 3];
-                let mut r2 = 0.0;
-                for a in 0..d {
-                    rij[a] = t.position[j * d + a] - pi[a];
-                    r2 += rij[a] * rij[a];
-                }
-                let r = r2.sqrt();
-                let w = kernel.weight(r, t.r0[i], t.r0[j], vi, t.r0[j].powi(d as i32));
-                if w > 0.0 {
-                    let f = (t.temperature[j] - t.temperature[i]) / r2 * w;
-                    for a in 0..d {
-                        g[a] += f * rij[a];
-                    }
+            let mut same = Vec::new();
+            cl.for_candidates(&t.position[i * d..(i + 1) * d], |j| {
+                if j != i && t.material[j] == t.material[i] {
+                    same.push(j);
                 }
             });
-            (d as f64 / n0) * g.iter().map(|x| x * x).sum::<f64>().sqrt()
+            let vi = t.r0[i].powi(d as i32);
+            let w =
+                |j: usize, r: f64| kernel.weight(r, t.r0[i], t.r0[j], vi, t.r0[j].powi(d as i32));
+            let g = gradient(
+                &t.position,
+                d,
+                i,
+                same,
+                w,
+                |j| t.temperature[j],
+                t.temperature[i],
+                n0,
+            );
+            g.iter().map(|x| x * x).sum::<f64>().sqrt()
         })
         .collect()
 }
