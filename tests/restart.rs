@@ -28,6 +28,8 @@ fn cases() -> Vec<String> {
     [
         "configs/default.yaml",
         "configs/validation/dam_break_2d.yaml",
+        // inflow, flow, heat, shrinkage and air together
+        "configs/al_pour_fast_2d.yaml",
     ]
     .iter()
     .map(|c| repo().join(c).display().to_string())

@@ -154,6 +154,18 @@ impl RunSetup {
         Ok((setup, table.expect("no errors")))
     }
 
+    /// Metal present, none of it liquid, and no stage waiting to add more.
+    pub fn all_solid(&self, s: &RunState) -> bool {
+        let c = s.table.count_by_kind();
+        c[Kind::Solid as usize] > 0
+            && c[Kind::Liquid as usize] == 0
+            && !self
+                .stages
+                .iter()
+                .zip(&s.stage_states)
+                .any(|(st, ss)| st.pending(ss))
+    }
+
     /// Particles the result file must have room for.
     pub fn capacity(&self, initial: usize) -> usize {
         initial + self.stages.iter().map(|s| s.capacity()).sum::<usize>()

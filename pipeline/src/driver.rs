@@ -68,6 +68,8 @@ pub struct Progress {
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     Finished,
+    /// `time.until_solid`: every metal particle froze before `time.end`.
+    Solidified,
     MaxSteps,
     Interrupted,
     Failed,
@@ -408,6 +410,9 @@ impl Runner {
             if end_reached(&self.state) {
                 break Ok(Status::Finished);
             }
+            if cfg.time.until_solid && self.setup.all_solid(&self.state) {
+                break Ok(Status::Solidified);
+            }
             if cfg.time.max_steps.is_some_and(|m| self.state.step >= m) {
                 break Ok(Status::MaxSteps);
             }
@@ -471,8 +476,10 @@ impl Runner {
             Err(_) => Status::Failed,
         };
         let mut extra_frame = None;
-        if matches!(status, Status::Finished | Status::MaxSteps)
-            && self.state.time > last_frame_time
+        if matches!(
+            status,
+            Status::Finished | Status::Solidified | Status::MaxSteps
+        ) && self.state.time > last_frame_time
         {
             // An end frame off the output grid; a resumed run writes over it.
             extra_frame = Some(self.write_frame(self.frames_on_grid));

@@ -142,6 +142,12 @@ pub trait Stage: Send + Sync + 'static {
         0
     }
 
+    /// True while the stage still has work ahead that a run must wait for (an
+    /// inflow that has not emitted all its layers); `time.until_solid` waits for it.
+    fn pending(&self, _state: &Self::State) -> bool {
+        false
+    }
+
     /// Advances the table by one step.
     fn apply(
         &self,
@@ -180,6 +186,7 @@ pub trait DynStage: Send + Sync {
         ctx: &StepContext,
     ) -> Result<(), StageError>;
     fn figures(&self, state: &StageState) -> Figures;
+    fn pending(&self, state: &StageState) -> bool;
     fn clone_state(&self, state: &StageState) -> StageState;
     fn encode_state(&self, state: &StageState) -> Vec<u8>;
     fn decode_state(&self, bytes: &[u8]) -> Result<StageState, String>;
@@ -222,6 +229,9 @@ impl<S: Stage> DynStage for S {
     }
     fn figures(&self, state: &StageState) -> Figures {
         Stage::figures(self, typed::<S>(state))
+    }
+    fn pending(&self, state: &StageState) -> bool {
+        Stage::pending(self, typed::<S>(state))
     }
     fn clone_state(&self, state: &StageState) -> StageState {
         StageState(Box::new(typed::<S>(state).clone()))

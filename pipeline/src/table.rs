@@ -145,6 +145,23 @@ impl ParticleTable {
         id
     }
 
+    /// Appends a particle that left the table earlier under `id` (air coming back in
+    /// through the open top): the same particle again, so its id is not new.
+    pub fn push_returning(&mut self, id: u32, p: Particle) {
+        assert!(
+            id < self.next_id,
+            "a returning particle has an id given before"
+        );
+        debug_assert!(
+            !self.id.contains(&id),
+            "particle {id} is still in the table"
+        );
+        let fresh = self.push(p);
+        self.next_id -= 1;
+        debug_assert_eq!(fresh, self.next_id);
+        *self.id.last_mut().expect("pushed") = id;
+    }
+
     /// Keeps the rows for which `keep` is true, in order. Ids are not reused.
     pub fn retain(&mut self, keep: &[bool]) {
         assert_eq!(keep.len(), self.len());

@@ -4,6 +4,8 @@
 mod bench;
 mod check;
 mod progress;
+mod render;
+mod report;
 mod run;
 
 use std::path::PathBuf;
@@ -59,6 +61,40 @@ enum Command {
         #[arg(long, default_value_t = 100)]
         steps: u64,
     },
+    /// Shrinkage report of a result: pipe, internal cavities, freezing time, Niyama,
+    /// and the volume balance.
+    Report {
+        result: PathBuf,
+        /// Print JSON (SI units) instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Voxel side as a fraction of r0.
+        #[arg(long, default_value_t = 0.25)]
+        voxel: f64,
+    },
+    /// Section pictures (PNG montage) and the casting's surface mesh (PLY) of a
+    /// result; with no options a six-time montage and surface.ply next to the result.
+    Render {
+        result: PathBuf,
+        /// The PNG to write (default: montage_<field>.png next to the result).
+        #[arg(short = 'o', long = "out")]
+        out: Option<PathBuf>,
+        /// Times to show, s (the nearest frames); default six from first to last.
+        #[arg(long = "time", num_args = 1..)]
+        times: Vec<f64>,
+        /// solid_fraction or temperature.
+        #[arg(long, default_value = "solid_fraction")]
+        field: String,
+        /// Size of each panel, pixels.
+        #[arg(long, default_value = "360x360")]
+        size: String,
+        /// Where to write the surface mesh (default: surface.ply next to the result).
+        #[arg(long)]
+        mesh: Option<PathBuf>,
+        /// Do not write the surface mesh.
+        #[arg(long)]
+        no_mesh: bool,
+    },
     /// Validate a case and print what it would run.
     Check {
         config: PathBuf,
@@ -89,6 +125,28 @@ pub fn main() -> ExitCode {
         Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set),
         Command::Check { config, set } => check::check(&config, &set),
         Command::Bench { config, set, steps } => bench::bench(&config, &set, steps),
+        Command::Report {
+            result,
+            json,
+            voxel,
+        } => report::report(&result, json, voxel),
+        Command::Render {
+            result,
+            out,
+            times,
+            field,
+            size,
+            mesh,
+            no_mesh,
+        } => render::render(render::RenderArgs {
+            result,
+            out,
+            times,
+            field,
+            size,
+            mesh,
+            no_mesh,
+        }),
     };
     match result {
         Ok(code) => code,

@@ -1,5 +1,7 @@
 //! mpscast's stages and the MPS operators they share.
 //!
+//! - [`coupling`]: `air_coupling`, air following the metal surface (DESIGN §6).
+//! - [`fill`]: `fill_inflow`, pouring through an inlet patch (DESIGN §6).
 //! - [`flow`]: `flow_step`, the semi-implicit MPS step (DESIGN §3).
 //! - [`solver`]: PCG for the pressure Poisson equation.
 //! - [`kernel`]: weight functions, n0 and λ (DESIGN §2).
@@ -9,6 +11,8 @@
 //! - [`thermal`]: `thermal_step` and `shrinkage_update` (DESIGN §4–5).
 //! - [`probe`]: read-only validation probes writing errors to the summary.
 
+pub mod coupling;
+pub mod fill;
 pub mod flow;
 pub mod kernel;
 pub mod motion;
@@ -34,6 +38,8 @@ pub fn register_all(r: &mut StageRegistry) {
         "ballistic_motion",
         factory(|_: BallisticParams, _| Ok(BallisticMotion)),
     );
+    r.register("air_coupling", factory(coupling::air::AirCoupling::build));
+    r.register("fill_inflow", factory(fill::inflow::FillInflow::build));
     r.register("flow_step", factory(flow::step::FlowStep::build));
     r.register(
         "thermal_step",

@@ -221,6 +221,10 @@ pub struct TimeConfig {
     /// Δt below this stops the run as unstable, s.
     #[serde(default = "default_dt_min")]
     pub dt_min: f64,
+    /// End the run as soon as every metal particle is solid (and no stage, such as
+    /// an inflow, has work pending); `end` is then a limit.
+    #[serde(default)]
+    pub until_solid: bool,
     /// Stop after this many steps (for tries and restart tests).
     #[serde(default)]
     pub max_steps: Option<u64>,

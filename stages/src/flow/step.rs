@@ -84,7 +84,11 @@ pub struct FlowParams {
     /// Creep flow (no inertia term), Hirata & Anzai 2011.
     #[serde(default)]
     pub creep: bool,
-    /// κ, the gravity adjustment coefficient.
+    /// Switch to creep flow from this time on, s (a pour with inertia, then the slow
+    /// melt of the freezing casting as creep flow).
+    #[serde(default)]
+    pub creep_after: Option<f64>,
+    /// κ, the gravity adjustment coefficient (applied while the flow is creep flow).
     #[serde(default = "one")]
     pub gravity_scale: f64,
     /// Artificial compressibility α, 1/Pa (Ikeda et al. 2001): the PPE gains the term
@@ -325,11 +329,9 @@ impl Stage for FlowStep {
         let (nl0, _) = self.search(t, &t.position, &flow, &liquid, &k, max_r0);
         timer[0] += t0.elapsed().as_secs_f64();
         let cvis = 2.0 * d as f64 / (k.lambda_lap * k.n0_lap);
-        let g: Vec<f64> = ctx
-            .gravity
-            .iter()
-            .map(|x| x * self.p.gravity_scale)
-            .collect();
+        let creep = self.p.creep || self.p.creep_after.is_some_and(|t| ctx.time >= t);
+        let kappa = if creep { self.p.gravity_scale } else { 1.0 };
+        let g: Vec<f64> = ctx.gravity.iter().map(|x| x * kappa).collect();
         let mut ustar = t.velocity.clone();
         {
             let pos = &t.position;
@@ -362,7 +364,7 @@ impl Stage for FlowStep {
                         }
                     }
                     for a in 0..d {
-                        let base = if self.p.creep { 0.0 } else { ui[a] };
+                        let base = if creep { 0.0 } else { ui[a] };
                         ui[a] = base + dt * (nu * cvis * lapu[a] + g[a]);
                     }
                 });

@@ -1,0 +1,375 @@
+//! The shrinkage report (DESIGN §7) of the last frame of a result: the mold cavity is
+//! voxelised, metal and mold are marked by their metaball fields (φ ≥ ½), and the
+//! voids (neither metal nor mold) below the highest metal point are labelled by
+//! connectivity: a void open to the top is the **pipe** (outer shrinkage, including
+//! any sinking of the top surface), an enclosed void is an **internal cavity**. For
+//! each internal cavity the report gives the solid **bridge** above it, along the
+//! vertical through its centroid.
+//!
+//! Balance: the voids add up to the volume the metal lost, (1 − ρ_l/ρ_s) × the metal's
+//! liquid volume Σ m/ρ_l (ρ at the melting point), up to what stays dispersed as
+//! small gaps between particles (below `min_cavity`; reported) and the voxel
+//! resolution. In 2-D every volume is an area per unit depth (m²), said in the JSON.
+//!
+//! Also: the casting's freezing time (the last particle to freeze), where that was,
+//! and the Niyama criterion G/√Ṫ over the metal (minimum and percentiles).
+
+use serde::Serialize;
+
+use mpscast_pipeline::material::Materials;
+use mpscast_pipeline::Kind;
+
+use crate::field::{label::components, metaball, Grid, SMOOTHING};
+use crate::result::ResultFile;
+use crate::PostError;
+
+/// Options of the analysis.
+#[derive(Clone, Debug)]
+pub struct ReportOptions {
+    /// Voxel side as a fraction of r0.
+    pub voxel: f64,
+    /// Voids smaller than this × r0^d are counted as dispersed, not as cavities.
+    pub min_cavity: f64,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions {
+            voxel: 0.25,
+            min_cavity: 1.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Pipe {
+    /// m³ (m² per unit depth in 2-D).
+    pub volume: f64,
+    /// From the highest metal point down to the pipe's lowest point, m.
+    pub depth: f64,
+    /// Lowest point of the pipe, m (vertical coordinate).
+    pub bottom: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Bridge {
+    /// Metal along the vertical through the cavity's centroid, from the cavity's top
+    /// upward: bottom and top height, m, and thickness.
+    pub bottom: f64,
+    pub top: f64,
+    pub thickness: f64,
+    /// What is above the bridge: "pipe", "cavity" (another one), "top" (the bridge
+    /// reaches the highest metal level) or "mold".
+    pub above: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Cavity {
+    pub volume: f64,
+    pub centroid: Vec<f64>,
+    /// Lowest and highest point, m (vertical coordinate).
+    pub bottom: f64,
+    pub top: f64,
+    pub bridge: Option<Bridge>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Niyama {
+    /// K^½ s^½ m⁻¹ (multiply by 1e-3 for (K s)^½/mm).
+    pub min: Option<f64>,
+    pub p10: Option<f64>,
+    pub p50: Option<f64>,
+    pub p90: Option<f64>,
+    pub particles: usize,
+    pub units: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Balance {
+    /// Pipe + internal cavities + dispersed voids.
+    pub cavity_volume: f64,
+    /// (1 − ρ_l/ρ_s) × Σ m/ρ_l.
+    pub expected_deficit: f64,
+    /// cavity_volume / expected_deficit − 1.
+    pub relative_error: Option<f64>,
+    /// Voids below `min_cavity` (part of cavity_volume).
+    pub dispersed_volume: f64,
+    /// Σ m/ρ_l − Σ r0_i^d: what the particles themselves lost.
+    pub particle_deficit: f64,
+    /// Σ r0_i^d of the metal at the end.
+    pub metal_volume: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub result: String,
+    pub time: f64,
+    pub dimension: usize,
+    /// "m3", or "m2 per unit depth (2-D section)".
+    pub volume_units: String,
+    pub metal_particles: usize,
+    pub liquid_particles: usize,
+    pub pipe: Pipe,
+    pub internal_cavities: Vec<Cavity>,
+    /// Time the last metal particle froze, s (None if some metal is still liquid).
+    pub freezing_time: Option<f64>,
+    pub last_to_freeze: Option<Vec<f64>>,
+    pub niyama: Niyama,
+    pub balance: Balance,
+    /// Highest metal point at the end, m.
+    pub top_height: f64,
+    pub voxel_size: f64,
+}
+
+fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    Some(sorted[i])
+}
+
+/// The report of the last frame of `file`.
+pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostError> {
+    let frame = file.frame(file.times.len() - 1)?;
+    let cfg = &file.config;
+    let d = file.dim;
+    let up = d - 1;
+    let r0 = cfg.r0;
+    let metal: Vec<usize> = (0..frame.len())
+        .filter(|&i| frame.kind[i].is_metal())
+        .collect();
+    if metal.is_empty() {
+        return Err(PostError::Invalid(format!(
+            "{}: the last frame holds no metal",
+            file.path
+        )));
+    }
+    let mold: Vec<usize> = (0..frame.len())
+        .filter(|&i| frame.kind[i] == Kind::Mold)
+        .collect();
+    let mut lo = vec![f64::INFINITY; d];
+    let mut hi = vec![f64::NEG_INFINITY; d];
+    let mut top_height = f64::NEG_INFINITY;
+    for &i in &metal {
+        let x = frame.pos(i);
+        for a in 0..d {
+            lo[a] = lo[a].min(x[a] - frame.r0[i]);
+            hi[a] = hi[a].max(x[a] + frame.r0[i]);
+        }
+        top_height = top_height.max(x[up] + 0.5 * frame.r0[i]);
+    }
+    let h = opt.voxel * r0;
+    // one voxel layer above the highest metal point: the open top every pipe reaches
+    hi[up] = top_height + h;
+    let grid = Grid::covering(d, &lo, &hi, h);
+    let s = SMOOTHING * r0;
+    let phi_metal = metaball(&grid, metal.iter().map(|&i| (frame.pos(i), frame.r0[i])), s);
+    let phi_mold = metaball(&grid, mold.iter().map(|&i| (frame.pos(i), frame.r0[i])), s);
+    let void: Vec<bool> = (0..grid.len())
+        .map(|c| phi_metal[c] + phi_mold[c] < 0.5)
+        .collect();
+    let is_metal: Vec<bool> = (0..grid.len())
+        .map(|c| phi_metal[c] >= 0.5 && phi_metal[c] >= phi_mold[c])
+        .collect();
+    let (label, count) = components(&grid, &void);
+    let vv = grid.voxel_volume();
+    let top_layer = ((top_height - grid.origin[up]) / h).floor() as usize;
+    struct Acc {
+        n: usize,
+        sum: [f64; 3],
+        zmin: f64,
+        zmax: f64,
+        open: bool,
+    }
+    let mut acc: Vec<Acc> = (0..count)
+        .map(|_| Acc {
+            n: 0,
+            sum: [0.0; 3],
+            zmin: f64::INFINITY,
+            zmax: f64::NEG_INFINITY,
+            open: false,
+        })
+        .collect();
+    for c in 0..grid.len() {
+        let l = label[c];
+        if l == u32::MAX {
+            continue;
+        }
+        let a = &mut acc[l as usize];
+        let x = grid.centre(c);
+        if grid.ijk(c)[up] == top_layer {
+            a.open = true;
+        }
+        if x[up] >= top_height {
+            continue; // above the metal: not a void of the casting
+        }
+        a.n += 1;
+        for k in 0..3 {
+            a.sum[k] += x[k];
+        }
+        a.zmin = a.zmin.min(x[up] - 0.5 * h);
+        a.zmax = a.zmax.max(x[up] + 0.5 * h);
+    }
+    let min_vol = opt.min_cavity * r0.powi(d as i32);
+    let mut pipe = Pipe {
+        volume: 0.0,
+        depth: 0.0,
+        bottom: None,
+    };
+    let mut dispersed = 0.0;
+    let mut cavities = Vec::new();
+    let open: Vec<bool> = acc.iter().map(|a| a.open).collect();
+    for a in &acc {
+        let vol = a.n as f64 * vv;
+        if a.n == 0 {
+            continue;
+        }
+        if a.open {
+            pipe.volume += vol;
+            let b = pipe.bottom.map_or(a.zmin, |z: f64| z.min(a.zmin));
+            pipe.bottom = Some(b);
+            pipe.depth = top_height - b;
+        } else if vol < min_vol {
+            dispersed += vol;
+        } else {
+            let centroid: Vec<f64> = (0..d).map(|k| a.sum[k] / a.n as f64).collect();
+            cavities.push(Cavity {
+                volume: vol,
+                bridge: bridge_above(&grid, &label, &is_metal, &open, &centroid, a.zmax),
+                centroid,
+                bottom: a.zmin,
+                top: a.zmax,
+            });
+        }
+    }
+    cavities.sort_by(|a, b| b.volume.total_cmp(&a.volume));
+    // balance
+    let materials = Materials::from_config(cfg);
+    let mass = file.per_particle("mass")?;
+    let mut liquid_volume = 0.0;
+    let mut expected = 0.0;
+    let mut metal_volume = 0.0;
+    for &i in &metal {
+        let m = materials.get(frame.material[i]);
+        let (ts, tl) = m.melting.unwrap_or((0.0, 0.0));
+        let rl = m.density(tl, 0.0);
+        let rs = m.density(ts, 1.0);
+        let vl = mass[frame.id[i]] / rl;
+        liquid_volume += vl;
+        expected += (1.0 - rl / rs) * vl;
+        metal_volume += frame.r0[i].powi(d as i32);
+    }
+    let cavity_volume = pipe.volume + cavities.iter().map(|c| c.volume).sum::<f64>() + dispersed;
+    // freezing
+    let ft = file.per_particle("freezing_time")?;
+    let ny = file.per_particle("niyama")?;
+    let liquid = metal
+        .iter()
+        .filter(|&&i| frame.kind[i] == Kind::Liquid)
+        .count();
+    let mut last: Option<(f64, usize)> = None;
+    for &i in &metal {
+        let t = ft[frame.id[i]];
+        if t.is_finite() && last.is_none_or(|(tl, _)| t > tl) {
+            last = Some((t, i));
+        }
+    }
+    let mut nys: Vec<f64> = metal
+        .iter()
+        .map(|&i| ny[frame.id[i]])
+        .filter(|v| v.is_finite())
+        .collect();
+    nys.sort_by(f64::total_cmp);
+    Ok(Report {
+        result: file.path.clone(),
+        time: frame.time,
+        dimension: d,
+        volume_units: if d == 2 {
+            "m2 per unit depth (2-D section)".into()
+        } else {
+            "m3".into()
+        },
+        metal_particles: metal.len(),
+        liquid_particles: liquid,
+        pipe,
+        internal_cavities: cavities,
+        freezing_time: if liquid == 0 { last.map(|l| l.0) } else { None },
+        last_to_freeze: last.map(|(_, i)| frame.pos(i).to_vec()),
+        niyama: Niyama {
+            min: nys.first().copied(),
+            p10: percentile(&nys, 0.1),
+            p50: percentile(&nys, 0.5),
+            p90: percentile(&nys, 0.9),
+            particles: nys.len(),
+            units: "K0.5 s0.5 m-1".into(),
+        },
+        balance: Balance {
+            cavity_volume,
+            expected_deficit: expected,
+            relative_error: (expected > 0.0).then(|| cavity_volume / expected - 1.0),
+            dispersed_volume: dispersed,
+            particle_deficit: liquid_volume - metal_volume,
+            metal_volume,
+        },
+        top_height,
+        voxel_size: h,
+    })
+}
+
+/// The metal run above a cavity along the vertical through `centroid`, starting at
+/// the cavity's top `ztop`.
+fn bridge_above(
+    grid: &Grid,
+    label: &[u32],
+    is_metal: &[bool],
+    open: &[bool],
+    centroid: &[f64],
+    ztop: f64,
+) -> Option<Bridge> {
+    let d = grid.dim;
+    let up = d - 1;
+    let mut k = [0usize; 3];
+    for a in 0..d {
+        let v = ((centroid[a] - grid.origin[a]) / grid.h).floor();
+        k[a] = (v.max(0.0) as usize).min(grid.n[a] - 1);
+    }
+    let mut kz = (((ztop - grid.origin[up]) / grid.h).round().max(0.0)) as usize;
+    // skip up to the first metal voxel
+    while kz < grid.n[up] {
+        k[up] = kz;
+        if is_metal[grid.index(k)] {
+            break;
+        }
+        kz += 1;
+    }
+    if kz >= grid.n[up] {
+        return None;
+    }
+    let bottom = grid.origin[up] + kz as f64 * grid.h;
+    while kz < grid.n[up] {
+        k[up] = kz;
+        if !is_metal[grid.index(k)] {
+            break;
+        }
+        kz += 1;
+    }
+    let top = grid.origin[up] + kz as f64 * grid.h;
+    let above = if kz >= grid.n[up] {
+        "top"
+    } else if let Some(&o) = open.get(label[grid.index(k)] as usize) {
+        if o {
+            "pipe"
+        } else {
+            "cavity"
+        }
+    } else {
+        "mold"
+    };
+    Some(Bridge {
+        bottom,
+        top,
+        thickness: top - bottom,
+        above: above.into(),
+    })
+}

@@ -1,0 +1,103 @@
+//! `mpscast render`: section pictures, a montage and the surface mesh of a result.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use mpscast_post::render::mesh::casting_surface;
+use mpscast_post::render::{montage, Quantity, SectionOptions};
+use mpscast_post::result::ResultFile;
+
+pub struct RenderArgs {
+    pub result: PathBuf,
+    pub out: Option<PathBuf>,
+    pub times: Vec<f64>,
+    pub field: String,
+    pub size: String,
+    pub mesh: Option<PathBuf>,
+    pub no_mesh: bool,
+}
+
+fn parse_size(s: &str) -> Result<(usize, usize)> {
+    let (w, h) = s
+        .split_once('x')
+        .with_context(|| format!("--size `{s}`: expected WIDTHxHEIGHT, e.g. 400x400"))?;
+    let w: usize = w
+        .parse()
+        .with_context(|| format!("--size `{s}`: bad width"))?;
+    let h: usize = h
+        .parse()
+        .with_context(|| format!("--size `{s}`: bad height"))?;
+    if w < 16 || h < 16 || w > 8192 || h > 8192 {
+        bail!("--size `{s}`: each side must lie in 16..=8192 pixels");
+    }
+    Ok((w, h))
+}
+
+pub fn render(a: RenderArgs) -> Result<ExitCode> {
+    let quantity = match a.field.as_str() {
+        "solid_fraction" => Quantity::SolidFraction,
+        "temperature" => Quantity::Temperature,
+        f => bail!("--field `{f}`: expected solid_fraction or temperature"),
+    };
+    let (width, height) = parse_size(&a.size)?;
+    let file = ResultFile::open(&a.result)?;
+    let n = file.times.len();
+    let frames: Vec<usize> = if a.times.is_empty() {
+        // six times from the first frame to the last
+        let k = n.min(6);
+        let mut v: Vec<usize> = (0..k)
+            .map(|i| if k == 1 { 0 } else { i * (n - 1) / (k - 1) })
+            .collect();
+        v.dedup();
+        v
+    } else {
+        a.times.iter().map(|&t| file.nearest_frame(t)).collect()
+    };
+    let dir = a.result.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| dir.join(format!("montage_{}.png", a.field)));
+    let opt = SectionOptions {
+        quantity,
+        width,
+        height,
+        range: None,
+    };
+    let img = montage(&file, &frames, &opt)?;
+    let times: Vec<String> = frames
+        .iter()
+        .map(|&i| format!("{:.4}", file.times[i]))
+        .collect();
+    img.write_png(
+        &out,
+        &[
+            ("Title", format!("mpscast {} section", a.field)),
+            ("Source", a.result.display().to_string()),
+            ("Times", times.join(" ")),
+        ],
+    )?;
+    println!(
+        "wrote {} ({}×{} px, {} panel(s) at t = {} s)",
+        out.display(),
+        img.width,
+        img.height,
+        frames.len(),
+        times.join(", ")
+    );
+    if !a.no_mesh {
+        let path = a.mesh.clone().unwrap_or_else(|| dir.join("surface.ply"));
+        let last = file.frame(*frames.last().expect("frames"))?;
+        let mesh = casting_surface(&last, file.config.r0, 0.25);
+        mesh.write_ply(&path)?;
+        println!(
+            "wrote {} ({} vertices, {} triangles, t = {} s)",
+            path.display(),
+            mesh.vertices.len(),
+            mesh.triangles.len(),
+            last.time
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,449 @@
+//! `air_coupling` (DESIGN §6): air particles follow the sinking metal surface and
+//! fill the pipe, so that the top of the casting keeps losing heat to air through
+//! `thermal_step` (k_air and the metal–air resistance) wherever the surface goes.
+//!
+//! The air lives on sites of the r0 lattice inside `region` (default: the domain). A
+//! site is **blocked** when a metal or mold particle is closer than `clearance` · r0;
+//! metal and mold are walls for the air, and the flow never sees air. Each step:
+//!
+//! 1. air on a blocked site moves to a free open neighbour site (upward first); if
+//!    there is none, it has been pushed out: it leaves through the open top and comes
+//!    back in as fresh air at `temperature` on a free open site of the top layer (the
+//!    same particle, so ids stay few), or is removed when the top is full;
+//! 2. open empty sites are filled level by level from the bottom: from the site above
+//!    (air sinks into the space the metal leaves), or, under an overhang, from a
+//!    side neighbour; a particle moves at most once per step. So the vacancy rises
+//!    through the air column to the open top, and a void sealed by metal (an internal
+//!    cavity under a bridge) gets no air;
+//! 3. open empty sites of the region's top layer are re-seeded with air at
+//!    `temperature`.
+//!
+//! Moved air keeps its enthalpy (air carries its heat with it); vented, removed and
+//! seeded air change the total energy, and all three are counted in the figures. Ids are never
+//! reused, so the particles this stage may add over the run are budgeted up front
+//! (`reserve` × the number of sites) for the result file; past the budget the top is
+//! no longer re-seeded and the figures say so.
+
+use serde::{Deserialize, Serialize};
+
+use mpscast_pipeline::config::BoxSpec;
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::table::Particle;
+use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+
+use crate::neighbour::CellList;
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AirParams {
+    /// Name of the air material.
+    pub material: String,
+    /// Temperature of re-seeded air, K.
+    pub temperature: f64,
+    /// Where air may be (default: the domain).
+    #[serde(default)]
+    pub region: Option<BoxSpec>,
+    /// A site is blocked by a metal or mold particle closer than this × r0.
+    #[serde(default = "d_clearance")]
+    pub clearance: f64,
+    /// Budget of seeded particles over the run, as a multiple of the site count.
+    #[serde(default = "d_reserve")]
+    pub reserve: f64,
+}
+
+fn d_clearance() -> f64 {
+    0.9
+}
+fn d_reserve() -> f64 {
+    2.0
+}
+
+pub struct AirCoupling {
+    material: u8,
+    temperature: f64,
+    lo: [i64; 3],
+    size: [usize; 3],
+    clearance: f64,
+    budget: u64,
+    dim: usize,
+    r0: f64,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct AirState {
+    pub seeded: u64,
+    pub removed: u64,
+    pub moved: u64,
+    /// Ids of air that left (the top was full), to come back in before new ids are
+    /// spent on seeding.
+    pub reservoir: Vec<u32>,
+    /// Pushed-out particles that came back in at the top.
+    pub vented: u64,
+    /// Σ m h of removed and of seeded air, J (per unit depth in 2-D).
+    pub energy_removed: f64,
+    pub energy_seeded: f64,
+    /// Open top sites left empty because the budget was spent.
+    pub seeds_skipped: u64,
+}
+
+impl AirCoupling {
+    pub fn build(p: AirParams, ctx: &BuildContext) -> Result<Self, ParamError> {
+        let c = ctx.config;
+        let d = c.dimension;
+        let r0 = c.r0;
+        let Some(material) = c.material_index(&p.material) else {
+            return Err((
+                "material".into(),
+                format!(
+                    "unknown material `{}` (known: {})",
+                    p.material,
+                    c.material_names().join(", ")
+                ),
+            ));
+        };
+        if !(p.temperature > 0.0) {
+            return Err(("temperature".into(), "must be > 0 K".into()));
+        }
+        if !(p.clearance > 0.0 && p.clearance <= 2.0) {
+            return Err(("clearance".into(), "must lie in (0, 2]".into()));
+        }
+        if !(p.reserve >= 0.0) {
+            return Err(("reserve".into(), "must be >= 0".into()));
+        }
+        let region = match p.region.clone().or_else(|| c.domain.clone()) {
+            Some(b) => b,
+            None => {
+                return Err((
+                    "region".into(),
+                    "give `region` (or the case's `domain`): the box air may fill".into(),
+                ))
+            }
+        };
+        if region.min.len() != d || region.max.len() != d {
+            return Err(("region".into(), format!("needs {d} coordinates per corner")));
+        }
+        let mut lo = [0i64; 3];
+        let mut size = [1usize; 3];
+        for a in 0..d {
+            // sites (i + ½) r0 inside [min, max]
+            let i0 = (region.min[a] / r0 - 0.5).ceil() as i64;
+            let i1 = (region.max[a] / r0 - 0.5).floor() as i64;
+            if i1 < i0 {
+                return Err(("region".into(), "holds no lattice site".into()));
+            }
+            lo[a] = i0;
+            size[a] = (i1 - i0 + 1) as usize;
+        }
+        let sites: usize = size.iter().product();
+        Ok(AirCoupling {
+            material,
+            temperature: p.temperature,
+            lo,
+            size,
+            clearance: p.clearance,
+            budget: (p.reserve * sites as f64).ceil() as u64,
+            dim: d,
+            r0,
+        })
+    }
+
+    fn sites(&self) -> usize {
+        self.size.iter().product()
+    }
+
+    /// Lattice index of site s, per axis.
+    fn ijk(&self, s: usize) -> [i64; 3] {
+        let mut k = [0i64; 3];
+        let mut r = s;
+        for a in 0..3 {
+            k[a] = (r % self.size[a]) as i64;
+            r /= self.size[a];
+        }
+        k
+    }
+
+    fn site(&self, k: [i64; 3]) -> Option<usize> {
+        let mut s = 0usize;
+        for a in (0..3).rev() {
+            if k[a] < 0 || k[a] >= self.size[a] as i64 {
+                return None;
+            }
+            s = s * self.size[a] + k[a] as usize;
+        }
+        Some(s)
+    }
+
+    fn centre(&self, s: usize, out: &mut [f64]) {
+        let k = self.ijk(s);
+        for a in 0..self.dim {
+            out[a] = ((self.lo[a] + k[a]) as f64 + 0.5) * self.r0;
+        }
+    }
+
+    /// The site a position sits on, if inside the region.
+    fn site_of(&self, x: &[f64]) -> Option<usize> {
+        let mut k = [0i64; 3];
+        for a in 0..self.dim {
+            k[a] = (x[a] / self.r0 - 0.5).round() as i64 - self.lo[a];
+        }
+        self.site(k)
+    }
+
+    fn offset(&self, s: usize, delta: [i64; 3]) -> Option<usize> {
+        let mut k = self.ijk(s);
+        for a in 0..3 {
+            k[a] += delta[a];
+        }
+        self.site(k)
+    }
+}
+
+impl Stage for AirCoupling {
+    type State = AirState;
+
+    fn name(&self) -> &'static str {
+        "air_coupling"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[Field::Kind, Field::Position, Field::R0]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[
+            Field::Kind,
+            Field::Material,
+            Field::Position,
+            Field::Velocity,
+            Field::Mass,
+            Field::Enthalpy,
+            Field::Temperature,
+            Field::Density,
+            Field::R0,
+        ]
+    }
+
+    fn capacity(&self) -> usize {
+        self.budget as usize
+    }
+
+    fn apply(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut AirState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let d = self.dim;
+        let up = d - 1;
+        let ns = self.sites();
+        // 1. blocked sites
+        let solid: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
+        let reach = self.clearance * self.r0;
+        let cl = CellList::build(&t.position, d, reach, Some(&solid));
+        let mut x = vec![0.0; d];
+        let blocked: Vec<bool> = (0..ns)
+            .map(|site| {
+                self.centre(site, &mut x);
+                let mut hit = false;
+                cl.for_candidates(&x, |j| {
+                    if !hit {
+                        let r2: f64 = (0..d).map(|a| (t.position[j * d + a] - x[a]).powi(2)).sum();
+                        hit = r2 < reach * reach;
+                    }
+                });
+                hit
+            })
+            .collect();
+        // occupants
+        let mut occupant: Vec<u32> = vec![u32::MAX; ns];
+        let mut keep = vec![true; t.len()];
+        let mut homeless = Vec::new();
+        for i in 0..t.len() {
+            if t.kind[i] != Kind::Air {
+                continue;
+            }
+            match self.site_of(t.pos(i)) {
+                Some(site) if occupant[site] == u32::MAX && !blocked[site] => {
+                    occupant[site] = i as u32
+                }
+                _ => homeless.push(i),
+            }
+        }
+        // 1'. displaced air: to a free open neighbour, upward first, else removed
+        let mut moved = vec![false; t.len()];
+        let mut vented = Vec::new();
+        let deltas = neighbour_offsets(d, up);
+        for &i in &homeless {
+            let target = self.site_of(t.pos(i)).and_then(|site| {
+                deltas.iter().find_map(|&dl| {
+                    self.offset(site, dl)
+                        .filter(|&n| !blocked[n] && occupant[n] == u32::MAX)
+                })
+            });
+            match target {
+                Some(n) => {
+                    occupant[n] = i as u32;
+                    moved[i] = true;
+                }
+                None => vented.push(i),
+            }
+        }
+        // 2. fill open empty sites level by level from the bottom
+        let levels = self.size[up];
+        let per_level = ns / levels;
+        let mut side = Vec::new();
+        for a in 0..d {
+            if a != up {
+                let mut m = [0i64; 3];
+                m[a] = -1;
+                side.push(m);
+                m[a] = 1;
+                side.push(m);
+            }
+        }
+        let mut above = [0i64; 3];
+        above[up] = 1;
+        for site in 0..ns {
+            debug_assert!(site / per_level <= levels);
+            if blocked[site] || occupant[site] != u32::MAX {
+                continue;
+            }
+            let donor = match self.offset(site, above) {
+                Some(a) if !blocked[a] => {
+                    Some(a).filter(|&a| occupant[a] != u32::MAX && !moved[occupant[a] as usize])
+                }
+                // under an overhang: from a side neighbour
+                _ => side.iter().find_map(|&dl| {
+                    self.offset(site, dl).filter(|&n| {
+                        !blocked[n] && occupant[n] != u32::MAX && !moved[occupant[n] as usize]
+                    })
+                }),
+            };
+            if let Some(from) = donor {
+                let i = occupant[from] as usize;
+                occupant[from] = u32::MAX;
+                occupant[site] = i as u32;
+                moved[i] = true;
+            }
+        }
+        // pushed-out air re-enters at the top as fresh air, while there is room
+        let fresh_h = _ctx
+            .materials
+            .get(self.material)
+            .enthalpy(self.temperature, true);
+        let top_sites = (levels - 1) * per_level..ns;
+        let free: Vec<usize> = top_sites
+            .clone()
+            .filter(|&site| !blocked[site] && occupant[site] == u32::MAX)
+            .collect();
+        let mut free_top = free.into_iter();
+        for &i in &vented {
+            s.energy_removed += t.mass[i] * t.enthalpy[i];
+            match free_top.next() {
+                Some(site) => {
+                    occupant[site] = i as u32;
+                    moved[i] = true;
+                    s.vented += 1;
+                    t.enthalpy[i] = fresh_h;
+                    t.temperature[i] = self.temperature;
+                    s.energy_seeded += t.mass[i] * fresh_h;
+                }
+                None => {
+                    keep[i] = false;
+                    s.removed += 1;
+                    s.reservoir.push(t.id[i]);
+                }
+            }
+        }
+        // write the moves
+        for site in 0..ns {
+            let i = occupant[site];
+            if i != u32::MAX && moved[i as usize] {
+                let i = i as usize;
+                self.centre(site, &mut x);
+                t.position[i * d..(i + 1) * d].copy_from_slice(&x);
+                t.velocity[i * d..(i + 1) * d].fill(0.0);
+                s.moved += 1;
+            }
+        }
+        if keep.iter().any(|k| !k) {
+            t.retain(&keep);
+        }
+        // 3. re-seed the open top
+        let m = ctx.materials.get(self.material);
+        let h = m.enthalpy(self.temperature, true);
+        let (temp, fs) = m.state(h);
+        let rho = m.density(temp, fs);
+        for site in top_sites {
+            if blocked[site] || occupant[site] != u32::MAX {
+                continue;
+            }
+            let returning = if s.reservoir.is_empty() {
+                None
+            } else {
+                Some(s.reservoir.remove(0))
+            };
+            if returning.is_none() && s.seeded >= self.budget {
+                s.seeds_skipped += 1;
+                continue;
+            }
+            self.centre(site, &mut x);
+            let mass = rho * self.r0.powi(d as i32);
+            let p = Particle {
+                kind: Kind::Air,
+                material: self.material,
+                position: x.clone(),
+                velocity: vec![0.0; d],
+                mass,
+                enthalpy: h,
+                temperature: temp,
+                solid_fraction: fs,
+                density: rho,
+                r0: self.r0,
+            };
+            match returning {
+                Some(id) => t.push_returning(id, p),
+                None => {
+                    t.push(p);
+                    s.seeded += 1;
+                }
+            }
+            s.energy_seeded += mass * h;
+        }
+        Ok(())
+    }
+
+    fn figures(&self, s: &AirState) -> Figures {
+        let mut f = Figures::new();
+        f.insert("sites".into(), self.sites().into());
+        f.insert("seeded".into(), s.seeded.into());
+        f.insert("seed_budget".into(), self.budget.into());
+        f.insert("seeds_skipped".into(), s.seeds_skipped.into());
+        f.insert("removed".into(), s.removed.into());
+        f.insert("moves".into(), s.moved.into());
+        f.insert("vented".into(), s.vented.into());
+        f.insert("energy_removed".into(), s.energy_removed.into());
+        f.insert("energy_seeded".into(), s.energy_seeded.into());
+        f
+    }
+}
+
+/// Neighbour offsets for displaced air: straight up, then the upper diagonals, then
+/// sideways, then the lower ones, each group in a fixed order.
+fn neighbour_offsets(d: usize, up: usize) -> Vec<[i64; 3]> {
+    let mut all = Vec::new();
+    let r = |a: usize| if a < d { -1i64..=1 } else { 0..=0 };
+    for z in r(2) {
+        for y in r(1) {
+            for x in r(0) {
+                let o = [x, y, z];
+                if o != [0, 0, 0] {
+                    all.push(o);
+                }
+            }
+        }
+    }
+    all.sort_by_key(|o| {
+        let lateral: i64 = (0..3).filter(|&a| a != up).map(|a| o[a].abs()).sum();
+        (-o[up], lateral)
+    });
+    all
+}

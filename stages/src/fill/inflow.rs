@@ -1,0 +1,409 @@
+//! `fill_inflow` (DESIGN §6): metal enters through an inlet patch (a disk or a
+//! rectangle in 3-D, a segment in 2-D) as layers of particles on the r0 lattice of the
+//! patch, one layer each time the previous one has travelled r0 at the inlet speed,
+//! inside the time window `[start, end)`.
+//!
+//! Volume. The patch's lattice points are chosen among the lattice offsets (centred
+//! on a point or half a spacing off, per tangent axis) as the set whose count N is
+//! nearest to area / r0^(d−1). The lattice rarely matches the area exactly, so the
+//! particles are driven at u = v · area / (N r0^(d−1)): the emitted volume rate
+//! N r0^d · u / r0 is then area × v, and the window emits
+//! K = round(area v (end − start) / (N r0^d)) layers, within half a layer of
+//! area × v × (end − start). Capacity for the result file is K N, known before the run.
+//!
+//! Nozzle. A particle stays on its prescribed path (emission point + u (t − t_k) n,
+//! velocity u n) while it is within `nozzle` spacings of the patch: the jet leaves
+//! the inlet at the set rate whatever the flow solver does near the inlet (creep
+//! flow, for instance, has no inertia to carry a jet). The layer's emission time
+//! t_k = start + k r0/u is in the stage state, so a resumed run emits the same layers.
+
+use serde::{Deserialize, Serialize};
+
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::table::Particle;
+use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+
+/// The inlet patch.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Patch {
+    /// A disk (3-D) of the given diameter or area; in 2-D a segment as wide as the
+    /// diameter (or `area` m²/m wide).
+    Disk {
+        #[serde(default)]
+        diameter: Option<f64>,
+        #[serde(default)]
+        area: Option<f64>,
+    },
+    /// A rectangle with sides `size` along the tangent axes (one side in 2-D), or a
+    /// square of the given area.
+    Rectangle {
+        #[serde(default)]
+        size: Option<Vec<f64>>,
+        #[serde(default)]
+        area: Option<f64>,
+    },
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InflowParams {
+    /// Name of the poured material.
+    pub material: String,
+    /// Centre of the patch, m.
+    pub centre: Vec<f64>,
+    /// Direction of the flow through the patch (normalised here); must be an axis
+    /// direction, so that the patch lattice is the scene's lattice.
+    pub normal: Vec<f64>,
+    pub patch: Patch,
+    /// Inlet speed, m/s.
+    pub velocity: f64,
+    /// Pour temperature, K.
+    pub temperature: f64,
+    /// Time window, s.
+    #[serde(default)]
+    pub start: f64,
+    pub end: f64,
+    /// Length of the driven nozzle, in r0 (default 2).
+    #[serde(default = "d_nozzle")]
+    pub nozzle: f64,
+}
+
+fn d_nozzle() -> f64 {
+    2.0
+}
+
+pub struct FillInflow {
+    material: u8,
+    normal_axis: usize,
+    normal_sign: f64,
+    /// Patch lattice points, flat, `dim` per point.
+    points: Vec<f64>,
+    speed: f64,
+    layers: u64,
+    start: f64,
+    end: f64,
+    nozzle: f64,
+    temperature: f64,
+    r0: f64,
+    area: f64,
+    velocity: f64,
+    dim: usize,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct InflowState {
+    /// Layers emitted so far.
+    pub layers: u64,
+    /// Particles emitted so far.
+    pub particles: u64,
+    /// Ids of the last layers' particles still in the nozzle, with their layer index.
+    pub driven: Vec<(u32, u64, usize)>,
+}
+
+fn bad<T>(k: &str, m: impl Into<String>) -> Result<T, ParamError> {
+    Err((k.to_string(), m.into()))
+}
+
+impl FillInflow {
+    pub fn build(p: InflowParams, ctx: &BuildContext) -> Result<Self, ParamError> {
+        let c = ctx.config;
+        let d = c.dimension;
+        let r0 = c.r0;
+        let Some(material) = c.material_index(&p.material) else {
+            return bad(
+                "material",
+                format!(
+                    "unknown material `{}` (known: {})",
+                    p.material,
+                    c.material_names().join(", ")
+                ),
+            );
+        };
+        if ctx.materials.get(material).melting.is_none() {
+            return bad(
+                "material",
+                format!(
+                    "`{}` has no solidus/liquidus: it is not a metal",
+                    p.material
+                ),
+            );
+        }
+        if p.centre.len() != d {
+            return bad("centre", format!("needs {d} coordinates"));
+        }
+        if p.normal.len() != d {
+            return bad("normal", format!("needs {d} components"));
+        }
+        let nonzero: Vec<usize> = (0..d).filter(|&a| p.normal[a] != 0.0).collect();
+        if nonzero.len() != 1 {
+            return bad(
+                "normal",
+                "must point along one axis, e.g. [0, 0, -1] (the patch lattice is the scene's)",
+            );
+        }
+        let axis = nonzero[0];
+        let sign = p.normal[axis].signum();
+        if !(p.velocity > 0.0 && p.velocity.is_finite()) {
+            return bad("velocity", format!("must be > 0, not {}", p.velocity));
+        }
+        if !(p.end > p.start) {
+            return bad("end", format!("must be after start ({})", p.start));
+        }
+        if !(p.nozzle >= 0.0) {
+            return bad("nozzle", "must be >= 0");
+        }
+        if !(p.temperature > 0.0) {
+            return bad("temperature", "must be > 0 K");
+        }
+        let tangents: Vec<usize> = (0..d).filter(|&a| a != axis).collect();
+        // half sizes along the tangent axes and the inside test
+        let (area, inside): (f64, Box<dyn Fn(&[f64]) -> bool>) = match &p.patch {
+            Patch::Disk { diameter, area } => {
+                let dia = match (diameter, area) {
+                    (Some(dd), None) => *dd,
+                    (None, Some(a)) if d == 3 => (4.0 * a / std::f64::consts::PI).sqrt(),
+                    (None, Some(a)) => *a,
+                    _ => return bad("patch.disk", "give exactly one of `diameter`, `area`"),
+                };
+                if !(dia > 0.0) {
+                    return bad("patch.disk", "the size must be > 0");
+                }
+                let rad = 0.5 * dia;
+                let a = if d == 3 {
+                    std::f64::consts::PI * rad * rad
+                } else {
+                    dia
+                };
+                (
+                    a,
+                    Box::new(move |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>() <= rad * rad),
+                )
+            }
+            Patch::Rectangle { size, area } => {
+                let s: Vec<f64> = match (size, area) {
+                    (Some(s), None) => s.clone(),
+                    (None, Some(a)) if d == 3 => vec![a.sqrt(); 2],
+                    (None, Some(a)) => vec![*a],
+                    _ => return bad("patch.rectangle", "give exactly one of `size`, `area`"),
+                };
+                if s.len() != d - 1 || s.iter().any(|v| !(*v > 0.0)) {
+                    return bad(
+                        "patch.rectangle.size",
+                        format!("needs {} positive side(s)", d - 1),
+                    );
+                }
+                let a = s.iter().product();
+                (
+                    a,
+                    Box::new(move |x: &[f64]| {
+                        x.iter().zip(&s).all(|(v, si)| v.abs() <= 0.5 * si + 1e-12)
+                    }),
+                )
+            }
+        };
+        let target = area / r0.powi(d as i32 - 1);
+        // candidate offsets per tangent axis: on the centre or half a spacing off
+        let mut best: Option<Vec<Vec<f64>>> = None;
+        for code in 0..(1usize << tangents.len()) {
+            let off: Vec<f64> = (0..tangents.len())
+                .map(|k| if code >> k & 1 == 1 { 0.5 } else { 0.0 })
+                .collect();
+            let reach = (area.sqrt().max(area) / r0).ceil() as i64 + 2;
+            let mut pts = Vec::new();
+            let mut idx = vec![-reach; tangents.len()];
+            'grid: loop {
+                let local: Vec<f64> = idx
+                    .iter()
+                    .zip(&off)
+                    .map(|(&i, o)| (i as f64 + o) * r0)
+                    .collect();
+                if inside(&local) {
+                    pts.push(local.clone());
+                }
+                for k in 0..idx.len() {
+                    idx[k] += 1;
+                    if idx[k] <= reach {
+                        continue 'grid;
+                    }
+                    idx[k] = -reach;
+                }
+                break;
+            }
+            let better = match &best {
+                None => true,
+                Some(b) => (pts.len() as f64 - target).abs() < (b.len() as f64 - target).abs(),
+            };
+            if better && !pts.is_empty() {
+                best = Some(pts);
+            }
+        }
+        let Some(local) = best else {
+            return bad("patch", format!("holds no lattice point at r0 = {r0}"));
+        };
+        let npts = local.len();
+        let mut points = Vec::with_capacity(npts * d);
+        for l in &local {
+            let mut x = p.centre.clone();
+            for (k, &a) in tangents.iter().enumerate() {
+                x[a] += l[k];
+            }
+            points.extend_from_slice(&x);
+        }
+        let speed = p.velocity * area / (npts as f64 * r0.powi(d as i32 - 1));
+        let layers = (area * p.velocity * (p.end - p.start) / (npts as f64 * r0.powi(d as i32)))
+            .round()
+            .max(1.0) as u64;
+        Ok(FillInflow {
+            material,
+            normal_axis: axis,
+            normal_sign: sign,
+            points,
+            speed,
+            layers,
+            start: p.start,
+            end: p.end,
+            nozzle: p.nozzle,
+            temperature: p.temperature,
+            r0,
+            area,
+            velocity: p.velocity,
+            dim: d,
+        })
+    }
+
+    fn layer_time(&self, k: u64) -> f64 {
+        self.start + k as f64 * self.r0 / self.speed
+    }
+
+    /// Volume emitted after `layers` layers, m³ (m² in 2-D).
+    pub fn volume(&self, layers: u64) -> f64 {
+        layers as f64 * (self.points.len() / self.dim) as f64 * self.r0.powi(self.dim as i32)
+    }
+
+    /// The volume the window asks for: area × v × duration.
+    pub fn target_volume(&self, duration: f64) -> f64 {
+        self.area * self.velocity * duration
+    }
+
+    /// Where point `p` of layer `k` is at time `t`.
+    fn place(&self, p: usize, k: u64, t: f64, out: &mut [f64]) {
+        let d = self.dim;
+        out.copy_from_slice(&self.points[p * d..(p + 1) * d]);
+        out[self.normal_axis] += self.normal_sign * self.speed * (t - self.layer_time(k));
+    }
+}
+
+impl Stage for FillInflow {
+    type State = InflowState;
+
+    fn name(&self) -> &'static str {
+        "fill_inflow"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[Field::Position, Field::Velocity]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[
+            Field::Kind,
+            Field::Material,
+            Field::Position,
+            Field::Velocity,
+            Field::Mass,
+            Field::Enthalpy,
+            Field::Temperature,
+            Field::SolidFraction,
+            Field::Density,
+            Field::R0,
+        ]
+    }
+
+    fn capacity(&self) -> usize {
+        self.layers as usize * self.points.len() / self.dim
+    }
+
+    fn pending(&self, s: &InflowState) -> bool {
+        s.layers < self.layers
+    }
+
+    fn apply(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut InflowState,
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        let d = self.dim;
+        let now = ctx.time;
+        let mut x = vec![0.0; d];
+        let mut vel = vec![0.0; d];
+        vel[self.normal_axis] = self.normal_sign * self.speed;
+        // drive the particles still in the nozzle
+        if !s.driven.is_empty() {
+            let row: std::collections::HashMap<u32, usize> =
+                t.id.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+            let limit = self.nozzle * self.r0;
+            s.driven.retain(|&(id, k, p)| {
+                let Some(&i) = row.get(&id) else { return false };
+                if t.kind[i] != Kind::Liquid {
+                    return false;
+                }
+                let travelled = self.speed * (now - self.layer_time(k));
+                if travelled > limit {
+                    return false;
+                }
+                self.place(p, k, now, &mut x);
+                t.position[i * d..(i + 1) * d].copy_from_slice(&x);
+                t.velocity[i * d..(i + 1) * d].copy_from_slice(&vel);
+                true
+            });
+        }
+        // emit the layers whose time has come
+        let m = ctx.materials.get(self.material);
+        let h = m.enthalpy(self.temperature, false);
+        let (temp, fs) = m.state(h);
+        let rho = m.density(temp, fs);
+        let npts = self.points.len() / d;
+        while s.layers < self.layers
+            && self.layer_time(s.layers) <= now + 1e-12 * self.r0 / self.speed
+        {
+            let k = s.layers;
+            for p in 0..npts {
+                self.place(p, k, now, &mut x);
+                let id = t.push(Particle {
+                    kind: Kind::Liquid,
+                    material: self.material,
+                    position: x.clone(),
+                    velocity: vel.clone(),
+                    mass: rho * self.r0.powi(d as i32),
+                    enthalpy: h,
+                    temperature: temp,
+                    solid_fraction: fs,
+                    density: rho,
+                    r0: self.r0,
+                });
+                s.driven.push((id, k, p));
+            }
+            s.layers += 1;
+            s.particles += npts as u64;
+        }
+        Ok(())
+    }
+
+    fn figures(&self, s: &InflowState) -> Figures {
+        let mut f = Figures::new();
+        let npts = self.points.len() / self.dim;
+        f.insert("patch_points".into(), npts.into());
+        f.insert("inlet_speed".into(), self.speed.into());
+        f.insert("layers_planned".into(), self.layers.into());
+        f.insert("layers_emitted".into(), s.layers.into());
+        f.insert("particles_emitted".into(), s.particles.into());
+        f.insert("volume_emitted".into(), self.volume(s.layers).into());
+        let want = self.target_volume(self.end - self.start);
+        f.insert("volume_requested".into(), want.into());
+        f.insert(
+            "volume_error_final".into(),
+            ((self.volume(self.layers) - want) / want).into(),
+        );
+        f
+    }
+}

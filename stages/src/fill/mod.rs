@@ -1,0 +1,3 @@
+//! Pouring (DESIGN §6): `fill_inflow`, metal emitted through an inlet patch.
+
+pub mod inflow;

@@ -1,0 +1,367 @@
+//! Pouring, air coupling, the shrinkage report and pictures (issue 5): each test
+//! states the number it checks and its tolerance.
+
+mod common;
+
+use std::path::Path;
+
+use common::{bin, run_ok};
+use mpscast_pipeline::config::load_str;
+use mpscast_pipeline::{Kind, RunSetup};
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+const INFLOW_3D: &str = r#"
+name: inflow volume, 3-D disk
+dimension: 3
+r0: 0.004
+materials:
+  aluminium: {density: {liquid: 2500, solid: 2700}, conductivity: 100, specific_heat: 1100, latent_heat: 397000, solidus: 933.47, liquidus: 933.47}
+regions:
+  - {material: aluminium, kind: solid, temperature: 300, shape: {box: {min: [0.1, 0.1, 0.0], max: [0.104, 0.104, 0.004]}}}
+domain: {min: [-1, -1, -100], max: [1, 1, 1]}
+gravity: [0, 0, 0]
+time: {end: 0.5, dt_max: 0.001}
+stages:
+  - fill_inflow: {material: aluminium, centre: [0, 0, 0.2], normal: [0, 0, -1], patch: {disk: {area: 96.0e-6}}, velocity: 0.2, temperature: 973.15, end: 0.5}
+  - ballistic_motion: {}
+output: {every: 0.1}
+"#;
+
+/// Emitted volume = area × v × time within 1 % (issue 5, item 1), for the article's
+/// inlet (96 mm², 0.2 m/s, r0 = 4 mm: 6 lattice points), and the result file has
+/// room for every emitted particle from the start.
+#[test]
+fn inflow_volume_and_capacity() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = write(tmp.path(), "inflow.yaml", INFLOW_3D);
+    let out = tmp.path().join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let s = summary(&out);
+    let f = &s["stages"]["fill_inflow"];
+    let emitted = f["volume_emitted"].as_f64().unwrap();
+    let want = 96.0e-6 * 0.2 * 0.5;
+    let err = emitted / want - 1.0;
+    println!(
+        "emitted {emitted:.4e} m³ vs {want:.4e} m³: {:+.3} %",
+        100.0 * err
+    );
+    assert_eq!(f["patch_points"], 6);
+    assert!(
+        err.abs() < 0.01,
+        "emitted volume off by {:.2} %",
+        100.0 * err
+    );
+    let n = f["particles_emitted"].as_u64().unwrap();
+    assert_eq!(
+        s["capacity"].as_u64().unwrap(),
+        1 + n,
+        "capacity = initial + emitted"
+    );
+    assert_eq!(s["particles"]["liquid"].as_u64().unwrap(), n);
+}
+
+/// The 2-D inlet of the Al sections: 3.06 mm at 0.2 m/s over 5 s is 3.06e-3 m²/m.
+#[test]
+fn inflow_volume_2d_segment() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = INFLOW_3D
+        .replace("dimension: 3", "dimension: 2")
+        .replace("r0: 0.004", "r0: 0.002")
+        .replace(
+            "[0.1, 0.1, 0.0], max: [0.104, 0.104, 0.004]",
+            "[0.1, 0.0], max: [0.102, 0.002]",
+        )
+        .replace(
+            "{min: [-1, -1, -100], max: [1, 1, 1]}",
+            "{min: [-1, -100], max: [1, 1]}",
+        )
+        .replace("gravity: [0, 0, 0]", "gravity: [0, 0]")
+        .replace(
+            "centre: [0, 0, 0.2], normal: [0, 0, -1], patch: {disk: {area: 96.0e-6}}",
+            "centre: [0, 0.2], normal: [0, -1], patch: {disk: {area: 0.00306}}",
+        )
+        .replace("end: 0.5}", "end: 5.0}")
+        .replace("time: {end: 0.5,", "time: {end: 5.0,");
+    let case = write(tmp.path(), "inflow2.yaml", &text);
+    let out = tmp.path().join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let s = summary(&out);
+    let emitted = s["stages"]["fill_inflow"]["volume_emitted"]
+        .as_f64()
+        .unwrap();
+    let want = 0.00306 * 0.2 * 5.0;
+    let err = emitted / want - 1.0;
+    println!(
+        "emitted {emitted:.4e} m²/m vs {want:.4e}: {:+.3} %",
+        100.0 * err
+    );
+    assert!(err.abs() < 0.01);
+}
+
+const AIR_BOX: &str = r#"
+name: air follows the surface
+dimension: 2
+r0: 0.001
+materials:
+  tin: {density: {liquid: 6957, solid: 7157}, conductivity: 30, specific_heat: 250, latent_heat: 59200, solidus: 505.08, liquidus: 505.08}
+  sand: {density: 1600, conductivity: 0.52, specific_heat: 1170}
+  air: {density: 1.161, conductivity: 0.0263, specific_heat: 1007}
+regions:
+  - {material: sand, kind: mold, temperature: 298, shape: {box_shell: {min: [0, 0], max: [0.01, 0.02], thickness: 0.003, open_top: true}}}
+  - {material: tin, kind: liquid, temperature: 520, shape: {box: {min: [0, 0], max: [0.01, 0.01]}}}
+  - {material: air, kind: air, temperature: 298, shape: {box: {min: [0, 0.01], max: [0.01, 0.02]}}}
+domain: {min: [-0.004, -0.004], max: [0.014, 0.021]}
+time: {end: 1, dt_max: 0.01}
+stages:
+  - air_coupling: {material: air, temperature: 298, region: {min: [0, 0], max: [0.01, 0.02]}}
+output: {every: 1}
+"#;
+
+/// The metal surface sinks by 2 r0 and a sealed hole opens inside the metal: the air
+/// fills every vacated site above the surface (10 × 12 sites of the 10 mm wide
+/// column) and none of the sealed hole's 3 × 3 sites.
+#[test]
+fn air_follows_the_surface_and_stays_out_of_sealed_voids() {
+    let case = load_str(AIR_BOX, "air.yaml", &[]).unwrap();
+    let (setup, mut table) = RunSetup::prepare(case, &mpscast_stages::registry()).unwrap();
+    let d = 2;
+    let keep: Vec<bool> = (0..table.len())
+        .map(|i| {
+            let p = table.pos(i);
+            let sunk = table.kind[i] == Kind::Liquid && p[1] > 0.008;
+            let hole = table.kind[i] == Kind::Liquid
+                && (0.0035..0.0065).contains(&p[0])
+                && (0.0025..0.0055).contains(&p[1]);
+            !(sunk || hole)
+        })
+        .collect();
+    table.retain(&keep);
+    let mut state = setup.initial_state(table);
+    for step in 1..=30 {
+        let ctx = setup.context(step, 0.0, 0.01);
+        setup.stages[0]
+            .apply(&mut state.table, &mut state.stage_states[0], &ctx)
+            .unwrap();
+    }
+    let t = &state.table;
+    let air: Vec<&[f64]> = (0..t.len())
+        .filter(|&i| t.kind[i] == Kind::Air)
+        .map(|i| &t.position[i * d..(i + 1) * d])
+        .collect();
+    let in_hole = air
+        .iter()
+        .filter(|p| (0.003..0.007).contains(&p[0]) && (0.002..0.006).contains(&p[1]))
+        .count();
+    let above = air.iter().filter(|p| p[1] > 0.008).count();
+    println!(
+        "air: {} particles, {above} above the sunk surface, {in_hole} in the sealed hole",
+        air.len()
+    );
+    assert_eq!(in_hole, 0, "air got into a sealed void");
+    assert_eq!(above, 120, "every open site above the surface holds air");
+    assert_eq!(air.len(), 120);
+}
+
+const VOIDS: &str = r#"
+name: known voids for the report
+dimension: 2
+r0: 0.001
+materials:
+  tin: {density: {liquid: 6957, solid: 7157}, conductivity: 30, specific_heat: 250, latent_heat: 59200, solidus: 505.08, liquidus: 505.08}
+  sand: {density: 1600, conductivity: 0.52, specific_heat: 1170}
+regions:
+  - {material: sand, kind: mold, temperature: 298, shape: {box_shell: {min: [0, 0], max: [0.02, 0.02], thickness: 0.003, open_top: true}}}
+  # metal 20 × 20 mm with a notch 4 × 4 mm open at the top and a hole 8 × 4 mm inside
+  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0], max: [0.02, 0.006]}}}
+  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0.006], max: [0.006, 0.010]}}}
+  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0.014, 0.006], max: [0.02, 0.010]}}}
+  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0.010], max: [0.02, 0.016]}}}
+  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0.016], max: [0.008, 0.020]}}}
+  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0.012, 0.016], max: [0.02, 0.020]}}}
+time: {end: 0.01, dt_max: 0.01}
+stages:
+  - thermal_step: {}
+output: {every: 1}
+"#;
+
+fn voids_result(dir: &Path) -> std::path::PathBuf {
+    let case = write(dir, "voids.yaml", VOIDS);
+    let out = dir.join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    out.join("result.nc")
+}
+
+/// The report finds a pipe of 16 mm² and 4 mm depth and one internal cavity of
+/// 32 mm² centred at (10, 8) mm under a 6 mm bridge, each within 15 % (areas) or
+/// 0.5 mm (lengths): the metaball surface rounds the corners of the voids.
+#[test]
+fn report_measures_known_voids() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = voids_result(tmp.path());
+    let out = run_ok(&["report", nc.to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    println!("{}", serde_json::to_string_pretty(&r).unwrap());
+    let pipe = r["pipe"]["volume"].as_f64().unwrap();
+    assert!((pipe / 16e-6 - 1.0).abs() < 0.15, "pipe {pipe}");
+    let depth = r["pipe"]["depth"].as_f64().unwrap();
+    assert!((depth - 0.004).abs() < 5e-4, "pipe depth {depth}");
+    let cav = r["internal_cavities"].as_array().unwrap();
+    assert_eq!(cav.len(), 1);
+    let v = cav[0]["volume"].as_f64().unwrap();
+    assert!((v / 32e-6 - 1.0).abs() < 0.15, "cavity {v}");
+    let c = &cav[0]["centroid"];
+    assert!((c[0].as_f64().unwrap() - 0.010).abs() < 5e-4);
+    assert!((c[1].as_f64().unwrap() - 0.008).abs() < 5e-4);
+    let b = &cav[0]["bridge"];
+    assert!(
+        (b["thickness"].as_f64().unwrap() - 0.006).abs() < 5e-4,
+        "bridge {b}"
+    );
+    assert_eq!(b["above"], "pipe");
+    assert!((r["top_height"].as_f64().unwrap() - 0.020).abs() < 1e-9);
+    // the JSON keys the issue asks for
+    for k in [
+        "pipe",
+        "internal_cavities",
+        "freezing_time",
+        "niyama",
+        "balance",
+        "top_height",
+    ] {
+        assert!(r.get(k).is_some(), "missing key {k}");
+    }
+    assert!(r["balance"]["cavity_volume"].is_number());
+    assert!(r["balance"]["expected_deficit"].is_number());
+    assert!(r["niyama"].get("min").is_some());
+}
+
+/// The PNG decodes, has the requested size, shows solid metal (blue) where the
+/// particles are, white in the hole, grey in the mold; the mesh file is a PLY.
+#[test]
+fn render_shows_the_metal_where_the_particles_are() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = voids_result(tmp.path());
+    let png_path = tmp.path().join("s.png");
+    let ply = tmp.path().join("s.ply");
+    run_ok(&[
+        "render",
+        nc.to_str().unwrap(),
+        "-o",
+        png_path.to_str().unwrap(),
+        "--time",
+        "0",
+        "--size",
+        "260x230",
+        "--mesh",
+        ply.to_str().unwrap(),
+    ]);
+    let dec = png::Decoder::new(std::fs::File::open(&png_path).unwrap());
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (260, 230));
+    // world: x in [-3, 23] mm, y in [-3, 20] mm (every particle ± r0/2), 0.1 mm/px
+    let px = |x: f64, y: f64| {
+        let scale = 1e-4;
+        let (cx, cy) = (0.010, 0.0085);
+        let i = ((x - cx) / scale + 130.0) as usize;
+        let j = (115.0 - (y - cy) / scale) as usize;
+        let k = 3 * (j * 260 + i);
+        [buf[k], buf[k + 1], buf[k + 2]]
+    };
+    let metal = px(0.003, 0.003);
+    assert!(
+        metal[2] > 120 && metal[0] < 80,
+        "metal pixel {metal:?} is not the solid colour"
+    );
+    assert_eq!(px(0.010, 0.008), [255, 255, 255], "the hole is not empty");
+    assert_eq!(px(-0.0015, 0.010), [150, 150, 150], "the mold is not grey");
+    let mesh = std::fs::read_to_string(&ply).unwrap();
+    assert!(mesh.starts_with("ply\nformat ascii 1.0"));
+    assert!(mesh.contains("element face "));
+}
+
+/// A bad --size is refused with the argument named.
+#[test]
+fn render_refuses_a_bad_size() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = voids_result(tmp.path());
+    let out = bin()
+        .args(["render", nc.to_str().unwrap(), "--size", "12"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--size `12`"));
+}
+
+/// The 2-D Sn section (configs/sn_bridging_2d.yaml, 306 metal particles, ≈ 2 min):
+/// every particle freezes, a pipe opens at the top (deeper than one spacing, 2 mm),
+/// and the voids add up to the volume deficit (1 − 6957/7157) × V within 15 %.
+#[test]
+fn sn_bridging_2d_pipe_and_balance() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let case = common::repo().join("configs/sn_bridging_2d.yaml");
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let s = summary(&out);
+    assert_eq!(s["status"], "solidified");
+    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let b = &r["balance"];
+    let err = b["relative_error"].as_f64().unwrap();
+    println!(
+        "pipe {:.3e} m², depth {:.2e} m, cavities {}, voids {:.3e} vs deficit {:.3e} ({:+.1} %), freezing time {}",
+        r["pipe"]["volume"].as_f64().unwrap(),
+        r["pipe"]["depth"].as_f64().unwrap(),
+        r["internal_cavities"].as_array().unwrap().len(),
+        b["cavity_volume"].as_f64().unwrap(),
+        b["expected_deficit"].as_f64().unwrap(),
+        100.0 * err,
+        r["freezing_time"]
+    );
+    assert!(
+        r["pipe"]["depth"].as_f64().unwrap() > 0.002,
+        "no pipe deeper than r0"
+    );
+    assert!(
+        err.abs() < 0.15,
+        "voids off the deficit by {:.1} %",
+        100.0 * err
+    );
+}
+
+/// What the article shows for Sn and this code does not yet reproduce: a solid bridge
+/// under the pipe with an internal cavity below it. The section's top stays open to
+/// the last liquid (all the deficit goes into the pipe).
+#[test]
+#[ignore = "not met: the Sn section forms a pipe but no bridge and no internal cavity (issue 5)"]
+fn sn_bridging_2d_bridge_and_internal_cavity() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let case = common::repo().join("configs/sn_bridging_2d.yaml");
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let cav = r["internal_cavities"].as_array().unwrap();
+    assert!(!cav.is_empty(), "no internal cavity");
+    assert_eq!(cav[0]["bridge"]["above"], "pipe");
+}
