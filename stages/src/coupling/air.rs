@@ -325,7 +325,7 @@ impl Stage for AirCoupling {
             }
         }
         // pushed-out air re-enters at the top as fresh air, while there is room
-        let fresh_h = _ctx
+        let fresh_h = ctx
             .materials
             .get(self.material)
             .enthalpy(self.temperature, true);
