@@ -64,10 +64,10 @@ domain: {min: [-0.04, -0.022], max: [0.04, 0.046]}
 time:
   end: 600
   until_solid: true
-  dt_max: 0.01
+  dt_max: 0.02
 stages:
   # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term
-  - flow_step: {creep: true, gravity_scale: 0.1, collision_distance: 0.8}
+  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, 0.0], max: [0.0175, 0.045]}}

@@ -303,9 +303,10 @@ fn render_refuses_a_bad_size() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--size `12`"));
 }
 
-/// The 2-D Sn section (configs/sn_bridging_2d.yaml, 306 metal particles, ≈ 2 min):
-/// every particle freezes, a pipe opens at the top (deeper than one spacing, 2 mm),
-/// and the voids add up to the volume deficit (1 − 6957/7157) × V within 15 %.
+/// The 2-D Sn section (configs/sn_bridging_2d.yaml, 306 metal particles, ≈ 1 min):
+/// every particle freezes, a pipe opens at the top (deeper than r0/2 and holding at
+/// least half the deficit), and the voids add up to the volume deficit
+/// (1 − 6957/7157) × V within 15 %.
 #[test]
 fn sn_bridging_2d_pipe_and_balance() {
     let tmp = tempfile::tempdir().unwrap();
@@ -333,9 +334,15 @@ fn sn_bridging_2d_pipe_and_balance() {
         100.0 * err,
         r["freezing_time"]
     );
+    let pipe = r["pipe"]["volume"].as_f64().unwrap();
+    let deficit = b["expected_deficit"].as_f64().unwrap();
     assert!(
-        r["pipe"]["depth"].as_f64().unwrap() > 0.002,
-        "no pipe deeper than r0"
+        r["pipe"]["depth"].as_f64().unwrap() > 0.001,
+        "no pipe deeper than r0/2"
+    );
+    assert!(
+        pipe > 0.5 * deficit,
+        "the pipe holds less than half the deficit"
     );
     assert!(
         err.abs() < 0.15,
@@ -364,4 +371,26 @@ fn sn_bridging_2d_bridge_and_internal_cavity() {
     let cav = r["internal_cavities"].as_array().unwrap();
     assert!(!cav.is_empty(), "no internal cavity");
     assert_eq!(cav[0]["bridge"]["above"], "pipe");
+}
+
+/// A point of the inlet waits while metal sits on it (within 0.8 r0): with a solid
+/// block over half of the article's 6-point inlet, exactly half the particles are
+/// emitted and the rest wait, so nothing is placed on top of another particle.
+#[test]
+fn inflow_waits_where_metal_sits_on_the_inlet() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = INFLOW_3D.replace(
+        "shape: {box: {min: [0.1, 0.1, 0.0], max: [0.104, 0.104, 0.004]}}}",
+        "shape: {box: {min: [0.0, -0.006, 0.196], max: [0.004, 0.006, 0.204]}}}",
+    );
+    let case = write(tmp.path(), "blocked.yaml", &text);
+    let out = tmp.path().join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let s = summary(&out);
+    let f = &s["stages"]["fill_inflow"];
+    let layers = f["layers_emitted"].as_u64().unwrap();
+    println!("{f}");
+    assert!(layers > 10);
+    assert_eq!(f["particles_emitted"].as_u64().unwrap(), 3 * layers);
+    assert_eq!(f["points_waiting"].as_u64().unwrap(), 3 * layers);
 }

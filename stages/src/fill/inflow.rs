@@ -14,8 +14,12 @@
 //! Nozzle. A particle stays on its prescribed path (emission point + u (t − t_k) n,
 //! velocity u n) while it is within `nozzle` spacings of the patch: the jet leaves
 //! the inlet at the set rate whatever the flow solver does near the inlet (creep
-//! flow, for instance, has no inertia to carry a jet). The layer's emission time
-//! t_k = start + k r0/u is in the stage state, so a resumed run emits the same layers.
+//! flow, for instance, has no inertia to carry a jet). Layer k is due at
+//! t_k = start + k r0/u; a point waits while metal sits on it (the inlet is flooded
+//! or a splash came back), and is emitted as soon as it is clear, so the volume is
+//! delivered late rather than lost, and the run waits for it (`pending`). The due
+//! layers, waiting points and driven particles are the stage state, so a resumed run
+//! emits the same particles.
 
 use serde::{Deserialize, Serialize};
 
@@ -73,6 +77,9 @@ fn d_nozzle() -> f64 {
     2.0
 }
 
+/// A point waits while a metal or mold particle is nearer than this × r0.
+const CLEARANCE: f64 = 0.8;
+
 pub struct FillInflow {
     material: u8,
     normal_axis: usize,
@@ -93,12 +100,16 @@ pub struct FillInflow {
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct InflowState {
-    /// Layers emitted so far.
+    /// Layers whose time has come (their points emitted or waiting).
     pub layers: u64,
     /// Particles emitted so far.
     pub particles: u64,
-    /// Ids of the last layers' particles still in the nozzle, with their layer index.
-    pub driven: Vec<(u32, u64, usize)>,
+    /// Points (layer, point) due but not yet emitted: something sat on the inlet.
+    pub waiting: Vec<(u64, usize)>,
+    /// Particles still in the nozzle: id, emission time, point.
+    pub driven: Vec<(u32, f64, usize)>,
+    /// Most points that had to wait at once.
+    pub max_waiting: u64,
 }
 
 fn bad<T>(k: &str, m: impl Into<String>) -> Result<T, ParamError> {
@@ -276,9 +287,9 @@ impl FillInflow {
         self.start + k as f64 * self.r0 / self.speed
     }
 
-    /// Volume emitted after `layers` layers, m³ (m² in 2-D).
-    pub fn volume(&self, layers: u64) -> f64 {
-        layers as f64 * (self.points.len() / self.dim) as f64 * self.r0.powi(self.dim as i32)
+    /// Volume of `particles` emitted particles, m³ (m² in 2-D).
+    pub fn volume(&self, particles: u64) -> f64 {
+        particles as f64 * self.r0.powi(self.dim as i32)
     }
 
     /// The volume the window asks for: area × v × duration.
@@ -286,11 +297,11 @@ impl FillInflow {
         self.area * self.velocity * duration
     }
 
-    /// Where point `p` of layer `k` is at time `t`.
-    fn place(&self, p: usize, k: u64, t: f64, out: &mut [f64]) {
+    /// Where point `p` emitted at `t_emit` is at time `t`.
+    fn place(&self, p: usize, t_emit: f64, t: f64, out: &mut [f64]) {
         let d = self.dim;
         out.copy_from_slice(&self.points[p * d..(p + 1) * d]);
-        out[self.normal_axis] += self.normal_sign * self.speed * (t - self.layer_time(k));
+        out[self.normal_axis] += self.normal_sign * self.speed * (t - t_emit);
     }
 }
 
@@ -323,7 +334,7 @@ impl Stage for FillInflow {
     }
 
     fn pending(&self, s: &InflowState) -> bool {
-        s.layers < self.layers
+        s.layers < self.layers || !s.waiting.is_empty()
     }
 
     fn apply(
@@ -342,49 +353,76 @@ impl Stage for FillInflow {
             let row: std::collections::HashMap<u32, usize> =
                 t.id.iter().enumerate().map(|(i, &id)| (id, i)).collect();
             let limit = self.nozzle * self.r0;
-            s.driven.retain(|&(id, k, p)| {
+            s.driven.retain(|&(id, t_emit, p)| {
                 let Some(&i) = row.get(&id) else { return false };
                 if t.kind[i] != Kind::Liquid {
                     return false;
                 }
-                let travelled = self.speed * (now - self.layer_time(k));
-                if travelled > limit {
+                if self.speed * (now - t_emit) > limit {
                     return false;
                 }
-                self.place(p, k, now, &mut x);
+                self.place(p, t_emit, now, &mut x);
                 t.position[i * d..(i + 1) * d].copy_from_slice(&x);
                 t.velocity[i * d..(i + 1) * d].copy_from_slice(&vel);
                 true
             });
         }
-        // emit the layers whose time has come
-        let m = ctx.materials.get(self.material);
-        let h = m.enthalpy(self.temperature, false);
-        let (temp, fs) = m.state(h);
-        let rho = m.density(temp, fs);
+        // the points whose time has come, then those that can be emitted now
         let npts = self.points.len() / d;
         while s.layers < self.layers
             && self.layer_time(s.layers) <= now + 1e-12 * self.r0 / self.speed
         {
-            let k = s.layers;
             for p in 0..npts {
-                self.place(p, k, now, &mut x);
-                let id = t.push(Particle {
-                    kind: Kind::Liquid,
-                    material: self.material,
-                    position: x.clone(),
-                    velocity: vel.clone(),
-                    mass: rho * self.r0.powi(d as i32),
-                    enthalpy: h,
-                    temperature: temp,
-                    solid_fraction: fs,
-                    density: rho,
-                    r0: self.r0,
-                });
-                s.driven.push((id, k, p));
+                s.waiting.push((s.layers, p));
             }
             s.layers += 1;
-            s.particles += npts as u64;
+        }
+        if s.waiting.is_empty() {
+            return Ok(());
+        }
+        s.max_waiting = s.max_waiting.max(s.waiting.len() as u64);
+        let m = ctx.materials.get(self.material);
+        let h = m.enthalpy(self.temperature, false);
+        let (temp, fs) = m.state(h);
+        let rho = m.density(temp, fs);
+        // A point is emitted where its layer has got to by now, at most r0/2 past the
+        // patch (a point that waited starts at the patch), and only if no metal or mold
+        // particle is nearer than `clearance` r0: a particle placed on another one
+        // would make the pressure solve blow up.
+        let reach = CLEARANCE * self.r0;
+        let blockers: Vec<usize> = (0..t.len()).filter(|&i| t.kind[i] != Kind::Air).collect();
+        let waiting = std::mem::take(&mut s.waiting);
+        let first_new = t.len();
+        for (k, p) in waiting {
+            let t_emit = self.layer_time(k).max(now - 0.5 * self.r0 / self.speed);
+            self.place(p, t_emit, now, &mut x);
+            let near = |y: &[f64]| {
+                let r2: f64 = (0..d).map(|a| (y[a] - x[a]).powi(2)).sum();
+                r2 < reach * reach
+            };
+            // the particles there before this step, and those just emitted
+            let blocked = blockers
+                .iter()
+                .any(|&j| near(&t.position[j * d..(j + 1) * d]))
+                || (first_new..t.len()).any(|j| near(&t.position[j * d..(j + 1) * d]));
+            if blocked {
+                s.waiting.push((k, p));
+                continue;
+            }
+            let id = t.push(Particle {
+                kind: Kind::Liquid,
+                material: self.material,
+                position: x.clone(),
+                velocity: vel.clone(),
+                mass: rho * self.r0.powi(d as i32),
+                enthalpy: h,
+                temperature: temp,
+                solid_fraction: fs,
+                density: rho,
+                r0: self.r0,
+            });
+            s.driven.push((id, t_emit, p));
+            s.particles += 1;
         }
         Ok(())
     }
@@ -397,12 +435,14 @@ impl Stage for FillInflow {
         f.insert("layers_planned".into(), self.layers.into());
         f.insert("layers_emitted".into(), s.layers.into());
         f.insert("particles_emitted".into(), s.particles.into());
-        f.insert("volume_emitted".into(), self.volume(s.layers).into());
+        f.insert("volume_emitted".into(), self.volume(s.particles).into());
+        f.insert("points_waiting".into(), s.waiting.len().into());
+        f.insert("max_points_waiting".into(), s.max_waiting.into());
         let want = self.target_volume(self.end - self.start);
         f.insert("volume_requested".into(), want.into());
         f.insert(
             "volume_error_final".into(),
-            ((self.volume(self.layers) - want) / want).into(),
+            ((self.volume(self.layers * npts as u64) - want) / want).into(),
         );
         f
     }
