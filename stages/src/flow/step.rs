@@ -235,7 +235,25 @@ impl FlowStep {
         let rl = k.lap.search_radius(max_r0);
         let rp = k.pnd.search_radius(max_r0);
         let h = rl.max(rp);
-        let cl = CellList::build(pos, d, h, Some(flow));
+        // Only particles within reach of the liquid can be its neighbours or walls:
+        // binning the rest (most of a thick mold) would cost without use.
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for i in (0..t.len()).filter(|&i| liquid[i]) {
+            for a in 0..d {
+                lo[a] = lo[a].min(pos[i * d + a]);
+                hi[a] = hi[a].max(pos[i * d + a]);
+            }
+        }
+        let near: Vec<bool> = (0..t.len())
+            .map(|i| {
+                flow[i]
+                    && (0..d).all(|a| {
+                        pos[i * d + a] >= lo[a] - 2.0 * h && pos[i * d + a] <= hi[a] + 2.0 * h
+                    })
+            })
+            .collect();
+        let cl = CellList::build(pos, d, h, Some(&near));
         let nl = cl.neighbours(pos, h, Some(liquid));
         let mut wall = vec![false; t.len()];
         for i in 0..t.len() {

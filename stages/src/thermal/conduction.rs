@@ -118,21 +118,39 @@ fn pairs(t: &ParticleTable, ctx: &StepContext) -> Pairs {
     let cl = CellList::build(&t.position, d, radius, None);
     let nl = cl.neighbours(&t.position, radius, None);
     let vol: Vec<f64> = t.r0.iter().map(|r| r.powi(d as i32)).collect();
-    let entries: Vec<(f64, f64)> = (0..t.len())
-        .into_par_iter()
-        .flat_map_iter(|i| {
-            let (vol, nl) = (&vol, &nl);
-            nl.of(i).iter().map(move |&j| {
-                let j = j as usize;
+    // Filled in place, block of rows by block of rows: no per-step collect of a
+    // million tuples (allocation and page faults were a third of the stage's time).
+    let total = nl.index.len();
+    let mut geom = vec![0.0; total];
+    let mut resist = vec![0.0; total];
+    const BLOCK: usize = 1024;
+    let n = t.len();
+    let mut jobs = Vec::with_capacity(n.div_ceil(BLOCK));
+    {
+        let (mut g_rest, mut r_rest) = (geom.as_mut_slice(), resist.as_mut_slice());
+        for b in 0..n.div_ceil(BLOCK) {
+            let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
+            let len = nl.start[rows.end] - nl.start[rows.start];
+            let (g, gr) = std::mem::take(&mut g_rest).split_at_mut(len);
+            let (r, rr) = std::mem::take(&mut r_rest).split_at_mut(len);
+            g_rest = gr;
+            r_rest = rr;
+            jobs.push((rows, g, r));
+        }
+    }
+    jobs.into_par_iter().for_each(|(rows, g, r)| {
+        let base = nl.start[rows.start];
+        for i in rows {
+            for e in nl.start[i]..nl.start[i + 1] {
+                let j = nl.index[e] as usize;
                 let r2 = separation(&t.position, d, i, j).1;
-                let r = r2.sqrt();
-                let s = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
-                let res = ctx.materials.resistance(t.material[i], t.material[j]);
-                (c * s / r2, res / r)
-            })
-        })
-        .collect();
-    let (geom, resist) = entries.into_iter().unzip();
+                let rr = r2.sqrt();
+                let sv = kernel.pair_volume(rr, t.r0[i], t.r0[j], vol[i], vol[j]);
+                g[e - base] = c * sv / r2;
+                r[e - base] = ctx.materials.resistance(t.material[i], t.material[j]) / rr;
+            }
+        }
+    });
     Pairs { nl, geom, resist }
 }
 
