@@ -79,7 +79,7 @@ stages:
       nozzle: 0
   # the pour with inertia; once it has ended and the melt settles, creep flow
   # (Hirata & Anzai 2011) with a gravity adjustment coefficient for a larger Δt
-  - flow_step: {creep_after: 20.5, gravity_scale: 0.1, collision_distance: 0.8}
+  - flow_step: {creep_after: 20.05, gravity_scale: 0.1, collision_distance: 0.8}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.02, 0.0], max: [0.02, 0.088]}}

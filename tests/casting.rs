@@ -394,3 +394,35 @@ fn inflow_waits_where_metal_sits_on_the_inlet() {
     assert_eq!(f["particles_emitted"].as_u64().unwrap(), 3 * layers);
     assert_eq!(f["points_waiting"].as_u64().unwrap(), 3 * layers);
 }
+
+/// Liquid with no free surface anywhere (a closed mold full of melt, like a pocket
+/// sealed under a solid bridge) has no pressure level: its pressure block is
+/// singular. flow_step treats it as a pocket at p = 0 instead of failing the solve.
+#[test]
+fn sealed_liquid_is_a_pocket_at_zero_pressure() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = r#"
+name: closed box full of tin
+dimension: 2
+r0: 0.002
+kernel: {weight: mps, re_pnd: 2.1, re_laplacian: 2.1}
+materials:
+  tin: {density: {liquid: 6957, solid: 7157}, conductivity: 30, specific_heat: 250, latent_heat: 59200, solidus: 505.08, liquidus: 505.08, viscosity: 1.9e-3}
+  sand: {density: 1600, conductivity: 0.52, specific_heat: 1170}
+regions:
+  - {material: sand, kind: mold, temperature: 520, shape: {box_shell: {min: [0, 0], max: [0.02, 0.02], thickness: 0.008}}}
+  - {material: tin, kind: liquid, temperature: 520, shape: {box: {min: [0, 0], max: [0.02, 0.02]}}}
+time: {end: 0.2, dt_max: 0.01}
+stages:
+  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8}
+output: {every: 0.1}
+"#;
+    let case = write(tmp.path(), "closed.yaml", text);
+    let out = tmp.path().join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let s = summary(&out);
+    assert_eq!(s["status"], "finished");
+    let sealed = s["stages"]["flow_step"]["sealed_row_solves"].as_u64().unwrap();
+    println!("sealed row-solves: {sealed}");
+    assert!(sealed > 0);
+}

@@ -150,6 +150,9 @@ pub struct FlowState {
     pub last_unknowns: u64,
     pub last_surface: u64,
     pub last_walls: u64,
+    /// Row-solves in which a row was in a sealed pocket (set to p = 0).
+    #[serde(default)]
+    pub sealed: u64,
     pub collisions: u64,
     /// Wall seconds by part: neighbour search, PPE assembly, PPE solve, the rest.
     /// Not checkpointed physics: timings only (they differ run to run).
@@ -273,6 +276,69 @@ impl FlowStep {
         let nw = cl.neighbours(pos, h, Some(&wall));
         (merge(&nl, &nw), wall)
     }
+}
+
+/// Rows of the pressure solve (liquid and walls, not free surface) in connected
+/// groups that touch no free-surface row: union–find over the PPE couplings, in row
+/// order (deterministic).
+fn sealed_rows(
+    t: &ParticleTable,
+    pos: &[f64],
+    nl: &NeighbourList,
+    k: &Kernels,
+    vol: &[f64],
+    surface: &[bool],
+    row_of: &dyn Fn(usize) -> bool,
+) -> Vec<bool> {
+    let n = t.len();
+    let d = t.dim;
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    let mut anchored = vec![false; n];
+    for i in 0..n {
+        if !row_of(i) || surface[i] {
+            continue;
+        }
+        for &j in nl.of(i) {
+            let j = j as usize;
+            if !row_of(j) {
+                continue;
+            }
+            let r = separation(pos, d, i, j).1.sqrt();
+            if k.lap.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]) <= 0.0 {
+                continue;
+            }
+            if surface[j] {
+                anchored[i] = true;
+            } else {
+                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut root_anchored = vec![false; n];
+    for i in 0..n {
+        if row_of(i) && !surface[i] && anchored[i] {
+            let r = find(&mut parent, i as u32) as usize;
+            root_anchored[r] = true;
+        }
+    }
+    (0..n)
+        .map(|i| {
+            row_of(i) && !surface[i] && {
+                let r = find(&mut parent, i as u32) as usize;
+                !root_anchored[r]
+            }
+        })
+        .collect()
 }
 
 impl Stage for FlowStep {
@@ -433,7 +499,7 @@ impl Stage for FlowStep {
                 .collect();
             // Walls take the same test: a wall particle above the liquid's surface,
             // short of neighbours, is at p = 0 like the surface it touches.
-            let surface: Vec<bool> = (0..n)
+            let mut surface: Vec<bool> = (0..n)
                 .map(|i| {
                     (liquid[i] || wall[i])
                         && stats[i].0 < self.p.beta * k.n0_pnd
@@ -446,6 +512,17 @@ impl Stage for FlowStep {
                         }
                 })
                 .collect();
+            // Liquid sealed off from every free surface (a pocket under a solid bridge)
+            // has no pressure level: its PPE block is singular. It is a void at p = 0
+            // (the shrinking pocket cavitates), so its rows join the free surface and
+            // the liquid settles under gravity, leaving the cavity at the pocket's top.
+            let sealed = sealed_rows(t, &pos, &nl, &k, &vol, &surface, &|i| row_of(i));
+            s.sealed += sealed.iter().filter(|&&x| x).count() as u64;
+            for i in 0..n {
+                if sealed[i] {
+                    surface[i] = true;
+                }
+            }
             let unknown: Vec<bool> = (0..n)
                 .map(|i| (liquid[i] || wall[i]) && !surface[i])
                 .collect();
@@ -656,6 +733,7 @@ impl Stage for FlowStep {
         f.insert("last_free_surface".into(), s.last_surface.into());
         f.insert("last_walls".into(), s.last_walls.into());
         f.insert("collisions".into(), s.collisions.into());
+        f.insert("sealed_row_solves".into(), s.sealed.into());
         f.insert(
             "seconds".into(),
             serde_json::json!({"neighbour_search": s.seconds[0], "ppe_assembly": s.seconds[1], "ppe_solve": s.seconds[2], "rest": s.seconds[3]}),
