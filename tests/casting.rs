@@ -422,7 +422,9 @@ output: {every: 0.1}
     run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
     let s = summary(&out);
     assert_eq!(s["status"], "finished");
-    let sealed = s["stages"]["flow_step"]["sealed_row_solves"].as_u64().unwrap();
+    let sealed = s["stages"]["flow_step"]["sealed_row_solves"]
+        .as_u64()
+        .unwrap();
     println!("sealed row-solves: {sealed}");
     assert!(sealed > 0);
 }
