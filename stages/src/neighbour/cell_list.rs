@@ -56,6 +56,23 @@ impl CellList {
                 hi[a] = hi[a].max(position[i * dim + a]);
             }
         }
+        // A particle flung far away (a run going unstable) must not make the grid
+        // huge: past a few cells per particle the cells grow instead. Larger cells
+        // still find every pair (they only add candidates), so results stay right.
+        let limit = (8 * n).max(1 << 16) as f64;
+        let mut count = 1.0f64;
+        let mut widest = 0.0f64;
+        for a in 0..dim {
+            if lo[a].is_finite() {
+                count *= ((hi[a] - lo[a]) / h + 2.0).max(1.0);
+                widest = widest.max(hi[a] - lo[a] + h);
+            }
+        }
+        let h = if count > limit {
+            h.max(widest / limit.powf(1.0 / dim as f64))
+        } else {
+            h
+        };
         let mut cells = [1usize; 3];
         let mut origin = [0.0; 3];
         for a in 0..dim {
@@ -200,6 +217,21 @@ impl CellList {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One particle a million kilometres off: the grid stays small, the pairs right.
+    #[test]
+    fn a_far_particle_does_not_blow_up_the_grid() {
+        let mut pos = vec![0.0, 0.0, 0.1, 0.0, 0.0, 0.1, 1e9, 1e9];
+        let cl = CellList::build(&pos, 2, 0.15, None);
+        assert!(cl.start.len() < 100_000, "{} cells", cl.start.len());
+        let nl = cl.neighbours(&pos, 0.15, None);
+        assert_eq!(nl.of(0).len(), 2);
+        assert!(nl.of(3).is_empty());
+        pos[6] = 0.05;
+        pos[7] = 0.05;
+        let nl = CellList::build(&pos, 2, 0.15, None).neighbours(&pos, 0.15, None);
+        assert_eq!(nl.of(3).len(), 3);
+    }
 
     #[test]
     fn matches_brute_force() {
