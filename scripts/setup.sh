@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # Installs what building and testing mpscast needs beyond the Rust toolchain:
 # the NetCDF C library (libnetcdf-dev, linked by the netcdf crate), ncdump
-# (netcdf-bin, used by the tests) and pkg-config. Debian/Ubuntu; uses sudo when not root.
+# (netcdf-bin, used by the tests), pkg-config, and python3-venv when `python3 -m venv`
+# is missing (the real-reader checks). Debian/Ubuntu; uses sudo when not root.
 set -euo pipefail
 need=()
 dpkg -s libnetcdf-dev >/dev/null 2>&1 || need+=(libnetcdf-dev)
 dpkg -s netcdf-bin >/dev/null 2>&1 || need+=(netcdf-bin)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+# tests/readers/run.sh makes a throw-away virtual environment for the Python readers
+python3 -m venv --help >/dev/null 2>&1 || need+=(python3-venv)
 if [ ${#need[@]} -gt 0 ]; then
   sudo=""
   [ "$(id -u)" -eq 0 ] || sudo="sudo"

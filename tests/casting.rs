@@ -303,12 +303,8 @@ fn render_refuses_a_bad_size() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--size `12`"));
 }
 
-/// The 2-D Sn section (configs/sn_bridging_2d.yaml, 306 metal particles, ≈ 1 min):
-/// every particle freezes, a pipe opens at the top (deeper than r0/2 and holding at
-/// least half the deficit), and the voids add up to the volume deficit
-/// (1 − 6957/7157) × V within 15 %.
-#[test]
-fn sn_bridging_2d_pipe_and_balance() {
+/// Runs configs/sn_bridging_2d.yaml; its summary and `mpscast report --json`.
+fn sn_section_and_report() -> (serde_json::Value, serde_json::Value) {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
     let case = common::repo().join("configs/sn_bridging_2d.yaml");
@@ -318,10 +314,18 @@ fn sn_bridging_2d_pipe_and_balance() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let s = summary(&out);
-    assert_eq!(s["status"], "solidified");
     let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
-    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    (summary(&out), serde_json::from_slice(&rep.stdout).unwrap())
+}
+
+/// The 2-D Sn section (configs/sn_bridging_2d.yaml, 306 metal particles, ≈ 1 min):
+/// every particle freezes, a pipe opens at the top (deeper than r0/2 and holding at
+/// least half the deficit), and the voids add up to the volume deficit
+/// (1 − 6957/7157) × V within 15 %.
+#[test]
+fn sn_bridging_2d_pipe_and_balance() {
+    let (s, r) = sn_section_and_report();
+    assert_eq!(s["status"], "solidified");
     let b = &r["balance"];
     let err = b["relative_error"].as_f64().unwrap();
     println!(
@@ -357,17 +361,7 @@ fn sn_bridging_2d_pipe_and_balance() {
 #[test]
 #[ignore = "not met: the Sn section forms a pipe but no bridge and no internal cavity (issue 5)"]
 fn sn_bridging_2d_bridge_and_internal_cavity() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("r");
-    let case = common::repo().join("configs/sn_bridging_2d.yaml");
-    run_ok(&[
-        "run",
-        case.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
-    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let (_, r) = sn_section_and_report();
     let cav = r["internal_cavities"].as_array().unwrap();
     assert!(!cav.is_empty(), "no internal cavity");
     assert_eq!(cav[0]["bridge"]["above"], "pipe");

@@ -189,23 +189,15 @@ pub fn build(c: &Config, materials: &Materials) -> Result<ParticleTable, Vec<Sce
         if let (Some(j), true) = (owner, errors.is_empty()) {
             let r = &c.regions[j];
             let Some(mi) = index[j] else { continue };
-            let m = materials.get(mi);
-            let solid = !matches!(r.kind, crate::table::Kind::Liquid);
-            let h = m.enthalpy(r.temperature, solid);
-            let (t, fs) = m.state(h);
-            let rho = m.density(t, fs);
-            table.push(Particle {
-                kind: r.kind,
-                material: mi,
-                position: p.clone(),
-                velocity: r.velocity.clone().unwrap_or_else(|| vec![0.0; d]),
-                mass: rho * r0.powi(d as i32),
-                enthalpy: h,
-                temperature: t,
-                solid_fraction: fs,
-                density: rho,
+            table.push(Particle::at_temperature(
+                r.kind,
+                mi,
+                materials.get(mi),
+                r.temperature,
+                p.clone(),
+                r.velocity.clone().unwrap_or_else(|| vec![0.0; d]),
                 r0,
-            });
+            ));
         }
         // next lattice point (last axis fastest would interleave; first axis fastest
         // keeps rows of equal height together)

@@ -103,6 +103,39 @@ pub struct Particle {
     pub r0: f64,
 }
 
+impl Particle {
+    /// A particle of material `m` (index `material`) created at `temperature` on the
+    /// lattice of spacing `r0`: enthalpy from T (the solid branch at the melting point
+    /// unless it is liquid), T and f_s back from h, density from both, and the mass
+    /// ρ r0^d that it keeps for ever. The scene, the inflow and the air all create
+    /// particles this way.
+    pub fn at_temperature(
+        kind: Kind,
+        material: u8,
+        m: &crate::material::Material,
+        temperature: f64,
+        position: Vec<f64>,
+        velocity: Vec<f64>,
+        r0: f64,
+    ) -> Self {
+        let h = m.enthalpy(temperature, kind != Kind::Liquid);
+        let (t, fs) = m.state(h);
+        let rho = m.density(t, fs);
+        Particle {
+            kind,
+            material,
+            mass: rho * r0.powi(position.len() as i32),
+            position,
+            velocity,
+            enthalpy: h,
+            temperature: t,
+            solid_fraction: fs,
+            density: rho,
+            r0,
+        }
+    }
+}
+
 impl ParticleTable {
     pub fn new(dim: usize) -> Self {
         assert!(dim == 2 || dim == 3, "dimension must be 2 or 3");

@@ -27,7 +27,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::config::BoxSpec;
-use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError, SCENE_FIELDS};
 use mpscast_pipeline::table::Particle;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
@@ -208,17 +208,8 @@ impl Stage for AirCoupling {
         &[Field::Kind, Field::Position, Field::R0]
     }
     fn writes(&self) -> &'static [Field] {
-        &[
-            Field::Kind,
-            Field::Material,
-            Field::Position,
-            Field::Velocity,
-            Field::Mass,
-            Field::Enthalpy,
-            Field::Temperature,
-            Field::Density,
-            Field::R0,
-        ]
+        // it creates and moves particles: every field the scene sets
+        SCENE_FIELDS
     }
 
     fn capacity(&self) -> usize {
@@ -302,7 +293,6 @@ impl Stage for AirCoupling {
         let mut above = [0i64; 3];
         above[up] = 1;
         for site in 0..ns {
-            debug_assert!(site / per_level <= levels);
             if blocked[site] || occupant[site] != u32::MAX {
                 continue;
             }
@@ -369,9 +359,6 @@ impl Stage for AirCoupling {
         }
         // 3. re-seed the open top
         let m = ctx.materials.get(self.material);
-        let h = m.enthalpy(self.temperature, true);
-        let (temp, fs) = m.state(h);
-        let rho = m.density(temp, fs);
         for site in top_sites {
             if blocked[site] || occupant[site] != u32::MAX {
                 continue;
@@ -386,19 +373,16 @@ impl Stage for AirCoupling {
                 continue;
             }
             self.centre(site, &mut x);
-            let mass = rho * self.r0.powi(d as i32);
-            let p = Particle {
-                kind: Kind::Air,
-                material: self.material,
-                position: x.clone(),
-                velocity: vec![0.0; d],
-                mass,
-                enthalpy: h,
-                temperature: temp,
-                solid_fraction: fs,
-                density: rho,
-                r0: self.r0,
-            };
+            let p = Particle::at_temperature(
+                Kind::Air,
+                self.material,
+                m,
+                self.temperature,
+                x.clone(),
+                vec![0.0; d],
+                self.r0,
+            );
+            let energy = p.mass * p.enthalpy;
             match returning {
                 Some(id) => t.push_returning(id, p),
                 None => {
@@ -406,7 +390,7 @@ impl Stage for AirCoupling {
                     s.seeded += 1;
                 }
             }
-            s.energy_seeded += mass * h;
+            s.energy_seeded += energy;
         }
         Ok(())
     }

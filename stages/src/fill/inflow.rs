@@ -23,7 +23,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::stage::{BuildContext, Figures, ParamError, SCENE_FIELDS};
 use mpscast_pipeline::table::Particle;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
@@ -315,18 +315,8 @@ impl Stage for FillInflow {
         &[Field::Position, Field::Velocity]
     }
     fn writes(&self) -> &'static [Field] {
-        &[
-            Field::Kind,
-            Field::Material,
-            Field::Position,
-            Field::Velocity,
-            Field::Mass,
-            Field::Enthalpy,
-            Field::Temperature,
-            Field::SolidFraction,
-            Field::Density,
-            Field::R0,
-        ]
+        // it creates particles: every field the scene sets
+        SCENE_FIELDS
     }
 
     fn capacity(&self) -> usize {
@@ -382,9 +372,6 @@ impl Stage for FillInflow {
         }
         s.max_waiting = s.max_waiting.max(s.waiting.len() as u64);
         let m = ctx.materials.get(self.material);
-        let h = m.enthalpy(self.temperature, false);
-        let (temp, fs) = m.state(h);
-        let rho = m.density(temp, fs);
         // A point is emitted where its layer has got to by now, at most r0/2 past the
         // patch (a point that waited starts at the patch), and only if no metal or mold
         // particle is nearer than `clearance` r0: a particle placed on another one
@@ -409,18 +396,15 @@ impl Stage for FillInflow {
                 s.waiting.push((k, p));
                 continue;
             }
-            let id = t.push(Particle {
-                kind: Kind::Liquid,
-                material: self.material,
-                position: x.clone(),
-                velocity: vel.clone(),
-                mass: rho * self.r0.powi(d as i32),
-                enthalpy: h,
-                temperature: temp,
-                solid_fraction: fs,
-                density: rho,
-                r0: self.r0,
-            });
+            let id = t.push(Particle::at_temperature(
+                Kind::Liquid,
+                self.material,
+                m,
+                self.temperature,
+                x.clone(),
+                vel.clone(),
+                self.r0,
+            ));
             s.driven.push((id, t_emit, p));
             s.particles += 1;
         }
