@@ -67,8 +67,13 @@ stages:
       end: 20.0
       nozzle: 0
   # the pour with inertia; once it has ended and the melt settles, creep flow
-  # (Hirata & Anzai 2011) with a gravity adjustment coefficient for a larger Δt
-  - flow_step: {creep_after: 20.05, gravity_scale: 0.1, collision_distance: 0.8}
+  # (Hirata & Anzai 2011) with a gravity adjustment coefficient for a larger Δt.
+  # The splashing pour needs the mixed PPE source (Tanaka & Masunaga 2010), the
+  # corrected pressure gradient (Khayyer & Gotoh 2011) and the neighbour-distribution
+  # surface test: with the plain PND source and gradient, or with a particle inside
+  # the pool taken for free surface, the pool blows up before the pour ends (README).
+  - flow_step: {creep_after: 20.05, gravity_scale: 0.1, collision_distance: 0.8,
+      ppe_source: mixed, corrected_gradient: true, surface_test: neighbour_distribution}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.02, -0.02, 0.0], max: [0.02, 0.02, 0.088]}}

@@ -303,11 +303,12 @@ fn render_refuses_a_bad_size() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--size `12`"));
 }
 
-/// Runs configs/sn_bridging_2d.yaml; its summary and `mpscast report --json`.
-fn sn_section_and_report() -> (serde_json::Value, serde_json::Value) {
+/// Runs configs/`case` into a temporary folder: the folder, the run's summary and
+/// `mpscast report --json` of its result.
+fn case_and_report(case: &str) -> (tempfile::TempDir, serde_json::Value, serde_json::Value) {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
-    let case = common::repo().join("configs/sn_bridging_2d.yaml");
+    let case = common::repo().join("configs").join(case);
     run_ok(&[
         "run",
         case.to_str().unwrap(),
@@ -315,7 +316,14 @@ fn sn_section_and_report() -> (serde_json::Value, serde_json::Value) {
         out.to_str().unwrap(),
     ]);
     let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
-    (summary(&out), serde_json::from_slice(&rep.stdout).unwrap())
+    let s = summary(&out);
+    (tmp, s, serde_json::from_slice(&rep.stdout).unwrap())
+}
+
+/// Runs configs/sn_bridging_2d.yaml; its summary and `mpscast report --json`.
+fn sn_section_and_report() -> (serde_json::Value, serde_json::Value) {
+    let (_tmp, s, r) = case_and_report("sn_bridging_2d.yaml");
+    (s, r)
 }
 
 /// The 2-D Sn section (configs/sn_bridging_2d.yaml, 306 metal particles, ≈ 1 min):
@@ -421,4 +429,84 @@ output: {every: 0.1}
         .unwrap();
     println!("sealed row-solves: {sealed}");
     assert!(sealed > 0);
+}
+
+/// Solid metal particles over all metal particles in the frame nearest `t`.
+fn solid_share_at(result: &Path, t: f64) -> f64 {
+    let f = mpscast_post::result::ResultFile::open(result).unwrap();
+    let fr = f.frame(f.nearest_frame(t)).unwrap();
+    let metal = |k: &Kind| matches!(k, Kind::Liquid | Kind::Solid);
+    let solid = fr.kind.iter().filter(|k| **k == Kind::Solid).count();
+    solid as f64 / fr.kind.iter().filter(|k| metal(k)).count() as f64
+}
+
+/// The article's §3.2 as 2-D sections (configs/al_pour_fast_2d.yaml and
+/// al_pour_slow_2d.yaml, 766 metal particles each, ≈ 1 and ≈ 3 min on one core; the
+/// two run side by side). Both freeze completely. The slow pour (0.05 m/s for 20 s)
+/// has solid metal while it pours: at least 10 % of the metal is solid when its pour
+/// ends, against at most 2 % at the end of the fast pour (0.2 m/s for 5 s). Its final
+/// top is lower by at least r0/2 = 1 mm, and its pipe is smaller (the metal that froze
+/// during the pour was fed by the pour). The fast pour's voids match the volume
+/// deficit (1 − 2500/2700) × V within 15 %. (The slow pour's do not: −30 %, its
+/// early solid keeps part of the deficit as the compaction it froze with.)
+#[test]
+fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
+    let (fast, slow) = std::thread::scope(|s| {
+        let f = s.spawn(|| case_and_report("al_pour_fast_2d.yaml"));
+        let w = s.spawn(|| case_and_report("al_pour_slow_2d.yaml"));
+        (f.join().unwrap(), w.join().unwrap())
+    });
+    let (fast_dir, fs, fr) = fast;
+    let (slow_dir, ss, sr) = slow;
+    assert_eq!(fs["status"], "solidified");
+    assert_eq!(ss["status"], "solidified");
+    let share_fast = solid_share_at(&fast_dir.path().join("r/result.nc"), 5.0);
+    let share_slow = solid_share_at(&slow_dir.path().join("r/result.nc"), 20.0);
+    let top = |r: &serde_json::Value| r["top_height"].as_f64().unwrap();
+    let pipe = |r: &serde_json::Value| r["pipe"]["volume"].as_f64().unwrap();
+    let err = fr["balance"]["relative_error"].as_f64().unwrap();
+    println!(
+        "solid at the pour's end: fast {:.1} %, slow {:.1} %; top fast {:.2} mm, slow {:.2} mm; pipe fast {:.1} mm², slow {:.1} mm²; internal cavities fast {}, slow {}; fast balance {:+.1} %, slow {:+.1} %",
+        100.0 * share_fast,
+        100.0 * share_slow,
+        1e3 * top(&fr),
+        1e3 * top(&sr),
+        1e6 * pipe(&fr),
+        1e6 * pipe(&sr),
+        fr["internal_cavities"].as_array().unwrap().len(),
+        sr["internal_cavities"].as_array().unwrap().len(),
+        100.0 * err,
+        100.0 * sr["balance"]["relative_error"].as_f64().unwrap()
+    );
+    assert!(
+        share_slow >= 0.10,
+        "slow pour: {share_slow:.3} solid at 20 s"
+    );
+    assert!(
+        share_fast <= 0.02,
+        "fast pour: {share_fast:.3} solid at 5 s"
+    );
+    assert!(
+        top(&fr) - top(&sr) >= 0.001,
+        "final top: fast {:.4} m, slow {:.4} m",
+        top(&fr),
+        top(&sr)
+    );
+    assert!(pipe(&sr) < pipe(&fr), "the slow pour's pipe is not smaller");
+    assert!(
+        err.abs() < 0.15,
+        "fast pour: voids off the deficit by {:.1} %",
+        100.0 * err
+    );
+}
+
+/// What the article shows for the fast pour and this code does not yet reproduce: a
+/// bridge across the casting with a tall internal cavity under it, split by further
+/// bridges. The section's last liquid stays open to the top (all of it feeds the pipe).
+#[test]
+#[ignore = "not met: the fast Al section forms a deep pipe but no bridge and no internal cavity (issue 5)"]
+fn al_pour_fast_2d_bridges_and_split_cavity() {
+    let (_tmp, _, r) = case_and_report("al_pour_fast_2d.yaml");
+    let cav = r["internal_cavities"].as_array().unwrap();
+    assert!(cav.len() >= 2, "{} internal cavities", cav.len());
 }

@@ -10,7 +10,10 @@
 //!    `C Σ_j S_ij (p_i − p_j) = V_i (ρ/Δt²)(n*_i − n0)/n0` (`pnd`), or
 //!    `V_i [−(ρ/Δt) ∇·u* + γ (ρ/Δt²)(n*_i − n0)/n0]` (`mixed`, Tanaka & Masunaga 2010),
 //!    solved by PCG from the last pressure; p < 0 clamped to 0;
-//! 5. u = u* − (Δt/ρ) ∇p (minimum-pressure gradient), r = r* + Δt (u − u*);
+//! 5. u = u* − (Δt/ρ) ∇p (minimum-pressure gradient; with `corrected_gradient`
+//!    multiplied by the inverse of its moment matrix, Khayyer & Gotoh 2011, so that a
+//!    particle at the free surface or by the dummy layer feels the whole hydrostatic
+//!    gradient), r = r* + Δt (u − u*);
 //!    `corrections` > 1 repeats 2–5 from the corrected state (Hirata & Anzai 2017);
 //! 6. the collision guard.
 //!
@@ -25,7 +28,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::collision;
 use crate::neighbour::{CellList, NeighbourList};
-use crate::operators::{gradient, separation, MixedKernel};
+use crate::operators::{corrected, gradient, separation, MixedKernel};
 use crate::solver::{Csr, Pcg, Preconditioner};
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -61,6 +64,11 @@ pub struct FlowParams {
     pub asymmetry: f64,
     #[serde(default)]
     pub ppe_source: PpeSource,
+    /// Multiply the pressure gradient by the inverse of its moment matrix (Khayyer &
+    /// Gotoh 2011's corrective matrix): exact for a linear pressure on a stencil cut
+    /// by the free surface or by the dummy particles, which the plain operator is not.
+    #[serde(default)]
+    pub corrected_gradient: bool,
     /// γ of the mixed source.
     #[serde(default = "d_gamma")]
     pub relaxation: f64,
@@ -671,7 +679,10 @@ impl Stage for FlowStep {
                             pmin = pmin.min(pressure[j]);
                         }
                     }
-                    let grad = gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd);
+                    let mut grad = gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd);
+                    if self.p.corrected_gradient {
+                        grad = corrected(&pos, d, i, near(), w, k.n0_pnd, grad);
+                    }
                     let c = -dt / t.density[i];
                     [c * grad[0], c * grad[1], c * grad[2]]
                 })
