@@ -7,19 +7,22 @@ use std::time::Duration;
 
 use common::*;
 
+/// `case` is a config path, optionally followed by `|KEY=VALUE` overrides.
 fn run_steps(out: &Path, steps: u64, threads: &str, case: &str) {
-    let o = bin()
-        .env("RAYON_NUM_THREADS", threads)
-        .args([
-            "run",
-            case,
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            &format!("time.max_steps={steps}"),
-        ])
-        .output()
-        .unwrap();
+    let mut parts = case.split('|');
+    let mut cmd = bin();
+    cmd.env("RAYON_NUM_THREADS", threads).args([
+        "run",
+        parts.next().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        &format!("time.max_steps={steps}"),
+    ]);
+    for kv in parts {
+        cmd.args(["--set", kv]);
+    }
+    let o = cmd.output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -30,9 +33,14 @@ fn cases() -> Vec<String> {
         "configs/validation/dam_break_2d.yaml",
         // inflow, flow, heat, shrinkage and air together
         "configs/al_pour_fast_2d.yaml",
+        // the multigrid-preconditioned pressure solve
+        "configs/validation/dam_break_2d.yaml|stages[0].flow_step.preconditioner=multigrid",
     ]
     .iter()
-    .map(|c| repo().join(c).display().to_string())
+    .map(|c| match c.split_once('|') {
+        Some((path, sets)) => format!("{}|{sets}", repo().join(path).display()),
+        None => repo().join(c).display().to_string(),
+    })
     .collect()
 }
 

@@ -1,6 +1,7 @@
 //! Linear solvers: the pressure Poisson equation's sparse symmetric matrix and its
 //! preconditioned conjugate gradients (DESIGN §3, step 4).
 
+pub mod multigrid;
 pub mod pcg;
 pub mod reduce;
 

@@ -3,12 +3,14 @@
 //! products are parallel over rows and dot products use fixed-order reductions, so the
 //! iterates are the same bits for 1 or 2 threads.
 //!
-//! Preconditioners: Jacobi (diagonal) or incomplete Cholesky IC(0) (the factor has the
-//! matrix's pattern; its triangular solves are sequential).
+//! Preconditioners: Jacobi (diagonal), incomplete Cholesky IC(0) (the factor has the
+//! matrix's pattern; its triangular solves are sequential) or one aggregation-multigrid
+//! V-cycle (solver/multigrid.rs).
 
 use rayon::prelude::*;
 use serde::Deserialize;
 
+use super::multigrid::Multigrid;
 use super::reduce::dot;
 
 /// A square sparse matrix, rows in CSR; the diagonal entry is first in each row.
@@ -84,6 +86,8 @@ pub enum Preconditioner {
     Jacobi,
     #[default]
     IncompleteCholesky,
+    /// One aggregation-multigrid V-cycle (solver/multigrid.rs).
+    Multigrid,
 }
 
 /// The solver with its scratch buffers (machinery: no state carried between calls).
@@ -98,6 +102,7 @@ pub struct Pcg {
     l_col: Vec<u32>,
     l_val: Vec<f64>,
     inv_diag: Vec<f64>,
+    mg: Multigrid,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -169,9 +174,10 @@ impl Pcg {
         }
     }
 
-    fn apply_preconditioner(&mut self, kind: Preconditioner) {
+    fn apply_preconditioner(&mut self, a: &Csr, kind: Preconditioner) {
         let n = self.r.len();
         match kind {
+            Preconditioner::Multigrid => self.mg.apply(a, &self.r, &mut self.z),
             Preconditioner::Jacobi => {
                 let (z, r, d) = (&mut self.z, &self.r, &self.inv_diag);
                 z.par_iter_mut()
@@ -230,6 +236,7 @@ impl Pcg {
                 self.inv_diag = a.diagonal().iter().map(|d| 1.0 / d).collect();
             }
             Preconditioner::IncompleteCholesky => self.factor_ic0(a),
+            Preconditioner::Multigrid => self.mg.setup(a),
         }
         a.matvec(x, &mut self.q);
         self.r
@@ -245,7 +252,7 @@ impl Pcg {
                 converged: true,
             };
         }
-        self.apply_preconditioner(kind);
+        self.apply_preconditioner(a, kind);
         self.p.copy_from_slice(&self.z);
         let mut rz = dot(&self.r, &self.z);
         for it in 1..=max_iter {
@@ -278,7 +285,7 @@ impl Pcg {
                     converged: true,
                 };
             }
-            self.apply_preconditioner(kind);
+            self.apply_preconditioner(a, kind);
             let rz_new = dot(&self.r, &self.z);
             let beta = rz_new / rz;
             rz = rz_new;
@@ -326,7 +333,11 @@ mod tests {
     fn both_preconditioners_solve_to_tolerance() {
         let a = laplacian(30);
         let b: Vec<f64> = (0..a.n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
-        for kind in [Preconditioner::Jacobi, Preconditioner::IncompleteCholesky] {
+        for kind in [
+            Preconditioner::Jacobi,
+            Preconditioner::IncompleteCholesky,
+            Preconditioner::Multigrid,
+        ] {
             let mut x = vec![0.0; a.n];
             let rep = Pcg::default().solve(&a, &b, &mut x, 1e-10, 1000, kind);
             assert!(rep.converged, "{kind:?}: {rep:?}");
@@ -350,5 +361,33 @@ mod tests {
             i.iterations,
             j.iterations
         );
+    }
+
+    /// The multigrid cycle's iteration count barely grows with the problem size,
+    /// IC(0)'s about doubles when the grid is refined twice (30² → 120² unknowns).
+    #[test]
+    fn multigrid_iterations_barely_grow_with_size() {
+        let its = |m: usize, kind| {
+            let a = laplacian(m);
+            let b: Vec<f64> = (0..a.n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+            let mut x = vec![0.0; a.n];
+            let rep = Pcg::default().solve(&a, &b, &mut x, 1e-8, 2000, kind);
+            assert!(rep.converged, "{kind:?} m = {m}: {rep:?}");
+            let bn = dot(&b, &b).sqrt();
+            assert!(a.true_residual(&x, &b) <= 2e-8 * bn, "{kind:?} m = {m}");
+            rep.iterations as f64
+        };
+        let (ic30, ic120) = (
+            its(30, Preconditioner::IncompleteCholesky),
+            its(120, Preconditioner::IncompleteCholesky),
+        );
+        let (mg30, mg120) = (
+            its(30, Preconditioner::Multigrid),
+            its(120, Preconditioner::Multigrid),
+        );
+        println!("IC(0) {ic30} → {ic120}, multigrid {mg30} → {mg120}");
+        assert!(ic120 >= 2.0 * ic30, "IC(0) {ic30} → {ic120}");
+        assert!(mg120 <= 1.6 * mg30, "multigrid {mg30} → {mg120}");
+        assert!(mg120 < 0.5 * ic120);
     }
 }
