@@ -1,20 +1,23 @@
 //! Aggregation multigrid, used as the preconditioner of the PPE's conjugate gradients
 //! (`preconditioner: multigrid`, DESIGN §3 step 4). IC(0) needs more iterations the
-//! finer the particles (49 → 172 from 5k to 80k particles in the dam break); a
-//! multigrid cycle smooths the short waves on the particles and corrects the long
-//! ones on coarser levels, so its iteration count barely grows.
+//! finer the particles (37 → 209 per solve from 5k to 80k particles in the dam
+//! break); a multigrid cycle smooths the short waves on the particles and corrects
+//! the long ones on coarser levels, so its count barely grows (18 → 28).
 //!
 //! Coarse levels by plain aggregation: a particle and its strongly coupled neighbours
 //! (|a_ij| ≥ ½ of the row's largest coupling: the nearest ones) make one coarse
 //! unknown, P is 0/1 and A_c = Pᵀ A P. One V-cycle: a forward Gauss–Seidel sweep,
-//! the coarse correction (scaled by 2, see `OVER`), a backward sweep; the coarsest level (≤ 64 unknowns) by
-//! dense Cholesky. Forward before and backward after make the cycle symmetric, as CG
-//! needs. Everything is sequential and in row order, so the bits do not depend on
-//! the thread count.
+//! the coarse correction (scaled by 2, see `OVER`), a backward sweep. The coarsest
+//! level (≤ 64 unknowns) is solved by dense Cholesky, or, if coarsening stalls above
+//! 200 unknowns, by four symmetric Gauss–Seidel sweeps. Forward before and backward
+//! after make the cycle symmetric, as CG needs. Everything is sequential and in row
+//! order, so the bits do not depend on the thread count.
 
 use super::pcg::Csr;
 
 const COARSEST: usize = 64;
+/// Largest coarsest level factored densely.
+const DENSE_MAX: usize = 200;
 const STRONG: f64 = 0.5;
 /// Over-correction of the coarse-level correction. A 0/1 prolongation makes the coarse
 /// operator too stiff for smooth errors (by about 2 for aggregates of a few
@@ -174,8 +177,15 @@ impl Multigrid {
             sizes.push(nc);
         }
         let last = self.coarse.last().unwrap_or(a);
-        self.chol_n = last.n;
-        self.chol = cholesky(last);
+        // a level that stopped coarsening while still large (rows with few couplings)
+        // is smoothed instead of factored densely
+        if last.n <= DENSE_MAX {
+            self.chol_n = last.n;
+            self.chol = cholesky(last);
+        } else {
+            self.chol_n = usize::MAX;
+            self.chol.clear();
+        }
         self.x = sizes.iter().map(|&n| vec![0.0; n]).collect();
         self.b = self.x.clone();
         self.r = self.x.clone();
@@ -246,7 +256,16 @@ impl Multigrid {
         if l == levels {
             let b = std::mem::take(&mut self.b[l]);
             let mut x = std::mem::take(&mut self.x[l]);
-            self.solve_coarsest(&b, &mut x);
+            if self.chol_n == usize::MAX {
+                let a = if l == 0 { a0 } else { &self.coarse[l - 1] };
+                x.iter_mut().for_each(|v| *v = 0.0);
+                for _ in 0..4 {
+                    gauss_seidel(a, &b, &mut x, true);
+                    gauss_seidel(a, &b, &mut x, false);
+                }
+            } else {
+                self.solve_coarsest(&b, &mut x);
+            }
             self.b[l] = b;
             self.x[l] = x;
             return;

@@ -390,4 +390,22 @@ mod tests {
         assert!(mg120 <= 1.6 * mg30, "multigrid {mg30} → {mg120}");
         assert!(mg120 < 0.5 * ic120);
     }
+
+    /// Rows without couplings (isolated particles) do not coarsen: the multigrid
+    /// cycle then smooths on that level instead of factoring it densely, and still
+    /// solves (a diagonal matrix of 1000 rows in one iteration).
+    #[test]
+    fn multigrid_handles_a_level_that_does_not_coarsen() {
+        let mut a = Csr::default();
+        a.clear(1000);
+        for i in 0..1000 {
+            a.col.push(i as u32);
+            a.val.push(1.0 + i as f64);
+            a.row_ptr.push(a.col.len());
+        }
+        let b: Vec<f64> = (0..1000).map(|i| (i % 7) as f64 - 3.0).collect();
+        let mut x = vec![0.0; 1000];
+        let rep = Pcg::default().solve(&a, &b, &mut x, 1e-10, 50, Preconditioner::Multigrid);
+        assert!(rep.converged && rep.iterations <= 1, "{rep:?}");
+    }
 }
