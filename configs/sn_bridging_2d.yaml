@@ -66,8 +66,12 @@ time:
   until_solid: true
   dt_max: 0.02
 stages:
-  # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term
-  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8}
+  # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term.
+  # The neighbour-distribution surface test keeps the top layer's classification from
+  # flipping with the predictor's step (Δt² κ g = 0.05 r0): with the density test alone
+  # the melt falls into a period-2 pressure oscillation from t = 3.9 s (README).
+  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8,
+      surface_test: neighbour_distribution}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, 0.0], max: [0.0175, 0.045]}}
