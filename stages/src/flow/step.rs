@@ -28,7 +28,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::collision;
 use crate::neighbour::{CellList, NeighbourList};
-use crate::operators::{corrected, gradient, separation, MixedKernel};
+use crate::operators::{corrected_gradient, gradient, separation, MixedKernel};
 use crate::solver::{Csr, Pcg, Preconditioner};
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -679,10 +679,11 @@ impl Stage for FlowStep {
                             pmin = pmin.min(pressure[j]);
                         }
                     }
-                    let mut grad = gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd);
-                    if self.p.corrected_gradient {
-                        grad = corrected(&pos, d, i, near(), w, k.n0_pnd, grad);
-                    }
+                    let grad = if self.p.corrected_gradient {
+                        corrected_gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd)
+                    } else {
+                        gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd)
+                    };
                     let c = -dt / t.density[i];
                     [c * grad[0], c * grad[1], c * grad[2]]
                 })

@@ -7,7 +7,7 @@
 //! φ_ref = φ_i for a plain gradient (temperature), or p̂_i, the minimum over i and its
 //! neighbours, for the pressure gradient that keeps the pressure force repulsive.
 //!
-//! [`corrected`] multiplies a gradient by the inverse of the stencil's moment matrix
+//! [`corrected_gradient`] multiplies the gradient by the inverse of the stencil's moment matrix
 //! (Khayyer & Gotoh 2011, the flow step's `corrected_gradient` option). The plain
 //! operator assumes a full neighbourhood: at a free surface, where the neighbours
 //! above are missing, it gives half the hydrostatic gradient, so the surface layer
@@ -27,7 +27,42 @@ pub fn gradient(
     phi_ref: f64,
     n0: f64,
 ) -> [f64; 3] {
+    sums(pos, d, i, neighbours, weight, phi, phi_ref, n0, false).0
+}
+
+/// The gradient of [`gradient`] multiplied by the inverse of the moment matrix
+/// C_i = d/n0 Σ_j r_ij ⊗ r_ij / |r_ij|² w_ij (the identity on a full lattice), both
+/// summed in one pass over the neighbours; exact for a linear field on a stencil cut
+/// by a free surface. A stencil too thin to invert (|det C| < 0.1) keeps the plain
+/// gradient.
+pub fn corrected_gradient(
+    pos: &[f64],
+    d: usize,
+    i: usize,
+    neighbours: impl IntoIterator<Item = usize>,
+    weight: impl Fn(usize, f64) -> f64,
+    phi: impl Fn(usize) -> f64,
+    phi_ref: f64,
+    n0: f64,
+) -> [f64; 3] {
+    let (g, c) = sums(pos, d, i, neighbours, weight, phi, phi_ref, n0, true);
+    solve_moment(d, &c, g)
+}
+
+/// d/n0 Σ (φ_j − φ_ref) r_ij/|r_ij|² w_ij and, with `moments`, C_i.
+fn sums(
+    pos: &[f64],
+    d: usize,
+    i: usize,
+    neighbours: impl IntoIterator<Item = usize>,
+    weight: impl Fn(usize, f64) -> f64,
+    phi: impl Fn(usize) -> f64,
+    phi_ref: f64,
+    n0: f64,
+    moments: bool,
+) -> ([f64; 3], [[f64; 3]; 3]) {
     let mut g = [0.0; 3];
+    let mut c = [[0.0; 3]; 3];
     for j in neighbours {
         let (rij, r2) = separation(pos, d, i, j);
         let w = weight(j, r2.sqrt());
@@ -36,33 +71,11 @@ pub fn gradient(
             for a in 0..d {
                 g[a] += f * rij[a];
             }
-        }
-    }
-    let c = d as f64 / n0;
-    [c * g[0], c * g[1], c * g[2]]
-}
-
-/// The gradient `g` of particle i multiplied by the inverse of the moment matrix
-/// C_i = d/n0 Σ_j r_ij ⊗ r_ij / |r_ij|² w_ij (the identity on a full lattice), which
-/// makes the operator exact for a linear field on a stencil cut by a free surface.
-/// A stencil too thin to invert (|det C| < 0.1) keeps the plain gradient.
-pub fn corrected(
-    pos: &[f64],
-    d: usize,
-    i: usize,
-    neighbours: impl IntoIterator<Item = usize>,
-    weight: impl Fn(usize, f64) -> f64,
-    n0: f64,
-    g: [f64; 3],
-) -> [f64; 3] {
-    let mut c = [[0.0; 3]; 3];
-    for j in neighbours {
-        let (rij, r2) = separation(pos, d, i, j);
-        let w = weight(j, r2.sqrt());
-        if w > 0.0 {
-            for a in 0..d {
-                for b in 0..d {
-                    c[a][b] += rij[a] * rij[b] / r2 * w;
+            if moments {
+                for a in 0..d {
+                    for b in 0..d {
+                        c[a][b] += rij[a] * rij[b] / r2 * w;
+                    }
                 }
             }
         }
@@ -73,6 +86,11 @@ pub fn corrected(
             *x *= s;
         }
     }
+    ([s * g[0], s * g[1], s * g[2]], c)
+}
+
+/// C⁻¹ g, or g itself where |det C| < 0.1.
+fn solve_moment(d: usize, c: &[[f64; 3]; 3], g: [f64; 3]) -> [f64; 3] {
     if d == 2 {
         let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
         if det.abs() < 0.1 {
@@ -152,7 +170,8 @@ mod tests {
                 (plain[1] - slope[1] / 2.0).abs() < 0.1 * slope[1].abs(),
                 "plain {plain:?}"
             );
-            let g = corrected(&pos, d, centre, near(), |_, r| w.w(r), n0, plain);
+            let g =
+                corrected_gradient(&pos, d, centre, near(), |_, r| w.w(r), phi, phi(centre), n0);
             for a in 0..d {
                 assert!((g[a] - slope[a]).abs() < 1e-12, "d = {d}: {g:?}");
             }
