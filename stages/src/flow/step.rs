@@ -286,21 +286,11 @@ impl FlowStep {
     }
 }
 
-/// Rows of the pressure solve (liquid and walls, not free surface) in connected
-/// groups that touch no free-surface row: union–find over the PPE couplings, in row
-/// order (deterministic).
-fn sealed_rows(
-    t: &ParticleTable,
-    pos: &[f64],
-    nl: &NeighbourList,
-    k: &Kernels,
-    vol: &[f64],
-    surface: &[bool],
-    row_of: &dyn Fn(usize) -> bool,
-) -> Vec<bool> {
-    let n = t.len();
-    let d = t.dim;
-    let mut parent: Vec<u32> = (0..n as u32).collect();
+/// Rows of the assembled pressure equation in connected groups (over its
+/// off-diagonal couplings) of which no row is `anchored` (coupled to a free-surface
+/// particle): such a group's block has no pressure level, it is singular.
+/// Union–find in row order (deterministic).
+fn sealed_rows(a: &Csr, anchored: &[bool]) -> Vec<bool> {
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
             p[x as usize] = p[p[x as usize] as usize];
@@ -308,44 +298,24 @@ fn sealed_rows(
         }
         x
     }
-    let mut anchored = vec![false; n];
-    for i in 0..n {
-        if !row_of(i) || surface[i] {
-            continue;
-        }
-        for &j in nl.of(i) {
-            let j = j as usize;
-            if !row_of(j) {
-                continue;
-            }
-            let r = separation(pos, d, i, j).1.sqrt();
-            if k.lap.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]) <= 0.0 {
-                continue;
-            }
-            if surface[j] {
-                anchored[i] = true;
-            } else {
-                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
+    let mut parent: Vec<u32> = (0..a.n as u32).collect();
+    for i in 0..a.n {
+        for k in a.row_ptr[i] + 1..a.row_ptr[i + 1] {
+            let (r, q) = (find(&mut parent, i as u32), find(&mut parent, a.col[k]));
+            if r != q {
+                parent[r.max(q) as usize] = r.min(q);
             }
         }
     }
-    let mut root_anchored = vec![false; n];
-    for i in 0..n {
-        if row_of(i) && !surface[i] && anchored[i] {
+    let mut root_anchored = vec![false; a.n];
+    for i in 0..a.n {
+        if anchored[i] {
             let r = find(&mut parent, i as u32) as usize;
             root_anchored[r] = true;
         }
     }
-    (0..n)
-        .map(|i| {
-            row_of(i) && !surface[i] && {
-                let r = find(&mut parent, i as u32) as usize;
-                !root_anchored[r]
-            }
-        })
+    (0..a.n)
+        .map(|i| !root_anchored[find(&mut parent, i as u32) as usize])
         .collect()
 }
 
@@ -520,17 +490,6 @@ impl Stage for FlowStep {
                         }
                 })
                 .collect();
-            // Liquid sealed off from every free surface (a pocket under a solid bridge)
-            // has no pressure level: its PPE block is singular. It is a void at p = 0
-            // (the shrinking pocket cavitates), so its rows join the free surface and
-            // the liquid settles under gravity, leaving the cavity at the pocket's top.
-            let sealed = sealed_rows(t, &pos, &nl, &k, &vol, &surface, &|i| row_of(i));
-            s.sealed += sealed.iter().filter(|&&x| x).count() as u64;
-            for i in 0..n {
-                if sealed[i] {
-                    surface[i] = true;
-                }
-            }
             let unknown: Vec<bool> = (0..n)
                 .map(|i| (liquid[i] || wall[i]) && !surface[i])
                 .collect();
@@ -544,7 +503,7 @@ impl Stage for FlowStep {
             }
             // 4. assemble: per row, diagonal first, then the unknown neighbours
             let m = rows.len();
-            let entries: Vec<(Vec<(u32, f64)>, f64)> = rows
+            let entries: Vec<(Vec<(u32, f64)>, f64, bool)> = rows
                 .par_iter()
                 .with_min_len(128)
                 .map(|&i| {
@@ -554,6 +513,8 @@ impl Stage for FlowStep {
                     let mut rho_sum = 0.0;
                     let mut rho_n = 0.0;
                     let mut div = 0.0;
+                    // coupled to a free-surface particle (p = 0): the row fixes a level
+                    let mut anchored = false;
                     for &j in nl.of(i) {
                         let j = j as usize;
                         if !row_of(j) {
@@ -567,6 +528,8 @@ impl Stage for FlowStep {
                             diag += a;
                             if unknown[j] {
                                 e.push((index[j], -a));
+                            } else {
+                                anchored = true;
                             }
                         }
                         if liquid[j] {
@@ -590,7 +553,7 @@ impl Stage for FlowStep {
                         // no neighbour in the stencil: the particle is alone, p = 0
                         e.truncate(1);
                         e[0].1 = 1.0;
-                        return (e, 0.0);
+                        return (e, 0.0, false);
                     }
                     let rho = if liquid[i] {
                         t.density[i]
@@ -608,20 +571,39 @@ impl Stage for FlowStep {
                                 + self.p.relaxation * rho / (dt * dt) * compress
                         }
                     };
-                    (e, vol[i] * self.p.source_scale * src)
+                    (e, vol[i] * self.p.source_scale * src, anchored)
                 })
                 .collect();
             csr.clear(m);
             let mut b = Vec::with_capacity(m);
-            for (e, bi) in entries {
+            let mut anchored = Vec::with_capacity(m);
+            for (e, bi, an) in entries {
                 for (c, v) in e {
                     csr.col.push(c);
                     csr.val.push(v);
                 }
                 csr.row_ptr.push(csr.col.len());
                 b.push(bi);
+                anchored.push(an);
             }
             let mut x: Vec<f64> = rows.iter().map(|&i| pressure[i]).collect();
+            // Liquid sealed off from every free surface (a pocket under a solid bridge)
+            // has no pressure level: its block is singular. It is a void at p = 0 (the
+            // shrinking pocket cavitates): its rows become p = 0 and count as free
+            // surface, and the liquid settles under gravity, leaving the cavity at the
+            // pocket's top.
+            let sealed = sealed_rows(&csr, &anchored);
+            let mut n_sealed = 0;
+            for (r, _) in sealed.iter().enumerate().filter(|(_, &x)| x) {
+                let (s0, e0) = (csr.row_ptr[r], csr.row_ptr[r + 1]);
+                csr.val[s0] = 1.0;
+                csr.val[s0 + 1..e0].iter_mut().for_each(|v| *v = 0.0);
+                b[r] = 0.0;
+                x[r] = 0.0;
+                surface[rows[r]] = true;
+                n_sealed += 1;
+            }
+            s.sealed += n_sealed as u64;
             timer[1] += t1.elapsed().as_secs_f64();
             let t2 = std::time::Instant::now();
             let rep = pcg.solve(
@@ -647,7 +629,7 @@ impl Stage for FlowStep {
             s.max_iterations = s.max_iterations.max(rep.iterations as u64);
             s.last_iterations = rep.iterations as u64;
             s.last_residual = rep.relative_residual;
-            s.last_unknowns = m as u64;
+            s.last_unknowns = (m - n_sealed) as u64;
             s.last_surface = surface.iter().filter(|&&x| x).count() as u64;
             s.last_walls = wall.iter().filter(|&&x| x).count() as u64;
             if !rep.converged {
