@@ -399,9 +399,14 @@ fn inflow_waits_where_metal_sits_on_the_inlet() {
 
 /// Liquid with no free surface anywhere (a closed mold full of melt, like a pocket
 /// sealed under a solid bridge) has no pressure level: its pressure block is
-/// singular. flow_step treats it as a pocket at p = 0 instead of failing the solve.
+/// singular. flow_step holds the pocket at p = 0 at its highest liquid particle (where
+/// a shrinking pocket cavitates) and solves the rest below it, so the melt stands
+/// still on the floor: after 2 s of creep flow the mean pressure falls row by row
+/// upwards, its gradient is ρ κ g within 3 % and no particle has moved 0.05 r0. (Holding
+/// the whole pocket at p = 0 let the melt fall through the floor: out of the domain
+/// at step 12 of a freezing box.)
 #[test]
-fn sealed_liquid_is_a_pocket_at_zero_pressure() {
+fn sealed_liquid_stands_hydrostatic_below_its_top() {
     let tmp = tempfile::tempdir().unwrap();
     let text = r#"
 name: closed box full of tin
@@ -414,21 +419,67 @@ materials:
 regions:
   - {material: sand, kind: mold, temperature: 520, shape: {box_shell: {min: [0, 0], max: [0.02, 0.02], thickness: 0.008}}}
   - {material: tin, kind: liquid, temperature: 520, shape: {box: {min: [0, 0], max: [0.02, 0.02]}}}
-time: {end: 0.2, dt_max: 0.01}
+time: {end: 2.0, dt_max: 0.01}
 stages:
   - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8}
-output: {every: 0.1}
+output: {every: 1.0}
 "#;
     let case = write(tmp.path(), "closed.yaml", text);
     let out = tmp.path().join("r");
     run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
     let s = summary(&out);
     assert_eq!(s["status"], "finished");
-    let sealed = s["stages"]["flow_step"]["sealed_row_solves"]
+    let pockets = s["stages"]["flow_step"]["sealed_pocket_solves"]
         .as_u64()
         .unwrap();
-    println!("sealed row-solves: {sealed}");
-    assert!(sealed > 0);
+    assert!(pockets > 0, "the closed box was not found sealed");
+    let nc = out.join("result.nc");
+    let last = common::times(&nc).len() - 1;
+    let (x0, x1) = (
+        common::frame_f64(&nc, "position", 0),
+        common::frame_f64(&nc, "position", last),
+    );
+    let p = common::frame_f64(&nc, "pressure", last);
+    let kind = common::frame_i8(&nc, "kind", last);
+    let liquid: Vec<usize> = (0..kind.len()).filter(|&i| kind[i] == 0).collect();
+    let r0 = 0.002;
+    let moved = liquid
+        .iter()
+        .map(|&i| {
+            ((x1[2 * i] - x0[2 * i]).powi(2) + (x1[2 * i + 1] - x0[2 * i + 1]).powi(2)).sqrt()
+        })
+        .fold(0.0, f64::max);
+    // mean pressure and height of each lattice row of the melt
+    let rows: Vec<(f64, f64)> = (0..10)
+        .map(|row| {
+            let sel: Vec<usize> = liquid
+                .iter()
+                .copied()
+                .filter(|&i| (x0[2 * i + 1] / r0) as usize == row)
+                .collect();
+            let mean = |f: &dyn Fn(usize) -> f64| {
+                sel.iter().map(|&i| f(i)).sum::<f64>() / sel.len() as f64
+            };
+            (mean(&|i| x1[2 * i + 1]), mean(&|i| p[i]))
+        })
+        .collect();
+    // the gradient from the bottom row to the row under the top one (the top row
+    // holds the p = 0 particle)
+    let ((y0, p0), (y8, p8)) = (rows[0], rows[8]);
+    let slope = (p0 - p8) / (y8 - y0);
+    let expected = 6957.0 * 0.025 * 9.81;
+    println!(
+        "sealed pocket solves {pockets}; row pressures {:?} Pa; dp/dy {slope:.2} Pa/m against ρκg = {expected:.2} ({:+.2} %); largest displacement {:.4} r0",
+        rows.iter().map(|r| (r.1 * 100.0).round() / 100.0).collect::<Vec<_>>(),
+        100.0 * (slope / expected - 1.0),
+        moved / r0
+    );
+    assert!((slope / expected - 1.0).abs() < 0.03);
+    assert!(
+        rows.windows(2).all(|w| w[0].1 > w[1].1),
+        "pressure not falling upwards"
+    );
+    assert!(moved < 0.05 * r0);
 }
 
 /// Solid metal particles over all metal particles in the frame nearest `t`.

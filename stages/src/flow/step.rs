@@ -158,7 +158,7 @@ pub struct FlowState {
     pub last_unknowns: u64,
     pub last_surface: u64,
     pub last_walls: u64,
-    /// Row-solves in which a row was in a sealed pocket (set to p = 0).
+    /// Sealed pockets held at p = 0 at their top, summed over the pressure solves.
     #[serde(default)]
     pub sealed: u64,
     pub collisions: u64,
@@ -286,11 +286,26 @@ impl FlowStep {
     }
 }
 
-/// Rows of the assembled pressure equation in connected groups (over its
-/// off-diagonal couplings) of which no row is `anchored` (coupled to a free-surface
-/// particle): such a group's block has no pressure level, it is singular.
+/// The unit vector against gravity (the last axis without gravity).
+fn unit_up(gravity: &[f64], d: usize) -> [f64; 3] {
+    let gn = gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut up = [0.0; 3];
+    if gn > 0.0 {
+        for a in 0..d {
+            up[a] = -gravity[a] / gn;
+        }
+    } else {
+        up[d - 1] = 1.0;
+    }
+    up
+}
+
+/// Groups of rows of the assembled pressure equation, connected over its
+/// off-diagonal couplings, of which no row is `anchored` (coupled to a free-surface
+/// particle): such a group's block has no pressure level, it is singular. Returns
+/// each row's group (its union–find root) or `None` for rows of anchored groups.
 /// Union–find in row order (deterministic).
-fn sealed_rows(a: &Csr, anchored: &[bool]) -> Vec<bool> {
+fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
             p[x as usize] = p[p[x as usize] as usize];
@@ -315,8 +330,40 @@ fn sealed_rows(a: &Csr, anchored: &[bool]) -> Vec<bool> {
         }
     }
     (0..a.n)
-        .map(|i| !root_anchored[find(&mut parent, i as u32) as usize])
+        .map(|i| {
+            let r = find(&mut parent, i as u32);
+            (!root_anchored[r as usize]).then_some(r)
+        })
         .collect()
+}
+
+/// The row at which each sealed group is held at p = 0: its highest liquid row
+/// (height along `up`), the lower row index on a tie; a group without liquid rows
+/// is held at its highest row.
+fn pocket_tops(
+    groups: &[Option<u32>],
+    rows: &[usize],
+    liquid: &[bool],
+    pos: &[f64],
+    d: usize,
+    up: &[f64; 3],
+) -> Vec<usize> {
+    let height = |i: usize| (0..d).map(|a| up[a] * pos[i * d + a]).sum::<f64>();
+    // per group: (has liquid, height, row) of the best row so far
+    let mut best: std::collections::BTreeMap<u32, (bool, f64, usize)> = Default::default();
+    for (r, g) in groups.iter().enumerate() {
+        let Some(g) = *g else { continue };
+        let i = rows[r];
+        let cand = (liquid[i], height(i), r);
+        best.entry(g)
+            .and_modify(|b| {
+                if (cand.0, cand.1) > (b.0, b.1) {
+                    *b = cand;
+                }
+            })
+            .or_insert(cand);
+    }
+    best.values().map(|b| b.2).collect()
 }
 
 impl Stage for FlowStep {
@@ -490,7 +537,7 @@ impl Stage for FlowStep {
                         }
                 })
                 .collect();
-            let unknown: Vec<bool> = (0..n)
+            let mut unknown: Vec<bool> = (0..n)
                 .map(|i| (liquid[i] || wall[i]) && !surface[i])
                 .collect();
             let mut index = vec![u32::MAX; n];
@@ -587,21 +634,33 @@ impl Stage for FlowStep {
                 anchored.push(an);
             }
             let mut x: Vec<f64> = rows.iter().map(|&i| pressure[i]).collect();
-            // Liquid sealed off from every free surface (a pocket under a solid bridge)
-            // has no pressure level: its block is singular. It is a void at p = 0 (the
-            // shrinking pocket cavitates): its rows become p = 0 and count as free
-            // surface, and the liquid settles under gravity, leaving the cavity at the
-            // pocket's top.
-            let sealed = sealed_rows(&csr, &anchored);
-            let mut n_sealed = 0;
-            for (r, _) in sealed.iter().enumerate().filter(|(_, &x)| x) {
+            // Liquid sealed off from every free surface (a pocket under a solid bridge,
+            // or a closed mold full of melt) has no pressure level: its block is
+            // singular. The shrinking pocket cavitates where its pressure is lowest, at
+            // its top: that row is held at p = 0 like a free surface, the rest of the
+            // pocket is solved below it, and the liquid settles under gravity, leaving
+            // the cavity at the pocket's top.
+            let groups = sealed_groups(&csr, &anchored);
+            let tops = pocket_tops(&groups, &rows, &liquid, &pos, d, &unit_up(ctx.gravity, d));
+            let n_sealed = tops.len();
+
+            for &r in &tops {
                 let (s0, e0) = (csr.row_ptr[r], csr.row_ptr[r + 1]);
+                // p_r = 0 is known: drop its column too, so the matrix stays symmetric
+                for k in s0 + 1..e0 {
+                    let q = csr.col[k] as usize;
+                    for kq in csr.row_ptr[q] + 1..csr.row_ptr[q + 1] {
+                        if csr.col[kq] as usize == r {
+                            csr.val[kq] = 0.0;
+                        }
+                    }
+                }
                 csr.val[s0] = 1.0;
                 csr.val[s0 + 1..e0].iter_mut().for_each(|v| *v = 0.0);
                 b[r] = 0.0;
                 x[r] = 0.0;
+                unknown[rows[r]] = false;
                 surface[rows[r]] = true;
-                n_sealed += 1;
             }
             s.sealed += n_sealed as u64;
             timer[1] += t1.elapsed().as_secs_f64();
@@ -727,7 +786,7 @@ impl Stage for FlowStep {
         f.insert("last_free_surface".into(), s.last_surface.into());
         f.insert("last_walls".into(), s.last_walls.into());
         f.insert("collisions".into(), s.collisions.into());
-        f.insert("sealed_row_solves".into(), s.sealed.into());
+        f.insert("sealed_pocket_solves".into(), s.sealed.into());
         f.insert(
             "seconds".into(),
             serde_json::json!({"neighbour_search": s.seconds[0], "ppe_assembly": s.seconds[1], "ppe_solve": s.seconds[2], "rest": s.seconds[3]}),
