@@ -83,6 +83,9 @@ stages:
   # corrected pressure gradient (Khayyer & Gotoh 2011) and the neighbour-distribution
   # surface test: with the plain PND source and gradient, or with a particle inside
   # the pool taken for free surface, the pool blows up before the pour ends (README).
+  # The creep flow takes the number-density source (`creep_source`, pnd by default):
+  # with the mixed one the creeping melt's density error grows to ~1/γ times what a
+  # step adds, and the bottom froze 6–12 % over n0 (README).
   - flow_step: {creep_after: 5.05, gravity_scale: 0.1, collision_distance: 0.8,
       ppe_source: mixed, corrected_gradient: true, surface_test: neighbour_distribution}
   - thermal_step: {held: [air]}

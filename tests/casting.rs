@@ -228,6 +228,10 @@ fn report_measures_known_voids() {
     );
     assert_eq!(b["above"], "pipe");
     assert!((r["top_height"].as_f64().unwrap() - 0.020).abs() < 1e-9);
+    // fill level: the solid's liquid volume 352 mm² × 7157/6957 over the 20 mm width,
+    // 18.106 mm (below the top here, so it changes nothing), to 1 µm
+    let fill = r["fill_level"].as_f64().unwrap();
+    assert!((fill - 0.018106).abs() < 1e-6, "fill level {fill}");
     // the JSON keys the issue asks for
     for k in [
         "pipe",
@@ -242,6 +246,45 @@ fn report_measures_known_voids() {
     assert!(r["balance"]["cavity_volume"].is_number());
     assert!(r["balance"]["expected_deficit"].is_number());
     assert!(r["niyama"].get("min").is_some());
+}
+
+/// A casting whose top sank all over, flat (solid Sn 20 × 16 mm in a 20 mm wide
+/// mold): its liquid volume, 320 × 7157/6957 = 329.2 mm², would stand 16.46 mm high,
+/// so the 0.46 mm layer above the metal is outer shrinkage. The report counts it as
+/// the pipe, 9.2 mm², and the balance closes: voids = the deficit
+/// (1 − 6957/7157) × 329.2 mm² = 9.2 mm² within 10 % (the metaball rounds the
+/// corners where the metal meets the mold).
+#[test]
+fn report_counts_a_top_that_sank_all_over_as_pipe() {
+    let tmp = tempfile::tempdir().unwrap();
+    // the known-voids case with one flat block of metal in place of its six
+    let head = &VOIDS[..VOIDS.find("  # metal 20").unwrap()];
+    let tail = &VOIDS[VOIDS.find("time:").unwrap()..];
+    let block = "  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0], max: [0.02, 0.016]}}}\n";
+    let text = format!("{head}{block}{tail}");
+    let case = write(tmp.path(), "sunk.yaml", &text);
+    let out = tmp.path().join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let fill = r["fill_level"].as_f64().unwrap();
+    let pipe = r["pipe"]["volume"].as_f64().unwrap();
+    let b = &r["balance"];
+    let err = b["relative_error"].as_f64().unwrap();
+    println!(
+        "top {:.3} mm, fill level {:.3} mm, pipe {:.3} mm², deficit {:.3} mm² ({:+.1} %)",
+        1e3 * r["top_height"].as_f64().unwrap(),
+        1e3 * fill,
+        1e6 * pipe,
+        1e6 * b["expected_deficit"].as_f64().unwrap(),
+        100.0 * err
+    );
+    assert!(
+        (fill - 0.016 * 7157.0 / 6957.0).abs() < 2e-4,
+        "fill level {fill}"
+    );
+    assert!((pipe / 9.2e-6 - 1.0).abs() < 0.1, "pipe {pipe}");
+    assert!(err.abs() < 0.1, "balance {err}");
 }
 
 /// The PNG decodes, has the requested size, shows solid metal (blue) where the
@@ -496,10 +539,11 @@ fn solid_share_at(result: &Path, t: f64) -> f64 {
 /// two run side by side). Both freeze completely. The slow pour (0.05 m/s for 20 s)
 /// has solid metal while it pours: at least 10 % of the metal is solid when its pour
 /// ends, against at most 2 % at the end of the fast pour (0.2 m/s for 5 s). Its final
-/// top is lower by at least r0/2 = 1 mm, and its pipe is smaller (the metal that froze
-/// during the pour was fed by the pour). The fast pour's voids match the volume
-/// deficit (1 − 2500/2700) × V within 15 %. (The slow pour's do not: −30 %, its
-/// early solid keeps part of the deficit as the compaction it froze with.)
+/// top is lower by at least r0/2 = 1 mm, and its pipe reaches less deep below its top
+/// (the metal that froze during the pour was fed by the pour; the pipe's volume,
+/// counted from the fill level, also holds the top's sinking, which is larger in the
+/// slow pour). The fast pour's voids match the volume deficit (1 − 2500/2700) × V
+/// within 15 %.
 #[test]
 fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
     let (fast, slow) = std::thread::scope(|s| {
@@ -515,15 +559,18 @@ fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
     let share_slow = solid_share_at(&slow_dir.path().join("r/result.nc"), 20.0);
     let top = |r: &serde_json::Value| r["top_height"].as_f64().unwrap();
     let pipe = |r: &serde_json::Value| r["pipe"]["volume"].as_f64().unwrap();
+    let depth = |r: &serde_json::Value| r["pipe"]["depth"].as_f64().unwrap();
     let err = fr["balance"]["relative_error"].as_f64().unwrap();
     println!(
-        "solid at the pour's end: fast {:.1} %, slow {:.1} %; top fast {:.2} mm, slow {:.2} mm; pipe fast {:.1} mm², slow {:.1} mm²; internal cavities fast {}, slow {}; fast balance {:+.1} %, slow {:+.1} %",
+        "solid at the pour's end: fast {:.1} %, slow {:.1} %; top fast {:.2} mm, slow {:.2} mm; pipe fast {:.1} mm² {:.2} mm deep, slow {:.1} mm² {:.2} mm deep; internal cavities fast {}, slow {}; fast balance {:+.1} %, slow {:+.1} %",
         100.0 * share_fast,
         100.0 * share_slow,
         1e3 * top(&fr),
         1e3 * top(&sr),
         1e6 * pipe(&fr),
+        1e3 * depth(&fr),
         1e6 * pipe(&sr),
+        1e3 * depth(&sr),
         fr["internal_cavities"].as_array().unwrap().len(),
         sr["internal_cavities"].as_array().unwrap().len(),
         100.0 * err,
@@ -543,7 +590,10 @@ fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
         top(&fr),
         top(&sr)
     );
-    assert!(pipe(&sr) < pipe(&fr), "the slow pour's pipe is not smaller");
+    assert!(
+        depth(&sr) < depth(&fr),
+        "the slow pour's pipe is not shallower"
+    );
     assert!(
         err.abs() < 0.15,
         "fast pour: voids off the deficit by {:.1} %",

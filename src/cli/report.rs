@@ -45,6 +45,11 @@ pub fn text(r: &Report) -> String {
     let _ = writeln!(s, "  top of the metal: {}", mm(r.top_height));
     let _ = writeln!(
         s,
+        "  fill level of the metal's liquid volume: {} (voids count up to the higher of the two)",
+        mm(r.fill_level)
+    );
+    let _ = writeln!(
+        s,
         "  pipe (open to the top): {}, depth {}",
         v(r.pipe.volume),
         mm(r.pipe.depth)

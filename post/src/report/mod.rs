@@ -1,8 +1,10 @@
 //! The shrinkage report (DESIGN §7) of the last frame of a result: the mold cavity is
 //! voxelised, metal and mold are marked by their metaball fields (φ ≥ ½), and the
-//! voids (neither metal nor mold) below the highest metal point are labelled by
-//! connectivity: a void open to the top is the **pipe** (outer shrinkage, including
-//! any sinking of the top surface), an enclosed void is an **internal cavity**. For
+//! voids (neither metal nor mold) are labelled by connectivity below a reference
+//! height, the higher of the highest metal point and the **fill level** (the height
+//! to which the metal's liquid volume would fill this mold): a void open to the top
+//! is the **pipe** (outer shrinkage, including a top surface that sank all over), an
+//! enclosed void is an **internal cavity**. For
 //! each internal cavity the report gives the solid **bridge** above it, along the
 //! vertical through its centroid.
 //!
@@ -118,6 +120,9 @@ pub struct Report {
     pub balance: Balance,
     /// Highest metal point at the end, m.
     pub top_height: f64,
+    /// The height the metal's liquid volume Σ m/ρ_l fills this mold to, m: voids
+    /// count up to the higher of it and `top_height`.
+    pub fill_level: f64,
     pub voxel_size: f64,
 }
 
@@ -159,13 +164,47 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         }
         top_height = top_height.max(x[up] + 0.5 * frame.r0[i]);
     }
+    // the metal's volumes: liquid (at the melting point), its deficit, and now
+    let materials = Materials::from_config(cfg);
+    let mass = file.per_particle("mass")?;
+    let mut liquid_volume = 0.0;
+    let mut expected = 0.0;
+    let mut metal_volume = 0.0;
+    for &i in &metal {
+        let m = materials.get(frame.material[i]);
+        let (ts, tl) = m.melting.unwrap_or((0.0, 0.0));
+        let rl = m.density(tl, 0.0);
+        let rs = m.density(ts, 1.0);
+        let vl = mass[frame.id[i]] / rl;
+        liquid_volume += vl;
+        expected += (1.0 - rl / rs) * vl;
+        metal_volume += frame.r0[i].powi(d as i32);
+    }
     let h = opt.voxel * r0;
-    // one voxel layer above the highest metal point: the open top every pipe reaches
-    hi[up] = top_height + h;
+    // the fill level, on the lattice of the metal's box up to the mold's top
+    let mut box_hi = hi.clone();
+    for &i in &mold {
+        box_hi[up] = box_hi[up].max(frame.pos(i)[up]);
+    }
+    let fill_level = fill_level(
+        d,
+        r0,
+        &lo,
+        &box_hi,
+        mold.iter().map(|&i| frame.pos(i)),
+        liquid_volume,
+    );
+    // one voxel layer above the higher of the metal's top and the fill level: the
+    // open top every pipe reaches
+    hi[up] = top_height.max(fill_level) + h;
     let grid = Grid::covering(d, &lo, &hi, h);
     let s = SMOOTHING * r0;
     let phi_metal = metaball(&grid, metal.iter().map(|&i| (frame.pos(i), frame.r0[i])), s);
     let phi_mold = metaball(&grid, mold.iter().map(|&i| (frame.pos(i), frame.r0[i])), s);
+    let vv = grid.voxel_volume();
+    // Voids count up to the higher of the metal's top and the fill level, so that a
+    // top surface that sank all over is outer shrinkage (part of the pipe) too.
+    let reference = top_height.max(fill_level);
     let void: Vec<bool> = (0..grid.len())
         .map(|c| phi_metal[c] + phi_mold[c] < 0.5)
         .collect();
@@ -173,8 +212,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         .map(|c| phi_metal[c] >= 0.5 && phi_metal[c] >= phi_mold[c])
         .collect();
     let (label, count) = components(&grid, &void);
-    let vv = grid.voxel_volume();
-    let top_layer = ((top_height - grid.origin[up]) / h).floor() as usize;
+    let top_layer = ((reference - grid.origin[up]) / h).floor() as usize;
     struct Acc {
         n: usize,
         sum: [f64; 3],
@@ -201,7 +239,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         if grid.ijk(c)[up] == top_layer {
             a.open = true;
         }
-        if x[up] >= top_height {
+        if x[up] >= reference {
             continue; // above the metal: not a void of the casting
         }
         a.n += 1;
@@ -244,22 +282,6 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         }
     }
     cavities.sort_by(|a, b| b.volume.total_cmp(&a.volume));
-    // balance
-    let materials = Materials::from_config(cfg);
-    let mass = file.per_particle("mass")?;
-    let mut liquid_volume = 0.0;
-    let mut expected = 0.0;
-    let mut metal_volume = 0.0;
-    for &i in &metal {
-        let m = materials.get(frame.material[i]);
-        let (ts, tl) = m.melting.unwrap_or((0.0, 0.0));
-        let rl = m.density(tl, 0.0);
-        let rs = m.density(ts, 1.0);
-        let vl = mass[frame.id[i]] / rl;
-        liquid_volume += vl;
-        expected += (1.0 - rl / rs) * vl;
-        metal_volume += frame.r0[i].powi(d as i32);
-    }
     let cavity_volume = pipe.volume + cavities.iter().map(|c| c.volume).sum::<f64>() + dispersed;
     // freezing
     let ft = file.per_particle("freezing_time")?;
@@ -313,8 +335,100 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
             metal_volume,
         },
         top_height,
+        fill_level,
         voxel_size: h,
     })
+}
+
+/// The height to which `volume` fills the mold's cavity, counted on the scene's
+/// lattice (cells of side r0 centred at (i + ½) r0, where the mold particles sit and
+/// the melt was placed): layer by layer from the bottom, the cells of the box
+/// `lo`..`hi` that hold no mold particle and are enclosed by mold cells within the
+/// layer, linear within a layer; the top of the box if it does not fit. (The ½ level of a smoothed mold field would round the
+/// cavity's corners in: at t = 0 it put the fill level 0.29 mm above the Sn
+/// cylinder's top, 45 % of its deficit.)
+fn fill_level<'a>(
+    d: usize,
+    r0: f64,
+    lo: &[f64],
+    hi: &[f64],
+    mold: impl Iterator<Item = &'a [f64]>,
+    volume: f64,
+) -> f64 {
+    let up = d - 1;
+    let cell = |x: f64| (x / r0).floor() as i64;
+    let (mut a, mut b) = ([0i64; 3], [0i64; 3]);
+    for k in 0..d {
+        a[k] = cell(lo[k]);
+        b[k] = cell(hi[k]);
+    }
+    let n: Vec<usize> = (0..3)
+        .map(|k| if k < d { (b[k] - a[k] + 1) as usize } else { 1 })
+        .collect();
+    let mut is_mold = vec![false; n[0] * n[1] * n[2]];
+    for x in mold {
+        let mut idx = 0;
+        let mut inside = true;
+        for k in (0..d).rev() {
+            let c = cell(x[k]) - a[k];
+            if c < 0 || c >= n[k] as i64 {
+                inside = false;
+            }
+            idx = idx * n[k] + c.max(0) as usize;
+        }
+        if inside {
+            is_mold[idx] = true;
+        }
+    }
+    let per_layer: usize = n.iter().take(up).product();
+    let cell_volume = r0.powi(d as i32);
+    let mut filled = 0.0;
+    let mut outside = vec![false; per_layer];
+    let mut stack = Vec::new();
+    for layer in 0..n[up] {
+        let cells = &is_mold[layer * per_layer..(layer + 1) * per_layer];
+        // the free cells reached from the box's side without crossing mold lie
+        // outside the mold; the others are its cavity
+        outside.iter_mut().for_each(|o| *o = false);
+        let (nx, ny) = (n[0], if d == 3 { n[1] } else { 1 });
+        for c in 0..per_layer {
+            let (ix, iy) = (c % nx, c / nx);
+            let edge = ix == 0 || ix == nx - 1 || (d == 3 && (iy == 0 || iy == ny - 1));
+            if edge && !cells[c] {
+                outside[c] = true;
+                stack.push(c);
+            }
+        }
+        while let Some(c) = stack.pop() {
+            let (ix, iy) = (c % nx, c / nx);
+            let mut near = Vec::with_capacity(4);
+            if ix > 0 {
+                near.push(c - 1);
+            }
+            if ix + 1 < nx {
+                near.push(c + 1);
+            }
+            if d == 3 && iy > 0 {
+                near.push(c - nx);
+            }
+            if d == 3 && iy + 1 < ny {
+                near.push(c + nx);
+            }
+            for q in near {
+                if !cells[q] && !outside[q] {
+                    outside[q] = true;
+                    stack.push(q);
+                }
+            }
+        }
+        let free = (0..per_layer).filter(|&c| !cells[c] && !outside[c]).count();
+        let v = free as f64 * cell_volume;
+        if v > 0.0 && filled + v >= volume {
+            return (a[up] + layer as i64) as f64 * r0 + (volume - filled) / v * r0;
+        }
+        filled += v;
+    }
+    (b[up] + 1) as f64 * r0
 }
 
 /// The metal run above a cavity along the vertical through `centroid`, starting at

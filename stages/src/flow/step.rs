@@ -9,7 +9,8 @@
 //! 4. the PPE (eq. 10), rows scaled by V_i so the matrix is symmetric with mixed sizes,
 //!    `C Σ_j S_ij (p_i − p_j) = V_i (ρ/Δt²)(n*_i − n0)/n0` (`pnd`), or
 //!    `V_i [−(ρ/Δt) ∇·u* + γ (ρ/Δt²)(n*_i − n0)/n0]` (`mixed`, Tanaka & Masunaga 2010),
-//!    solved by PCG from the last pressure; p < 0 clamped to 0;
+//!    solved by PCG from the last pressure (while the flow creeps, the source is
+//!    `creep_source`, `pnd` by default); p < 0 clamped to 0;
 //! 5. u = u* − (Δt/ρ) ∇p (minimum-pressure gradient; with `corrected_gradient`
 //!    multiplied by the inverse of its moment matrix, Khayyer & Gotoh 2011, so that a
 //!    particle at the free surface or by the dummy layer feels the whole hydrostatic
@@ -64,6 +65,13 @@ pub struct FlowParams {
     pub asymmetry: f64,
     #[serde(default)]
     pub ppe_source: PpeSource,
+    /// The PPE source while the flow is creep flow (`pnd` unless set): with the mixed
+    /// source the creeping melt's number-density error, restored by only γ of itself
+    /// a step, settles at about 1/γ times what each step's gravity predictor adds (the
+    /// bottom of the Al pours froze 6–12 % over n0); the number-density source
+    /// restores all of it every step.
+    #[serde(default)]
+    pub creep_source: PpeSource,
     /// Multiply the pressure gradient by the inverse of its moment matrix (Khayyer &
     /// Gotoh 2011's corrective matrix): exact for a linear pressure on a stencil cut
     /// by the free surface or by the dummy particles, which the plain operator is not.
@@ -492,6 +500,12 @@ impl Stage for FlowStep {
         let mut csr = Csr::default();
         let mut last_nl = nl0;
         let c_lap = 2.0 * d as f64 / (k.lambda_lap * k.n0_lap);
+        // the creeping melt's source: see FlowParams::creep_source
+        let source = if creep {
+            self.p.creep_source
+        } else {
+            self.p.ppe_source
+        };
         for _pass in 0..self.p.corrections {
             // 2–3. number density, free surface, walls at the predicted positions
             let t0 = std::time::Instant::now();
@@ -583,7 +597,7 @@ impl Stage for FlowStep {
                             rho_sum += t.density[j];
                             rho_n += 1.0;
                         }
-                        if self.p.ppe_source == PpeSource::Mixed {
+                        if source == PpeSource::Mixed {
                             let w = k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
                             if w > 0.0 {
                                 let mut du = 0.0;
@@ -611,7 +625,7 @@ impl Stage for FlowStep {
                     };
                     e[0].1 = diag + vol[i] * rho * self.p.compressibility / (dt * dt);
                     let compress = (stats[i].0 - k.n0_pnd) / k.n0_pnd;
-                    let src = match self.p.ppe_source {
+                    let src = match source {
                         PpeSource::Pnd => rho / (dt * dt) * compress,
                         PpeSource::Mixed => {
                             -rho / dt * (d as f64 / k.n0_pnd) * div
