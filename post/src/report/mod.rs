@@ -344,9 +344,9 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
 /// lattice (cells of side r0 centred at (i + ½) r0, where the mold particles sit and
 /// the melt was placed): layer by layer from the bottom, the cells of the box
 /// `lo`..`hi` that hold no mold particle and are enclosed by mold cells within the
-/// layer, linear within a layer; the top of the box if it does not fit. (The ½ level of a smoothed mold field would round the
-/// cavity's corners in: at t = 0 it put the fill level 0.29 mm above the Sn
-/// cylinder's top, 45 % of its deficit.)
+/// layer, linear within a layer; the top of the box if it does not fit. (The ½ level
+/// of a smoothed mold field would round the cavity's corners in: at t = 0 it put the
+/// fill level 0.29 mm above the Sn cylinder's top, 45 % of its deficit.)
 fn fill_level<'a>(
     d: usize,
     r0: f64,
@@ -357,78 +357,61 @@ fn fill_level<'a>(
 ) -> f64 {
     let up = d - 1;
     let cell = |x: f64| (x / r0).floor() as i64;
-    let (mut a, mut b) = ([0i64; 3], [0i64; 3]);
+    let mut first = [0i64; 3];
+    let mut n = [1usize; 3];
     for k in 0..d {
-        a[k] = cell(lo[k]);
-        b[k] = cell(hi[k]);
+        first[k] = cell(lo[k]);
+        n[k] = (cell(hi[k]) - first[k] + 1) as usize;
     }
-    let n: Vec<usize> = (0..3)
-        .map(|k| if k < d { (b[k] - a[k] + 1) as usize } else { 1 })
-        .collect();
-    let mut is_mold = vec![false; n[0] * n[1] * n[2]];
+    // one layer of cells: a line in 2-D, a plane in 3-D
+    let mut layer_n = [1usize; 3];
+    layer_n[..up].copy_from_slice(&n[..up]);
+    let layer = Grid {
+        dim: 2,
+        origin: [0.0; 3],
+        h: r0,
+        n: layer_n,
+    };
+    let mut is_mold = vec![vec![false; layer.len()]; n[up]];
     for x in mold {
-        let mut idx = 0;
+        let mut k = [0usize; 3];
         let mut inside = true;
-        for k in (0..d).rev() {
-            let c = cell(x[k]) - a[k];
-            if c < 0 || c >= n[k] as i64 {
-                inside = false;
-            }
-            idx = idx * n[k] + c.max(0) as usize;
+        for a in 0..d {
+            let c = cell(x[a]) - first[a];
+            inside &= c >= 0 && c < n[a] as i64;
+            k[a] = c.max(0) as usize;
         }
         if inside {
-            is_mold[idx] = true;
+            let z = k[up];
+            k[up] = 0;
+            is_mold[z][layer.index(k)] = true;
         }
     }
-    let per_layer: usize = n.iter().take(up).product();
     let cell_volume = r0.powi(d as i32);
     let mut filled = 0.0;
-    let mut outside = vec![false; per_layer];
-    let mut stack = Vec::new();
-    for layer in 0..n[up] {
-        let cells = &is_mold[layer * per_layer..(layer + 1) * per_layer];
-        // the free cells reached from the box's side without crossing mold lie
-        // outside the mold; the others are its cavity
-        outside.iter_mut().for_each(|o| *o = false);
-        let (nx, ny) = (n[0], if d == 3 { n[1] } else { 1 });
-        for c in 0..per_layer {
-            let (ix, iy) = (c % nx, c / nx);
-            let edge = ix == 0 || ix == nx - 1 || (d == 3 && (iy == 0 || iy == ny - 1));
-            if edge && !cells[c] {
-                outside[c] = true;
-                stack.push(c);
+    for (z, mold_cells) in is_mold.iter().enumerate() {
+        // free cells of one component with a cell on the box's side lie outside the
+        // mold; the others are its cavity
+        let free: Vec<bool> = mold_cells.iter().map(|m| !m).collect();
+        let (label, count) = components(&layer, &free);
+        let mut outside = vec![false; count];
+        for c in 0..layer.len() {
+            let k = layer.ijk(c);
+            let edge = (0..up).any(|a| k[a] == 0 || k[a] == layer.n[a] - 1);
+            if edge && free[c] {
+                outside[label[c] as usize] = true;
             }
         }
-        while let Some(c) = stack.pop() {
-            let (ix, iy) = (c % nx, c / nx);
-            let mut near = Vec::with_capacity(4);
-            if ix > 0 {
-                near.push(c - 1);
-            }
-            if ix + 1 < nx {
-                near.push(c + 1);
-            }
-            if d == 3 && iy > 0 {
-                near.push(c - nx);
-            }
-            if d == 3 && iy + 1 < ny {
-                near.push(c + nx);
-            }
-            for q in near {
-                if !cells[q] && !outside[q] {
-                    outside[q] = true;
-                    stack.push(q);
-                }
-            }
-        }
-        let free = (0..per_layer).filter(|&c| !cells[c] && !outside[c]).count();
-        let v = free as f64 * cell_volume;
+        let cavity = (0..layer.len())
+            .filter(|&c| free[c] && !outside[label[c] as usize])
+            .count();
+        let v = cavity as f64 * cell_volume;
         if v > 0.0 && filled + v >= volume {
-            return (a[up] + layer as i64) as f64 * r0 + (volume - filled) / v * r0;
+            return (first[up] + z as i64) as f64 * r0 + (volume - filled) / v * r0;
         }
         filled += v;
     }
-    (b[up] + 1) as f64 * r0
+    (first[up] + n[up] as i64) as f64 * r0
 }
 
 /// The metal run above a cavity along the vertical through `centroid`, starting at

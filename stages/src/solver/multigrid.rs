@@ -10,8 +10,9 @@
 //! the coarse correction (scaled by 2, see `OVER`), a backward sweep. The coarsest
 //! level (≤ 64 unknowns) is solved by dense Cholesky, or, if coarsening stalls above
 //! 200 unknowns, by four symmetric Gauss–Seidel sweeps. Forward before and backward
-//! after make the cycle symmetric, as CG needs. Everything is sequential and in row
-//! order, so the bits do not depend on the thread count.
+//! after make the cycle symmetric, as CG needs. The sweeps are sequential and in row
+//! order, the residual's product row by row, so the bits do not depend on the thread
+//! count.
 
 use super::pcg::Csr;
 
@@ -146,13 +147,18 @@ fn gauss_seidel(a: &Csr, b: &[f64], x: &mut [f64], forward: bool) {
     }
 }
 
+/// r = b − A x (the product row by row, so the bits do not depend on threads).
 fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) {
-    for i in 0..a.n {
-        let mut v = b[i];
-        for k in a.row_ptr[i]..a.row_ptr[i + 1] {
-            v -= a.val[k] * x[a.col[k] as usize];
-        }
-        r[i] = v;
+    a.matvec(x, r);
+    r.iter_mut().zip(b).for_each(|(ri, bi)| *ri = bi - *ri);
+}
+
+/// The matrix of level `l`: the caller's at 0, a coarse one below.
+fn level<'a>(a0: &'a Csr, coarse: &'a [Csr], l: usize) -> &'a Csr {
+    if l == 0 {
+        a0
+    } else {
+        &coarse[l - 1]
     }
 }
 
@@ -257,7 +263,7 @@ impl Multigrid {
             let b = std::mem::take(&mut self.b[l]);
             let mut x = std::mem::take(&mut self.x[l]);
             if self.chol_n == usize::MAX {
-                let a = if l == 0 { a0 } else { &self.coarse[l - 1] };
+                let a = level(a0, &self.coarse, l);
                 x.iter_mut().for_each(|v| *v = 0.0);
                 for _ in 0..4 {
                     gauss_seidel(a, &b, &mut x, true);
@@ -270,13 +276,13 @@ impl Multigrid {
             self.x[l] = x;
             return;
         }
-        let a = if l == 0 { a0 } else { &self.coarse[l - 1] };
         let (mut x, b, mut r) = (
             std::mem::take(&mut self.x[l]),
             std::mem::take(&mut self.b[l]),
             std::mem::take(&mut self.r[l]),
         );
         x.iter_mut().for_each(|v| *v = 0.0);
+        let a = level(a0, &self.coarse, l);
         gauss_seidel(a, &b, &mut x, true);
         residual(a, &b, &x, &mut r);
         {
@@ -290,8 +296,7 @@ impl Multigrid {
         for (i, &g) in self.agg[l].iter().enumerate() {
             x[i] += OVER * self.x[l + 1][g as usize];
         }
-        let a = if l == 0 { a0 } else { &self.coarse[l - 1] };
-        gauss_seidel(a, &b, &mut x, false);
+        gauss_seidel(level(a0, &self.coarse, l), &b, &mut x, false);
         self.x[l] = x;
         self.b[l] = b;
         self.r[l] = r;
