@@ -29,7 +29,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::collision;
 use crate::neighbour::{CellList, NeighbourList};
-use crate::operators::{corrected_gradient, gradient, separation, MixedKernel};
+use crate::operators::{gradient, separation, MixedKernel};
 use crate::solver::{Csr, Pcg, Preconditioner};
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -734,11 +734,17 @@ impl Stage for FlowStep {
                             pmin = pmin.min(pressure[j]);
                         }
                     }
-                    let grad = if self.p.corrected_gradient {
-                        corrected_gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd)
-                    } else {
-                        gradient(&pos, d, i, near(), w, |j| pressure[j], pmin, k.n0_pnd)
-                    };
+                    let grad = gradient(
+                        &pos,
+                        d,
+                        i,
+                        near(),
+                        w,
+                        |j| pressure[j],
+                        pmin,
+                        k.n0_pnd,
+                        self.p.corrected_gradient,
+                    );
                     let c = -dt / t.density[i];
                     [c * grad[0], c * grad[1], c * grad[2]]
                 })

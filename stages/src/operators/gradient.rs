@@ -7,8 +7,9 @@
 //! φ_ref = φ_i for a plain gradient (temperature), or p̂_i, the minimum over i and its
 //! neighbours, for the pressure gradient that keeps the pressure force repulsive.
 //!
-//! [`corrected_gradient`] multiplies the gradient by the inverse of the stencil's moment matrix
-//! (Khayyer & Gotoh 2011, the flow step's `corrected_gradient` option). The plain
+//! With `corrected`, [`gradient`] multiplies the gradient by the inverse of the
+//! stencil's moment matrix (Khayyer & Gotoh 2011, the flow step's `corrected_gradient`
+//! option). The plain
 //! operator assumes a full neighbourhood: at a free surface, where the neighbours
 //! above are missing, it gives half the hydrostatic gradient, so the surface layer
 //! falls onto the one below every step and the noise grows from there.
@@ -16,7 +17,12 @@
 use super::pair::separation;
 
 /// ∇φ_i over `neighbours`, with `weight(j, r)` the pair weight w_ij and `n0` the
-/// lattice number density of that weight.
+/// lattice number density of that weight. With `corrected`, multiplied by the inverse
+/// of the moment matrix C_i = d/n0 Σ_j r_ij ⊗ r_ij / |r_ij|² w_ij (the identity on a
+/// full lattice), summed in the same pass: exact for a linear field on a stencil cut
+/// by a free surface; a stencil too thin to invert (|det C| < 0.1) keeps the plain
+/// gradient.
+#[allow(clippy::too_many_arguments)]
 pub fn gradient(
     pos: &[f64],
     d: usize,
@@ -26,41 +32,8 @@ pub fn gradient(
     phi: impl Fn(usize) -> f64,
     phi_ref: f64,
     n0: f64,
+    corrected: bool,
 ) -> [f64; 3] {
-    sums(pos, d, i, neighbours, weight, phi, phi_ref, n0, false).0
-}
-
-/// The gradient of [`gradient`] multiplied by the inverse of the moment matrix
-/// C_i = d/n0 Σ_j r_ij ⊗ r_ij / |r_ij|² w_ij (the identity on a full lattice), both
-/// summed in one pass over the neighbours; exact for a linear field on a stencil cut
-/// by a free surface. A stencil too thin to invert (|det C| < 0.1) keeps the plain
-/// gradient.
-pub fn corrected_gradient(
-    pos: &[f64],
-    d: usize,
-    i: usize,
-    neighbours: impl IntoIterator<Item = usize>,
-    weight: impl Fn(usize, f64) -> f64,
-    phi: impl Fn(usize) -> f64,
-    phi_ref: f64,
-    n0: f64,
-) -> [f64; 3] {
-    let (g, c) = sums(pos, d, i, neighbours, weight, phi, phi_ref, n0, true);
-    solve_moment(d, &c, g)
-}
-
-/// d/n0 Σ (φ_j − φ_ref) r_ij/|r_ij|² w_ij and, with `moments`, C_i.
-fn sums(
-    pos: &[f64],
-    d: usize,
-    i: usize,
-    neighbours: impl IntoIterator<Item = usize>,
-    weight: impl Fn(usize, f64) -> f64,
-    phi: impl Fn(usize) -> f64,
-    phi_ref: f64,
-    n0: f64,
-    moments: bool,
-) -> ([f64; 3], [[f64; 3]; 3]) {
     let mut g = [0.0; 3];
     let mut c = [[0.0; 3]; 3];
     for j in neighbours {
@@ -71,7 +44,7 @@ fn sums(
             for a in 0..d {
                 g[a] += f * rij[a];
             }
-            if moments {
+            if corrected {
                 for a in 0..d {
                     for b in 0..d {
                         c[a][b] += rij[a] * rij[b] / r2 * w;
@@ -81,12 +54,16 @@ fn sums(
         }
     }
     let s = d as f64 / n0;
+    let g = [s * g[0], s * g[1], s * g[2]];
+    if !corrected {
+        return g;
+    }
     for row in c.iter_mut() {
         for x in row.iter_mut() {
             *x *= s;
         }
     }
-    ([s * g[0], s * g[1], s * g[2]], c)
+    solve_moment(d, &c, g)
 }
 
 /// C⁻¹ g, or g itself where |det C| < 0.1.
@@ -165,13 +142,32 @@ mod tests {
             let slope = [3.0, -2.0, 0.5];
             let phi = |j: usize| (0..d).map(|a| slope[a] * pos[j * d + a]).sum::<f64>();
             let near = || (0..n).filter(|&j| j != centre);
-            let plain = gradient(&pos, d, centre, near(), |_, r| w.w(r), phi, phi(centre), n0);
+            let plain = gradient(
+                &pos,
+                d,
+                centre,
+                near(),
+                |_, r| w.w(r),
+                phi,
+                phi(centre),
+                n0,
+                false,
+            );
             assert!(
                 (plain[1] - slope[1] / 2.0).abs() < 0.1 * slope[1].abs(),
                 "plain {plain:?}"
             );
-            let g =
-                corrected_gradient(&pos, d, centre, near(), |_, r| w.w(r), phi, phi(centre), n0);
+            let g = gradient(
+                &pos,
+                d,
+                centre,
+                near(),
+                |_, r| w.w(r),
+                phi,
+                phi(centre),
+                n0,
+                true,
+            );
             for a in 0..d {
                 assert!((g[a] - slope[a]).abs() < 1e-12, "d = {d}: {g:?}");
             }
@@ -203,6 +199,7 @@ mod tests {
             phi,
             phi(centre),
             n0,
+            false,
         );
         assert!(
             (g[0] - 3.0).abs() < 1e-12 && (g[1] + 2.0).abs() < 1e-12,

@@ -89,6 +89,7 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
                 |j| t.temperature[j],
                 t.temperature[i],
                 n0,
+                false,
             );
             g.iter().map(|x| x * x).sum::<f64>().sqrt()
         })
