@@ -142,32 +142,25 @@ mod tests {
             let slope = [3.0, -2.0, 0.5];
             let phi = |j: usize| (0..d).map(|a| slope[a] * pos[j * d + a]).sum::<f64>();
             let near = || (0..n).filter(|&j| j != centre);
-            let plain = gradient(
-                &pos,
-                d,
-                centre,
-                near(),
-                |_, r| w.w(r),
-                phi,
-                phi(centre),
-                n0,
-                false,
-            );
+            let grad = |corrected| {
+                gradient(
+                    &pos,
+                    d,
+                    centre,
+                    near(),
+                    |_, r| w.w(r),
+                    phi,
+                    phi(centre),
+                    n0,
+                    corrected,
+                )
+            };
+            let plain = grad(false);
             assert!(
                 (plain[1] - slope[1] / 2.0).abs() < 0.1 * slope[1].abs(),
                 "plain {plain:?}"
             );
-            let g = gradient(
-                &pos,
-                d,
-                centre,
-                near(),
-                |_, r| w.w(r),
-                phi,
-                phi(centre),
-                n0,
-                true,
-            );
+            let g = grad(true);
             for a in 0..d {
                 assert!((g[a] - slope[a]).abs() < 1e-12, "d = {d}: {g:?}");
             }
