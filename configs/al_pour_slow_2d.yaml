@@ -86,8 +86,12 @@ stages:
   # The creep flow takes the number-density source (`creep_source`, pnd by default):
   # with the mixed one the creeping melt's density error grows to ~1/γ times what a
   # step adds, and the bottom froze 6–12 % over n0 (README).
+  # γ of the mixed source 0.3, not 0.01: the pool's number-density error settles at
+  # ~1/γ times what a step adds there too, and metal that freezes while it is poured
+  # keeps it; the slow section's bottom froze 5–6 % over n0 at γ 0.01 (voids +13 %
+  # of the deficit), 2 % at 0.05, 0.5 % at 0.3 (+2.4 %) (README).
   - flow_step: {creep_after: 20.05, gravity_scale: 0.1, collision_distance: 0.8,
-      ppe_source: mixed, corrected_gradient: true, surface_test: neighbour_distribution}
+      ppe_source: mixed, relaxation: 0.3, corrected_gradient: true, surface_test: neighbour_distribution}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.02, 0.0], max: [0.02, 0.088]}}

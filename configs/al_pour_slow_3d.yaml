@@ -53,6 +53,11 @@ time:
   end: 200
   until_solid: true
   dt_max: 0.01
+  # Courant 0.1, not 0.2: the error the mixed source leaves also grows as Δt², and
+  # here 20 s of inertial pour freeze as they are poured (voids +17 % of the deficit
+  # at 0.2, +8.9 % at 0.1; the fast pour's metal is still liquid when its creep flow
+  # takes over, and the number-density source of that restores it)
+  courant: 0.1
 stages:
   # poured at 700 °C: 40 K superheat, the recommended 680–700 °C for surface finish
   # (casting_facts.md §2.4)
@@ -75,8 +80,15 @@ stages:
   # The creep flow takes the number-density source (`creep_source`, pnd by default):
   # with the mixed one the creeping melt's density error grows to ~1/γ times what a
   # step adds, and the bottom froze 6–12 % over n0 (README).
-  - flow_step: {creep_after: 20.05, gravity_scale: 0.1, collision_distance: 0.8,
-      ppe_source: mixed, corrected_gradient: true, surface_test: neighbour_distribution}
+  # γ of the mixed source 0.3, not 0.01: the pool's number-density error settles at
+  # ~1/γ times what a step adds there too, and metal that freezes while it is poured
+  # keeps it (the slow pour's bottom froze 14–23 % over n0 at γ 0.01, voids +97 %
+  # of the deficit; 1–2.5 % at 0.3; 0.5 blows up the 2-D sections). κ = 0.025, a
+  # quarter of the 2-D sections': as in the Sn cylinder, the creep predictor's step
+  # Δt² κ g (0.025 r0 at κ 0.1) packs the 3-D melt tighter than its lattice at the
+  # same number density (README).
+  - flow_step: {creep_after: 20.05, gravity_scale: 0.025, collision_distance: 0.8,
+      ppe_source: mixed, relaxation: 0.3, corrected_gradient: true, surface_test: neighbour_distribution}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.02, -0.02, 0.0], max: [0.02, 0.02, 0.088]}}

@@ -66,8 +66,8 @@ time:
   # 0.005 s, not the 2-D section's 0.02: each creep predictor moves the melt
   # Δt² κ g, 0.05 r0 at 0.02 s, which in 3-D breaks the cubic lattice into a denser
   # disordered packing at the same number density (interior +10 % within 5 s, the top
-  # 0.67 mm down, voids +93 % of the deficit); at 0.01 s: +28 %; at 0.005 s: +18 %,
-  # 22 min on 2 threads (README)
+  # 0.67 mm down, voids +93 % of the deficit); at 0.01 s: +28 %; at 0.005 s: +18 %;
+  # at 0.005 s with κ = 0.0125 (below), 0.0015 r0 a step: +5.7 % (README)
   dt_max: 0.005
 stages:
   # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term.
@@ -75,7 +75,10 @@ stages:
   # pressure oscillation; here that test left a thin gap along the mold, 34.7 mm deep,
   # and voids +35 % of the deficit (−3.2 % without it), so this case keeps the
   # density test (README).
-  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8}
+  # κ = 0.0125, half the 2-D section's: the predictor's step Δt² κ g halves at the
+  # same Δt (halving Δt instead would double the steps). The creep velocity Δt κ g is
+  # still 0.6 mm/s, far above the ≈ 0.02 mm/s at which the top sinks as it freezes.
+  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]}}

@@ -542,8 +542,10 @@ fn solid_share_at(result: &Path, t: f64) -> f64 {
 /// top is lower by at least r0/2 = 1 mm, and its pipe reaches less deep below its top
 /// (the metal that froze during the pour was fed by the pour; the pipe's volume,
 /// counted from the fill level, also holds the top's sinking, which is larger in the
-/// slow pour). The fast pour's voids match the volume deficit (1 − 2500/2700) × V
-/// within 15 %.
+/// slow pour). Both pours' voids match the volume deficit (1 − 2500/2700) × V within
+/// 15 % (with the mixed source's γ at 0.01 the slow pour's bottom froze 5–6 % over n0
+/// and its voids were 13 % over: this is the check that poured metal does not freeze
+/// compacted).
 #[test]
 fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
     let (fast, slow) = std::thread::scope(|s| {
@@ -598,6 +600,13 @@ fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
         err.abs() < 0.15,
         "fast pour: voids off the deficit by {:.1} %",
         100.0 * err
+    );
+    // the metal that froze while it was poured must not have frozen compacted
+    let err_slow = sr["balance"]["relative_error"].as_f64().unwrap();
+    assert!(
+        err_slow.abs() < 0.15,
+        "slow pour: voids off the deficit by {:.1} %",
+        100.0 * err_slow
     );
 }
 
