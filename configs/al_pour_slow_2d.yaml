@@ -89,7 +89,7 @@ stages:
   # γ of the mixed source 0.3, not 0.01: the pool's number-density error settles at
   # ~1/γ times what a step adds there too, and metal that freezes while it is poured
   # keeps it; the slow section's bottom froze 5–6 % over n0 at γ 0.01 (voids +13 %
-  # of the deficit), 2 % at 0.05, 0.5 % at 0.3 (+2.4 %) (README).
+  # of the deficit), 2 % at 0.05, 0.5–1 % at 0.3 (+2.4 %) (README).
   - flow_step: {creep_after: 20.05, gravity_scale: 0.1, collision_distance: 0.8,
       ppe_source: mixed, relaxation: 0.3, corrected_gradient: true, surface_test: neighbour_distribution}
   - thermal_step: {held: [air]}
