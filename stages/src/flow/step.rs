@@ -77,7 +77,12 @@ pub struct FlowParams {
     /// by the free surface or by the dummy particles, which the plain operator is not.
     #[serde(default)]
     pub corrected_gradient: bool,
-    /// γ of the mixed source.
+    /// γ of the mixed source (default 0.01, Tanaka & Masunaga's). Each step restores γ
+    /// of the number-density error, so it settles at ~1/γ times what a step's
+    /// predictor adds; metal that freezes meanwhile keeps it (the Al pours take 0.3:
+    /// their slow 3-D pour froze 14–23 % over n0 at 0.01). Larger is not always better:
+    /// 0.5 blows up the 2-D pours, and the inertial still column is noisier at 0.3
+    /// (0.18 m/s at 3 s against 0.086). README, "The article's castings".
     #[serde(default = "d_gamma")]
     pub relaxation: f64,
     /// Coefficient on the PPE source (Hirata & Anzai 2017's adjusting coefficient).
