@@ -29,7 +29,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::collision;
 use crate::neighbour::{CellList, NeighbourList};
-use crate::operators::{gradient, separation, MixedKernel};
+use crate::operators::{gradient_weighted, separation, MixedKernel};
 use crate::solver::{Csr, Pcg, Preconditioner};
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -230,9 +230,11 @@ struct Kernels {
 }
 
 impl FlowStep {
-    /// Neighbours at `pos` within the Laplacian radius, of the liquid rows and of the
-    /// walls (fixed rows within the PND radius of a liquid row); returns the lists and
-    /// the wall flags.
+    /// Neighbours at `pos` within the Laplacian radius, of the liquid rows and, with
+    /// `walls`, of the walls (fixed rows within the PND radius of a liquid row);
+    /// returns the lists and the wall flags (all false without `walls`). A liquid
+    /// row's list is the same either way.
+    #[allow(clippy::too_many_arguments)]
     fn search(
         &self,
         t: &ParticleTable,
@@ -241,6 +243,7 @@ impl FlowStep {
         liquid: &[bool],
         k: &Kernels,
         max_r0: f64,
+        walls: bool,
     ) -> (NeighbourList, Vec<bool>) {
         let d = t.dim;
         let rl = k.lap.search_radius(max_r0);
@@ -267,6 +270,9 @@ impl FlowStep {
         let cl = CellList::build(pos, d, h, Some(&near));
         let nl = cl.neighbours(pos, h, Some(liquid));
         let mut wall = vec![false; t.len()];
+        if !walls {
+            return (nl, wall);
+        }
         for i in 0..t.len() {
             if !liquid[i] {
                 continue;
@@ -283,6 +289,55 @@ impl FlowStep {
         }
         let nw = cl.neighbours(pos, h, Some(&wall));
         (nl.merge(&nw), wall)
+    }
+}
+
+/// S_ij = r0_i^d w_ij (eq. (14)) of every entry of a neighbour list, for the PND and
+/// gradient kernel and, if its radius differs, the Laplacian's: evaluated once a pass
+/// for the number density, the matrix, the source and the corrector (each read it
+/// once per pair; the same function of the same arguments, so the same bits).
+struct PairVolumes {
+    pnd: Vec<f64>,
+    /// None when the Laplacian kernel is the PND kernel.
+    lap: Option<Vec<f64>>,
+}
+
+impl PairVolumes {
+    fn lap(&self) -> &[f64] {
+        self.lap.as_deref().unwrap_or(&self.pnd)
+    }
+}
+
+fn pair_volumes(
+    t: &ParticleTable,
+    pos: &[f64],
+    nl: &NeighbourList,
+    k: &Kernels,
+    vol: &[f64],
+) -> PairVolumes {
+    let d = t.dim;
+    let eval = |kernel: &MixedKernel| {
+        let mut out = vec![0.0; nl.pairs()];
+        let mut rows: Vec<(usize, &mut [f64])> = Vec::with_capacity(nl.len());
+        let mut rest = out.as_mut_slice();
+        for i in 0..nl.len() {
+            let (head, tail) = rest.split_at_mut(nl.start[i + 1] - nl.start[i]);
+            rows.push((i, head));
+            rest = tail;
+        }
+        rows.par_iter_mut().with_min_len(256).for_each(|(i, s)| {
+            let i = *i;
+            for (o, &j) in s.iter_mut().zip(nl.of(i)) {
+                let j = j as usize;
+                let r = separation(pos, d, i, j).1.sqrt();
+                *o = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+            }
+        });
+        out
+    };
+    PairVolumes {
+        pnd: eval(&k.pnd),
+        lap: (k.lap != k.pnd).then(|| eval(&k.lap)),
     }
 }
 
@@ -435,7 +490,8 @@ impl Stage for FlowStep {
 
         // 1. explicit viscosity and gravity at the current positions
         let t0 = std::time::Instant::now();
-        let (nl0, _) = self.search(t, &t.position, &flow, &liquid, &k, max_r0);
+        // the viscous term needs the liquid rows' lists only
+        let (nl0, _) = self.search(t, &t.position, &flow, &liquid, &k, max_r0, false);
         timer[0] += t0.elapsed().as_secs_f64();
         let cvis = 2.0 * d as f64 / (k.lambda_lap * k.n0_lap);
         let creep = self.p.creep || self.p.creep_after.is_some_and(|t| ctx.time >= t);
@@ -501,10 +557,13 @@ impl Stage for FlowStep {
         for _pass in 0..self.p.corrections {
             // 2–3. number density, free surface, walls at the predicted positions
             let t0 = std::time::Instant::now();
-            let (nl, wall) = self.search(t, &pos, &flow, &liquid, &k, max_r0);
+            let (nl, wall) = self.search(t, &pos, &flow, &liquid, &k, max_r0, true);
             timer[0] += t0.elapsed().as_secs_f64();
             let t1 = std::time::Instant::now();
             let row_of = |i: usize| liquid[i] || wall[i];
+            let pv = pair_volumes(t, &pos, &nl, &k, &vol);
+            // the neighbour-distribution test also needs each stencil's centroid
+            let asymmetry_test = self.p.surface_test == SurfaceTest::NeighbourDistribution;
             let stats: Vec<(f64, f64)> = (0..n)
                 .into_par_iter()
                 .with_min_len(256)
@@ -514,14 +573,16 @@ impl Stage for FlowStep {
                     }
                     let mut ni = 0.0;
                     let mut c = [0.0; 3];
-                    for &j in nl.of(i) {
-                        let j = j as usize;
-                        let (rij, r2) = separation(&pos, d, i, j);
-                        let r = r2.sqrt();
-                        let w = k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                    let e0 = nl.start[i];
+                    for (e, &j) in nl.of(i).iter().enumerate() {
+                        // w_ij of eq. (14): S_ij / r0_i^d, as MixedKernel::weight
+                        let w = pv.pnd[e0 + e] / vol[i];
                         ni += w;
-                        for a in 0..d {
-                            c[a] += rij[a] * w;
+                        if asymmetry_test {
+                            let rij = separation(&pos, d, i, j as usize).0;
+                            for a in 0..d {
+                                c[a] += rij[a] * w;
+                            }
                         }
                     }
                     let asym = c.iter().map(|x| x * x).sum::<f64>().sqrt() / k.n0_pnd;
@@ -567,14 +628,14 @@ impl Stage for FlowStep {
                 let mut div = 0.0;
                 // coupled to a free-surface particle (p = 0): the row fixes a level
                 let mut anchored = false;
-                for &j in nl.of(i) {
+                let e0 = nl.start[i];
+                for (e, &j) in nl.of(i).iter().enumerate() {
                     let j = j as usize;
                     if !row_of(j) {
                         continue;
                     }
                     let (rij, r2) = separation(&pos, d, i, j);
-                    let r = r2.sqrt();
-                    let sij = k.lap.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                    let sij = pv.lap()[e0 + e];
                     if sij > 0.0 {
                         let a = c_lap * sij;
                         diag += a;
@@ -590,7 +651,7 @@ impl Stage for FlowStep {
                         rho_n += 1.0;
                     }
                     if source == PpeSource::Mixed {
-                        let w = k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                        let w = pv.pnd[e0 + e] / vol[i];
                         if w > 0.0 {
                             let mut du = 0.0;
                             for a in 0..d {
@@ -742,20 +803,25 @@ impl Stage for FlowStep {
                     if !liquid[i] {
                         return [0.0; 3];
                     }
-                    let w = |j: usize, r: f64| k.pnd.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
-                    let near = || nl.of(i).iter().map(|&j| j as usize).filter(|&j| row_of(j));
+                    let (e0, vi, spnd) = (nl.start[i], vol[i], &pv.pnd);
+                    let near = || {
+                        nl.of(i)
+                            .iter()
+                            .enumerate()
+                            .map(move |(e, &j)| (j as usize, spnd[e0 + e] / vi))
+                            .filter(|&(j, _)| row_of(j))
+                    };
                     let mut pmin = pressure[i];
-                    for j in near() {
-                        if w(j, separation(&pos, d, i, j).1.sqrt()) > 0.0 {
+                    for (j, w) in near() {
+                        if w > 0.0 {
                             pmin = pmin.min(pressure[j]);
                         }
                     }
-                    let grad = gradient(
+                    let grad = gradient_weighted(
                         &pos,
                         d,
                         i,
                         near(),
-                        w,
                         |j| pressure[j],
                         pmin,
                         k.n0_pnd,

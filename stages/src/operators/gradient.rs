@@ -34,12 +34,30 @@ pub fn gradient(
     n0: f64,
     corrected: bool,
 ) -> [f64; 3] {
+    let pairs = neighbours
+        .into_iter()
+        .map(|j| (j, weight(j, separation(pos, d, i, j).1.sqrt())));
+    gradient_weighted(pos, d, i, pairs, phi, phi_ref, n0, corrected)
+}
+
+/// [`gradient`] with each neighbour's weight w_ij given (the flow step keeps them
+/// from its number-density pass instead of evaluating the kernel again).
+#[allow(clippy::too_many_arguments)]
+pub fn gradient_weighted(
+    pos: &[f64],
+    d: usize,
+    i: usize,
+    pairs: impl IntoIterator<Item = (usize, f64)>,
+    phi: impl Fn(usize) -> f64,
+    phi_ref: f64,
+    n0: f64,
+    corrected: bool,
+) -> [f64; 3] {
     let mut g = [0.0; 3];
     let mut c = [[0.0; 3]; 3];
-    for j in neighbours {
-        let (rij, r2) = separation(pos, d, i, j);
-        let w = weight(j, r2.sqrt());
+    for (j, w) in pairs {
         if w > 0.0 {
+            let (rij, r2) = separation(pos, d, i, j);
             let f = (phi(j) - phi_ref) / r2 * w;
             for a in 0..d {
                 g[a] += f * rij[a];

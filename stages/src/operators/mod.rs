@@ -5,6 +5,6 @@ mod gradient;
 mod mixed;
 mod pair;
 
-pub use gradient::gradient;
+pub use gradient::{gradient, gradient_weighted};
 pub use mixed::MixedKernel;
 pub use pair::separation;

@@ -2,19 +2,27 @@
 //! (`preconditioner: multigrid`, DESIGN §3 step 4). IC(0) needs more iterations the
 //! finer the particles (37 → 209 per solve from 5k to 80k particles in the dam
 //! break); a multigrid cycle smooths the short waves on the particles and corrects
-//! the long ones on coarser levels, so its count barely grows (18 → 28).
+//! the long ones on coarser levels, so its count barely grows (13 → 14).
 //!
 //! Coarse levels by plain aggregation: a particle and its strongly coupled neighbours
 //! (|a_ij| ≥ ½ of the row's largest coupling: the nearest ones) make one coarse
-//! unknown, P is 0/1 and A_c = Pᵀ A P. One V-cycle: a forward Gauss–Seidel sweep,
-//! the coarse correction (scaled by 2, see `OVER`), a backward sweep. Each level is
+//! unknown, P is 0/1 and A_c = Pᵀ A P. One cycle: a forward Gauss–Seidel sweep,
+//! the coarse correction (scaled by 2, see `OVER`), a backward sweep; the correction
+//! on each level above the coarsest is two cycles of that level, the second on the
+//! residual the first leaves (a W-cycle: still symmetric, as two steps of a symmetric
+//! iteration from zero are). The coarse levels cost little (the first has a sixth of
+//! the rows), and plain aggregation's V-cycle corrects the long waves poorly: with
+//! the W-cycle the dam break takes 12.9 CG iterations per solve instead of 17.6 at 5k
+//! particles and 13.9 instead of 28.4 at 80k (PPE solve 3.4 → 2.9 ms and 136 → 82 ms
+//! a step, 1 thread). Each level is
 //! kept split into its strictly lower and upper parts and its inverse diagonal: the
 //! forward sweep starts from zero, so it needs only the lower part, and the residual
 //! after it is −U x, so the pre-smoothing and residual cost one product, not two.
 //! The coarsest level (≤ 64 unknowns) is solved by dense Cholesky, or, if coarsening
 //! stalls above 200 unknowns, by four symmetric Gauss–Seidel sweeps. Forward before
-//! and backward after make the cycle symmetric, as CG needs. The whole cycle runs
-//! sequentially in row order, so the bits do not depend on the thread count.
+//! and backward after make the cycle symmetric, as CG needs. The sweeps run
+//! sequentially in row order and the W-cycle's coarse product row by row, so the bits
+//! do not depend on the thread count.
 
 use super::pcg::Csr;
 
@@ -25,7 +33,9 @@ const STRONG: f64 = 0.5;
 /// Over-correction of the coarse-level correction. A 0/1 prolongation makes the coarse
 /// operator too stiff for smooth errors (by about 2 for aggregates of a few
 /// particles), so the correction is scaled up; the cycle stays symmetric. Measured on
-/// the dam break at 80k particles: 69 CG iterations with 1.0, 37 with 1.5, 28 with 2.
+/// the dam break at 80k particles with one coarse cycle a level (a V-cycle): 69 CG
+/// iterations with 1.0, 37 with 1.5, 28 with 2; with the W-cycle 1.5–2.3 give the same
+/// 13 at 5k.
 const OVER: f64 = 2.0;
 
 /// The levels below the caller's matrix, with scratch vectors (machinery only).
@@ -41,10 +51,11 @@ pub struct Multigrid {
     chol_n: usize,
     /// Per level: its lower and upper parts and inverse diagonal.
     split: Vec<Split>,
-    /// Per level: x, b, r.
+    /// Per level: x, b, r, and the first of a W-cycle's two corrections.
     x: Vec<Vec<f64>>,
     b: Vec<Vec<f64>>,
     r: Vec<Vec<f64>>,
+    w: Vec<Vec<f64>>,
 }
 
 /// Fine row → aggregate, and the number of aggregates.
@@ -52,10 +63,21 @@ fn aggregate(a: &Csr) -> (Vec<u32>, usize) {
     let n = a.n;
     const NONE: u32 = u32::MAX;
     let mut agg = vec![NONE; n];
+    // each row's strength threshold, found once (the passes below test it thrice)
+    let cut: Vec<f64> = (0..n)
+        .map(|i| {
+            let (s, e) = (a.row_ptr[i], a.row_ptr[i + 1]);
+            let big = a.val[s + 1..e].iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+            if big > 0.0 {
+                STRONG * big
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
     let strong = |i: usize| {
-        let (s, e) = (a.row_ptr[i], a.row_ptr[i + 1]);
-        let big = (s + 1..e).map(|k| a.val[k].abs()).fold(0.0, f64::max);
-        (s + 1..e).filter(move |&k| big > 0.0 && a.val[k].abs() >= STRONG * big)
+        let (s, e, c) = (a.row_ptr[i], a.row_ptr[i + 1], cut[i]);
+        (s + 1..e).filter(move |&k| a.val[k].abs() >= c)
     };
     let mut nc = 0u32;
     for i in 0..n {
@@ -145,15 +167,6 @@ struct Part {
     val: Vec<f32>,
 }
 
-impl Part {
-    fn clear(&mut self) {
-        self.row_ptr.clear();
-        self.row_ptr.push(0);
-        self.col.clear();
-        self.val.clear();
-    }
-}
-
 /// A level's matrix as L + D + U, with 1/D.
 #[derive(Default)]
 struct Split {
@@ -163,26 +176,42 @@ struct Split {
 }
 
 impl Split {
-    /// Fills `self` from `a` (its buffers reused).
+    /// Fills `self` from `a` (its buffers reused). Each entry is written to both
+    /// parts and only the cursor of its own part advances: which part an entry goes
+    /// to follows no pattern, and a branch on it mispredicts about every other entry.
     fn fill(&mut self, a: &Csr) {
-        self.lo.clear();
-        self.up.clear();
+        let off = a.col.len() - a.n;
+        let (lo, up) = (&mut self.lo, &mut self.up);
+        for p in [&mut *lo, &mut *up] {
+            p.row_ptr.clear();
+            p.row_ptr.push(0);
+            p.col.clear();
+            p.col.resize(off + 1, 0);
+            p.val.clear();
+            p.val.resize(off + 1, 0.0);
+        }
         self.inv_diag.clear();
+        self.inv_diag.reserve(a.n);
+        let (mut nl, mut nu) = (0usize, 0usize);
         for i in 0..a.n {
             let (s, e) = (a.row_ptr[i], a.row_ptr[i + 1]);
             self.inv_diag.push(1.0 / a.val[s]);
-            for k in s + 1..e {
-                let part = if (a.col[k] as usize) < i {
-                    &mut self.lo
-                } else {
-                    &mut self.up
-                };
-                part.col.push(a.col[k]);
-                part.val.push(a.val[k] as f32);
+            for (&c, &v) in a.col[s + 1..e].iter().zip(&a.val[s + 1..e]) {
+                let below = ((c as usize) < i) as usize;
+                lo.col[nl] = c;
+                lo.val[nl] = v as f32;
+                up.col[nu] = c;
+                up.val[nu] = v as f32;
+                nl += below;
+                nu += 1 - below;
             }
-            self.lo.row_ptr.push(self.lo.col.len() as u32);
-            self.up.row_ptr.push(self.up.col.len() as u32);
+            lo.row_ptr.push(nl as u32);
+            up.row_ptr.push(nu as u32);
         }
+        lo.col.truncate(nl);
+        lo.val.truncate(nl);
+        up.col.truncate(nu);
+        up.val.truncate(nu);
     }
 
     #[inline(always)]
@@ -223,35 +252,26 @@ impl Split {
     }
 }
 
-/// The matrix of level `l`: the caller's at 0, a coarse one below.
-fn level<'a>(a0: &'a Csr, coarse: &'a [Csr], l: usize) -> &'a Csr {
-    if l == 0 {
-        a0
-    } else {
-        &coarse[l - 1]
-    }
-}
-
 impl Multigrid {
     /// Builds the levels below `a`.
     pub fn setup(&mut self, a: &Csr) {
-        self.agg.clear();
-        self.coarse.clear();
-        let mut sizes = vec![a.n];
-        loop {
-            let cur = self.coarse.last().unwrap_or(a);
-            if cur.n <= COARSEST {
-                break;
-            }
-            let (agg, nc) = aggregate(cur);
-            if nc * 10 > cur.n * 9 {
-                break; // coarsening has stalled: this level is the coarsest
-            }
-            let c = galerkin(cur, &agg, nc);
-            self.agg.push(agg);
-            self.coarse.push(c);
-            sizes.push(nc);
+        // The fine level's split does not wait for the coarse levels: on two threads
+        // the two run side by side (neither depends on the other).
+        if self.split.is_empty() {
+            self.split.push(Split::default());
         }
+        let mut fine = std::mem::take(&mut self.split[0]);
+        let (agg, coarse) = (
+            std::mem::take(&mut self.agg),
+            std::mem::take(&mut self.coarse),
+        );
+        let ((), (agg, coarse)) = rayon::join(|| fine.fill(a), || hierarchy(a, agg, coarse));
+        self.split[0] = fine;
+        self.agg = agg;
+        self.coarse = coarse;
+        let sizes: Vec<usize> = std::iter::once(a.n)
+            .chain(self.coarse.iter().map(|c| c.n))
+            .collect();
         let last = self.coarse.last().unwrap_or(a);
         // a level that stopped coarsening while still large (rows with few couplings)
         // is smoothed instead of factored densely
@@ -263,13 +283,34 @@ impl Multigrid {
             self.chol.clear();
         }
         self.split.resize_with(sizes.len(), Split::default);
-        for l in 0..sizes.len() {
-            self.split[l].fill(level(a, &self.coarse, l));
+        for l in 1..sizes.len() {
+            self.split[l].fill(&self.coarse[l - 1]);
         }
         self.x = sizes.iter().map(|&n| vec![0.0; n]).collect();
         self.b = self.x.clone();
         self.r = self.x.clone();
+        self.w = self.x.clone();
     }
+}
+
+/// The aggregation maps and coarse matrices below `a` (the buffers given are reused).
+fn hierarchy(a: &Csr, mut agg: Vec<Vec<u32>>, mut coarse: Vec<Csr>) -> (Vec<Vec<u32>>, Vec<Csr>) {
+    agg.clear();
+    coarse.clear();
+    loop {
+        let cur = coarse.last().unwrap_or(a);
+        if cur.n <= COARSEST {
+            break;
+        }
+        let (g, nc) = aggregate(cur);
+        if nc * 10 > cur.n * 9 {
+            break; // coarsening has stalled: this level is the coarsest
+        }
+        let c = galerkin(cur, &g, nc);
+        agg.push(g);
+        coarse.push(c);
+    }
+    (agg, coarse)
 }
 
 /// Dense Cholesky factor (row-major, lower triangle) of a small matrix; a pivot that
@@ -324,7 +365,7 @@ impl Multigrid {
         }
     }
 
-    /// z = one V-cycle applied to r (for the level-0 matrix given to `setup`).
+    /// z = one cycle applied to r (for the level-0 matrix given to `setup`).
     pub fn apply(&mut self, r: &[f64], z: &mut [f64]) {
         self.b[0].copy_from_slice(r);
         self.cycle(0);
@@ -366,6 +407,22 @@ impl Multigrid {
             }
         }
         self.cycle(l + 1);
+        let c = l + 1;
+        if c < levels {
+            // W-cycle: a second cycle on the residual the first leaves on level c
+            // (its right-hand side is not needed after this, so it takes the residual)
+            let mut first = std::mem::take(&mut self.w[c]);
+            first.copy_from_slice(&self.x[c]);
+            self.coarse[c - 1].matvec(&first, &mut self.r[c]);
+            for (b, ax) in self.b[c].iter_mut().zip(&self.r[c]) {
+                *b -= ax;
+            }
+            self.cycle(c);
+            for (x, x1) in self.x[c].iter_mut().zip(&first) {
+                *x += x1;
+            }
+            self.w[c] = first;
+        }
         for (i, &g) in self.agg[l].iter().enumerate() {
             x[i] += OVER * self.x[l + 1][g as usize];
         }

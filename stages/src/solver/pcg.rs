@@ -5,7 +5,7 @@
 //!
 //! Preconditioners: Jacobi (diagonal), incomplete Cholesky IC(0) (the factor has the
 //! matrix's pattern; its triangular solves are sequential) or one aggregation-multigrid
-//! V-cycle (solver/multigrid.rs).
+//! W-cycle (solver/multigrid.rs).
 
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -31,10 +31,12 @@ impl Csr {
         self.val.clear();
     }
 
-    /// y = A x.
+    /// y = A x. Below 4096 rows on one thread: splitting a product that small costs
+    /// more than a second core gains (the 5k dam break's solve on 2 threads: 4.3 ms a
+    /// step split at 1024 rows, 3.6 ms on one).
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
         y.par_iter_mut()
-            .with_min_len(1024)
+            .with_min_len(4096)
             .enumerate()
             .for_each(|(i, yi)| {
                 let (a, b) = (self.row_ptr[i], self.row_ptr[i + 1]);
@@ -87,7 +89,7 @@ pub enum Preconditioner {
     Jacobi,
     #[default]
     IncompleteCholesky,
-    /// One aggregation-multigrid V-cycle (solver/multigrid.rs).
+    /// One aggregation-multigrid W-cycle (solver/multigrid.rs).
     Multigrid,
 }
 
@@ -391,6 +393,27 @@ mod tests {
         assert!(ic120 >= 2.0 * ic30, "IC(0) {ic30} → {ic120}");
         assert!(mg120 <= 1.6 * mg30, "multigrid {mg30} → {mg120}");
         assert!(mg120 < 0.5 * ic120);
+    }
+
+    /// CG needs a symmetric positive definite preconditioner: the W-cycle gives
+    /// (M r₁)·r₂ = r₁·(M r₂) to round-off and r·M r > 0.
+    #[test]
+    fn multigrid_cycle_is_symmetric_and_positive() {
+        let a = laplacian(40);
+        let mut mg = super::super::multigrid::Multigrid::default();
+        mg.setup(&a);
+        let vec_of = |s: usize| -> Vec<f64> {
+            (0..a.n)
+                .map(|i| (((i * 7919 + s * 104729) % 1009) as f64 / 1009.0) - 0.5)
+                .collect()
+        };
+        let (r1, r2) = (vec_of(1), vec_of(2));
+        let (mut z1, mut z2) = (vec![0.0; a.n], vec![0.0; a.n]);
+        mg.apply(&r1, &mut z1);
+        mg.apply(&r2, &mut z2);
+        let (x, y) = (dot(&z1, &r2), dot(&r1, &z2));
+        assert!((x - y).abs() <= 1e-12 * x.abs().max(y.abs()), "{x} vs {y}");
+        assert!(dot(&z1, &r1) > 0.0 && dot(&z2, &r2) > 0.0);
     }
 
     /// Rows without couplings (isolated particles) do not coarsen: the multigrid
