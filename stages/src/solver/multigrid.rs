@@ -13,7 +13,7 @@
 //! iteration from zero are). The coarse levels cost little (the first has a sixth of
 //! the rows), and plain aggregation's V-cycle corrects the long waves poorly: with
 //! the W-cycle the dam break takes 12.9 CG iterations per solve instead of 17.6 at 5k
-//! particles and 13.9 instead of 28.4 at 80k (PPE solve 3.4 → 2.9 ms and 136 → 82 ms
+//! particles and 13.9 instead of 28.4 at 80k (PPE solve 3.1 → 2.6 ms and 99 → 56 ms
 //! a step, 1 thread). Each level is
 //! kept split into its strictly lower and upper parts and its inverse diagonal: the
 //! forward sweep starts from zero, so it needs only the lower part, and the residual

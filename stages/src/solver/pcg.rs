@@ -13,6 +13,9 @@ use serde::Deserialize;
 use super::multigrid::Multigrid;
 use super::reduce::dot;
 
+/// Fewest matrix entries in a piece of a parallel product.
+const MATVEC_PIECE: usize = 49_152;
+
 /// A square sparse matrix, rows in CSR; the diagonal entry is first in each row.
 #[derive(Clone, Debug, Default)]
 pub struct Csr {
@@ -31,12 +34,14 @@ impl Csr {
         self.val.clear();
     }
 
-    /// y = A x. Below 4096 rows on one thread: splitting a product that small costs
-    /// more than a second core gains (the 5k dam break's solve on 2 threads: 4.3 ms a
-    /// step split at 1024 rows, 3.6 ms on one).
+    /// y = A x, in pieces of at least `MATVEC_PIECE` entries: splitting a product
+    /// smaller than that costs more than a second core gains (the 5k dam break's solve
+    /// on 2 threads, ≈ 12 entries a row: 4.3 ms a step split at 1024 rows, 3.6 ms on
+    /// one), while a 3-D row has three to four times the entries.
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        let per_row = (self.col.len() / self.n.max(1)).max(1);
         y.par_iter_mut()
-            .with_min_len(4096)
+            .with_min_len((MATVEC_PIECE / per_row).max(256))
             .enumerate()
             .for_each(|(i, yi)| {
                 let (a, b) = (self.row_ptr[i], self.row_ptr[i + 1]);
