@@ -358,38 +358,43 @@ fn unit_up(gravity: &[f64], d: usize) -> [f64; 3] {
 /// Groups of rows of the assembled pressure equation, connected over its
 /// off-diagonal couplings, of which no row is `anchored` (coupled to a free-surface
 /// particle): such a group's block has no pressure level, it is singular. Returns
-/// each row's group (its union–find root) or `None` for rows of anchored groups.
-/// Union–find in row order (deterministic).
+/// each row's group (its smallest row) or `None` for rows of anchored groups.
+///
+/// A search from the anchored rows first: nearly always it reaches every row and
+/// nothing else is done (a union–find over all couplings cost twice as much).
 fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
-    let mut parent: Vec<u32> = (0..a.n as u32).collect();
-    for i in 0..a.n {
-        for k in a.row_ptr[i] + 1..a.row_ptr[i + 1] {
-            let (r, q) = (find(&mut parent, i as u32), find(&mut parent, a.col[k]));
-            if r != q {
-                parent[r.max(q) as usize] = r.min(q);
+    let n = a.n;
+    let couplings = |i: usize| &a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]];
+    let mut reached = anchored.to_vec();
+    let mut stack: Vec<u32> = (0..n as u32).filter(|&i| anchored[i as usize]).collect();
+    while let Some(i) = stack.pop() {
+        for &q in couplings(i as usize) {
+            if !reached[q as usize] {
+                reached[q as usize] = true;
+                stack.push(q);
             }
         }
     }
-    let mut root_anchored = vec![false; a.n];
-    for i in 0..a.n {
-        if anchored[i] {
-            let r = find(&mut parent, i as u32) as usize;
-            root_anchored[r] = true;
+    let mut group = vec![None; n];
+    // the rows left: in row order, the first of a group met is its smallest row
+    for g in 0..n {
+        if reached[g] {
+            continue;
+        }
+        reached[g] = true;
+        group[g] = Some(g as u32);
+        stack.push(g as u32);
+        while let Some(i) = stack.pop() {
+            for &q in couplings(i as usize) {
+                if !reached[q as usize] {
+                    reached[q as usize] = true;
+                    group[q as usize] = Some(g as u32);
+                    stack.push(q);
+                }
+            }
         }
     }
-    (0..a.n)
-        .map(|i| {
-            let r = find(&mut parent, i as u32);
-            (!root_anchored[r as usize]).then_some(r)
-        })
-        .collect()
+    group
 }
 
 /// The row at which each sealed group is held at p = 0: its highest liquid row
@@ -703,7 +708,15 @@ impl Stage for FlowStep {
             let blocks: Vec<Block> = rows
                 .par_chunks(128)
                 .map(|chunk| {
-                    let mut bl = Block::default();
+                    // at most a diagonal and one entry per neighbour a row: no regrowth
+                    let cap: usize = chunk.iter().map(|&i| nl.of(i).len() + 1).sum();
+                    let mut bl = Block {
+                        col: Vec::with_capacity(cap),
+                        val: Vec::with_capacity(cap),
+                        ends: Vec::with_capacity(chunk.len()),
+                        b: Vec::with_capacity(chunk.len()),
+                        anchored: Vec::with_capacity(chunk.len()),
+                    };
                     for &i in chunk {
                         let (bi, an) = row(i, &mut bl.col, &mut bl.val);
                         bl.ends.push(bl.col.len());
@@ -894,5 +907,59 @@ impl Stage for FlowStep {
             serde_json::json!({"neighbour_search": s.seconds[0], "ppe_assembly": s.seconds[1], "ppe_solve": s.seconds[2], "rest": s.seconds[3]}),
         );
         f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric pattern from undirected couplings (values 1, diagonal first).
+    fn graph(n: usize, edges: &[(u32, u32)]) -> Csr {
+        let mut rows = vec![vec![]; n];
+        for &(a, b) in edges {
+            rows[a as usize].push(b);
+            rows[b as usize].push(a);
+        }
+        let mut c = Csr::default();
+        c.clear(n);
+        for (i, r) in rows.iter().enumerate() {
+            c.col.push(i as u32);
+            c.val.push(1.0);
+            for &q in r {
+                c.col.push(q);
+                c.val.push(-1.0);
+            }
+            c.row_ptr.push(c.col.len());
+        }
+        c
+    }
+
+    /// Three groups: {0, 3, 5} anchored at 5, {1, 4} and {2, 6, 7} not anchored; each
+    /// sealed group is named by its smallest row, as the union–find it replaced named
+    /// it (its root: the smaller root always wins).
+    #[test]
+    fn sealed_groups_are_the_unanchored_components_by_smallest_row() {
+        let a = graph(8, &[(0, 3), (3, 5), (4, 1), (7, 6), (6, 2)]);
+        let mut anchored = vec![false; 8];
+        anchored[5] = true;
+        let g = sealed_groups(&a, &anchored);
+        assert_eq!(
+            g,
+            vec![
+                None,
+                Some(1),
+                Some(2),
+                None,
+                Some(1),
+                None,
+                Some(2),
+                Some(2)
+            ]
+        );
+        // all anchored: nothing sealed
+        anchored[1] = true;
+        anchored[7] = true;
+        assert!(sealed_groups(&a, &anchored).iter().all(|x| x.is_none()));
     }
 }

@@ -118,7 +118,9 @@ impl CellList {
                 }
                 let mut c = 0;
                 for a in (0..dim).rev() {
-                    let k = ((position[i * dim + a] - origin[a]) / h).floor() as usize;
+                    // ≥ 0 (the origin is below every binned row), so truncation
+                    // is the floor, without a call to the software floor
+                    let k = ((position[i * dim + a] - origin[a]) / h) as usize;
                     c = c * cells[a] + k.min(cells[a] - 1);
                 }
                 c
@@ -225,16 +227,21 @@ impl CellList {
                             let cand = self.sorted[s..e]
                                 .iter()
                                 .zip(self.sorted_pos[s * D..e * D].chunks_exact(D));
+                            // Every candidate is written and only a neighbour advances
+                            // the end: about two in three candidates fail the test, in
+                            // no pattern, and a branch on it mispredicts.
+                            let mut w = idx.len();
+                            idx.resize(w + (e - s), 0);
                             for (&j, pj) in cand {
                                 let mut r2 = 0.0;
                                 for a in 0..D {
                                     let x = pj[a] - pi[a];
                                     r2 += x * x;
                                 }
-                                if r2 < r2max && j as usize != i {
-                                    idx.push(j);
-                                }
+                                idx[w] = j;
+                                w += (r2 < r2max && j as usize != i) as usize;
                             }
+                            idx.truncate(w);
                         });
                     }
                     counts.push((idx.len() - before) as u32);
@@ -263,7 +270,11 @@ impl CellList {
     fn for_runs<const D: usize>(&self, p: &[f64; D], mut f: impl FnMut(usize, usize)) {
         let mut k = [0i64; 3];
         for a in 0..D {
-            k[a] = ((p[a] - self.origin[a]) / self.h).floor() as i64;
+            // the floor, by truncation corrected below zero (a query point may lie
+            // outside the binned rows' box)
+            let q = (p[a] - self.origin[a]) / self.h;
+            let t = q as i64;
+            k[a] = t - ((t as f64) > q) as i64;
         }
         let range = |a: usize| {
             if a < D {

@@ -231,10 +231,11 @@ impl Split {
         }
     }
 
-    /// The residual b − A x right after `forward_from_zero`: −U x.
-    fn residual_after_forward(&self, x: &[f64], r: &mut [f64]) {
-        for (i, ri) in r.iter_mut().enumerate() {
-            *ri = -Self::row_dot(&self.up, i, x);
+    /// Adds the residual b − A x right after `forward_from_zero`, −U x, row by row
+    /// into the aggregates' sums `bc` (Pᵀ r).
+    fn restrict_residual_after_forward(&self, x: &[f64], agg: &[u32], bc: &mut [f64]) {
+        for (i, &g) in agg.iter().enumerate() {
+            bc[g as usize] -= Self::row_dot(&self.up, i, x);
         }
     }
 
@@ -367,44 +368,42 @@ impl Multigrid {
 
     /// z = one cycle applied to r (for the level-0 matrix given to `setup`).
     pub fn apply(&mut self, r: &[f64], z: &mut [f64]) {
-        self.b[0].copy_from_slice(r);
-        self.cycle(0);
-        z.copy_from_slice(&self.x[0]);
+        self.cycle_on(0, r, z);
     }
 
+    /// One cycle of level l ≥ 1 on its own vectors: x = M⁻¹ b.
     fn cycle(&mut self, l: usize) {
+        let b = std::mem::take(&mut self.b[l]);
+        let mut x = std::mem::take(&mut self.x[l]);
+        self.cycle_on(l, &b, &mut x);
+        self.b[l] = b;
+        self.x[l] = x;
+    }
+
+    /// One cycle of level l: x = M⁻¹ b (x need not be zeroed; the first sweep
+    /// overwrites it).
+    fn cycle_on(&mut self, l: usize, b: &[f64], x: &mut [f64]) {
         let levels = self.agg.len();
         if l == levels {
-            let b = std::mem::take(&mut self.b[l]);
-            let mut x = std::mem::take(&mut self.x[l]);
             if self.chol_n == usize::MAX {
                 let sp = &self.split[l];
-                sp.forward_from_zero(&b, &mut x);
-                sp.sweep(&b, &mut x, false);
+                sp.forward_from_zero(b, x);
+                sp.sweep(b, x, false);
                 for _ in 1..4 {
-                    sp.sweep(&b, &mut x, true);
-                    sp.sweep(&b, &mut x, false);
+                    sp.sweep(b, x, true);
+                    sp.sweep(b, x, false);
                 }
             } else {
-                self.solve_coarsest(&b, &mut x);
+                self.solve_coarsest(b, x);
             }
-            self.b[l] = b;
-            self.x[l] = x;
             return;
         }
-        let (mut x, b, mut r) = (
-            std::mem::take(&mut self.x[l]),
-            std::mem::take(&mut self.b[l]),
-            std::mem::take(&mut self.r[l]),
-        );
-        self.split[l].forward_from_zero(&b, &mut x);
-        self.split[l].residual_after_forward(&x, &mut r);
+        self.split[l].forward_from_zero(b, x);
         {
+            // restricted residual Pᵀ(b − A x), formed row by row without storing it
             let bc = &mut self.b[l + 1];
             bc.iter_mut().for_each(|v| *v = 0.0);
-            for (i, &g) in self.agg[l].iter().enumerate() {
-                bc[g as usize] += r[i];
-            }
+            self.split[l].restrict_residual_after_forward(x, &self.agg[l], bc);
         }
         self.cycle(l + 1);
         let c = l + 1;
@@ -426,9 +425,6 @@ impl Multigrid {
         for (i, &g) in self.agg[l].iter().enumerate() {
             x[i] += OVER * self.x[l + 1][g as usize];
         }
-        self.split[l].sweep(&b, &mut x, false);
-        self.x[l] = x;
-        self.b[l] = b;
-        self.r[l] = r;
+        self.split[l].sweep(b, x, false);
     }
 }
