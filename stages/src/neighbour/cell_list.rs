@@ -227,21 +227,20 @@ impl CellList {
                             let cand = self.sorted[s..e]
                                 .iter()
                                 .zip(self.sorted_pos[s * D..e * D].chunks_exact(D));
-                            // Every candidate is written and only a neighbour advances
-                            // the end: about two in three candidates fail the test, in
-                            // no pattern, and a branch on it mispredicts.
-                            let mut w = idx.len();
-                            idx.resize(w + (e - s), 0);
+                            // A branch on the test, not a write of every candidate with
+                            // only the neighbours kept: on particles near their lattice
+                            // (a still melt) the branch predicts well, and the
+                            // branchless loop was slower there (README, Speed)
                             for (&j, pj) in cand {
                                 let mut r2 = 0.0;
                                 for a in 0..D {
                                     let x = pj[a] - pi[a];
                                     r2 += x * x;
                                 }
-                                idx[w] = j;
-                                w += (r2 < r2max && j as usize != i) as usize;
+                                if r2 < r2max && j as usize != i {
+                                    idx.push(j);
+                                }
                             }
-                            idx.truncate(w);
                         });
                     }
                     counts.push((idx.len() - before) as u32);
