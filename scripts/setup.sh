@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# Installs what building and testing mpscast needs beyond the Rust toolchain:
-# the NetCDF C library (libnetcdf-dev, linked by the netcdf crate), ncdump
-# (netcdf-bin, used by the tests), pkg-config, a C compiler when `cc` is missing, and
-# python3-venv when `python3 -m venv` is missing (the real-reader checks).
+# Installs what building and testing mpscast needs beyond the Rust toolchain: the
+# NetCDF C library (libnetcdf-dev, linked by the netcdf crate) and HDF5 (libhdf5-dev),
+# ncdump (netcdf-bin, used by the tests), pkg-config, a C compiler when `cc` is
+# missing, and python3-venv when `python3 -m venv` is missing (the real-reader checks).
 # Debian/Ubuntu; uses sudo when not root.
 set -euo pipefail
 need=()
 dpkg -s libnetcdf-dev >/dev/null 2>&1 || need+=(libnetcdf-dev)
+# HDF5's headers and library, which the netcdf crate's HDF5 build script looks for
+# itself (Debian's libnetcdf-dev depends on it; named here so as not to rely on that)
+dpkg -s libhdf5-dev >/dev/null 2>&1 || need+=(libhdf5-dev)
 dpkg -s netcdf-bin >/dev/null 2>&1 || need+=(netcdf-bin)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 # the Rust toolchain links through the system C compiler (and netcdf-sys's build script
