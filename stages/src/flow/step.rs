@@ -318,21 +318,18 @@ fn pair_volumes(
     let d = t.dim;
     let eval = |kernel: &MixedKernel| {
         let mut out = vec![0.0; nl.pairs()];
-        let mut rows: Vec<(usize, &mut [f64])> = Vec::with_capacity(nl.len());
-        let mut rest = out.as_mut_slice();
-        for i in 0..nl.len() {
-            let (head, tail) = rest.split_at_mut(nl.start[i + 1] - nl.start[i]);
-            rows.push((i, head));
-            rest = tail;
-        }
-        rows.par_iter_mut().with_min_len(256).for_each(|(i, s)| {
-            let i = *i;
-            for (o, &j) in s.iter_mut().zip(nl.of(i)) {
-                let j = j as usize;
-                let r = separation(pos, d, i, j).1.sqrt();
-                *o = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
-            }
-        });
+        nl.pair_blocks(&mut out, 256)
+            .into_par_iter()
+            .for_each(|(rows, s)| {
+                let base = nl.start[rows.start];
+                for i in rows {
+                    for (e, &j) in (nl.start[i]..).zip(nl.of(i)) {
+                        let j = j as usize;
+                        let r = separation(pos, d, i, j).1.sqrt();
+                        s[e - base] = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                    }
+                }
+            });
         out
     };
     PairVolumes {
@@ -365,17 +362,23 @@ fn unit_up(gravity: &[f64], d: usize) -> [f64; 3] {
 /// break's step; with the search the PPE assembly went from 0.85 to 0.79 ms).
 fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
     let n = a.n;
-    let couplings = |i: usize| &a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]];
-    let mut reached = anchored.to_vec();
-    let mut stack: Vec<u32> = (0..n as u32).filter(|&i| anchored[i as usize]).collect();
-    while let Some(i) = stack.pop() {
-        for &q in couplings(i as usize) {
-            if !reached[q as usize] {
-                reached[q as usize] = true;
-                stack.push(q);
+    // marks every row reachable from `stack` over the couplings, calling `on` for
+    // each one newly marked
+    fn flood(a: &Csr, stack: &mut Vec<u32>, reached: &mut [bool], mut on: impl FnMut(usize)) {
+        while let Some(i) = stack.pop() {
+            let i = i as usize;
+            for &q in &a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]] {
+                if !reached[q as usize] {
+                    reached[q as usize] = true;
+                    on(q as usize);
+                    stack.push(q);
+                }
             }
         }
     }
+    let mut reached = anchored.to_vec();
+    let mut stack: Vec<u32> = (0..n as u32).filter(|&i| anchored[i as usize]).collect();
+    flood(a, &mut stack, &mut reached, |_| {});
     let mut group = vec![None; n];
     // the rows left: in row order, the first of a group met is its smallest row
     for g in 0..n {
@@ -385,15 +388,7 @@ fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
         reached[g] = true;
         group[g] = Some(g as u32);
         stack.push(g as u32);
-        while let Some(i) = stack.pop() {
-            for &q in couplings(i as usize) {
-                if !reached[q as usize] {
-                    reached[q as usize] = true;
-                    group[q as usize] = Some(g as u32);
-                    stack.push(q);
-                }
-            }
-        }
+        flood(a, &mut stack, &mut reached, |q| group[q] = Some(g as u32));
     }
     group
 }
@@ -696,7 +691,6 @@ impl Stage for FlowStep {
             };
             // Rows in blocks, each into its own flat arrays, joined in order: no
             // allocation per row, and the matrix does not depend on the thread count.
-            #[derive(Default)]
             struct Block {
                 col: Vec<u32>,
                 val: Vec<f64>,

@@ -42,6 +42,28 @@ impl NeighbourList {
         self.index.len()
     }
 
+    /// `out`, one value per entry in list order, cut into blocks of `rows` rows: each
+    /// block's row range with its part of `out`, for filling per-pair data in
+    /// parallel without a job per row.
+    pub fn pair_blocks<'a, T>(
+        &self,
+        out: &'a mut [T],
+        rows: usize,
+    ) -> Vec<(std::ops::Range<usize>, &'a mut [T])> {
+        assert_eq!(out.len(), self.pairs(), "one value per entry");
+        let n = self.len();
+        let mut rest = out;
+        (0..n.div_ceil(rows))
+            .map(|b| {
+                let r = b * rows..((b + 1) * rows).min(n);
+                let (head, tail) =
+                    std::mem::take(&mut rest).split_at_mut(self.start[r.end] - self.start[r.start]);
+                rest = tail;
+                (r, head)
+            })
+            .collect()
+    }
+
     /// Row by row, the entries of `self` then those of `other` (same row count).
     pub fn merge(&self, other: &NeighbourList) -> NeighbourList {
         let n = self.len();

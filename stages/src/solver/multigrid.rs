@@ -51,7 +51,8 @@ pub struct Multigrid {
     chol_n: usize,
     /// Per level: its lower and upper parts and inverse diagonal.
     split: Vec<Split>,
-    /// Per level: x, b, r, and the first of a W-cycle's two corrections.
+    /// Per level: x and b of its cycle; on the coarse levels the W-cycle's scratch,
+    /// r for A x and w for the first of the two corrections.
     x: Vec<Vec<f64>>,
     b: Vec<Vec<f64>>,
     r: Vec<Vec<f64>>,
@@ -261,13 +262,8 @@ impl Multigrid {
         if self.split.is_empty() {
             self.split.push(Split::default());
         }
-        let mut fine = std::mem::take(&mut self.split[0]);
-        let (agg, coarse) = (
-            std::mem::take(&mut self.agg),
-            std::mem::take(&mut self.coarse),
-        );
-        let ((), (agg, coarse)) = rayon::join(|| fine.fill(a), || hierarchy(a, agg, coarse));
-        self.split[0] = fine;
+        let fine = &mut self.split[0];
+        let ((), (agg, coarse)) = rayon::join(|| fine.fill(a), || hierarchy(a));
         self.agg = agg;
         self.coarse = coarse;
         let sizes: Vec<usize> = std::iter::once(a.n)
@@ -294,10 +290,9 @@ impl Multigrid {
     }
 }
 
-/// The aggregation maps and coarse matrices below `a` (the buffers given are reused).
-fn hierarchy(a: &Csr, mut agg: Vec<Vec<u32>>, mut coarse: Vec<Csr>) -> (Vec<Vec<u32>>, Vec<Csr>) {
-    agg.clear();
-    coarse.clear();
+/// The aggregation maps and coarse matrices below `a`.
+fn hierarchy(a: &Csr) -> (Vec<Vec<u32>>, Vec<Csr>) {
+    let (mut agg, mut coarse) = (Vec::new(), Vec::<Csr>::new());
     loop {
         let cur = coarse.last().unwrap_or(a);
         if cur.n <= COARSEST {

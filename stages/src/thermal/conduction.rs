@@ -256,7 +256,6 @@ fn geometry(
     nl: NeighbourList,
 ) -> Pairs {
     let d = t.dim;
-    let n = t.len();
     let c = 2.0 * d as f64 / kernel.lattice(ctx.r0).n0;
     let vol: Vec<f64> = t.r0.iter().map(|r| r.powi(d as i32)).collect();
     // Filled in place, block of rows by block of rows: no per-step collect of a
@@ -265,20 +264,11 @@ fn geometry(
     let mut geom = vec![0.0; total];
     let mut resist = vec![0.0; total];
     const BLOCK: usize = 1024;
-    let mut jobs = Vec::with_capacity(n.div_ceil(BLOCK));
-    {
-        let (mut g_rest, mut r_rest) = (geom.as_mut_slice(), resist.as_mut_slice());
-        for b in 0..n.div_ceil(BLOCK) {
-            let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
-            let len = nl.start[rows.end] - nl.start[rows.start];
-            let (g, gr) = std::mem::take(&mut g_rest).split_at_mut(len);
-            let (r, rr) = std::mem::take(&mut r_rest).split_at_mut(len);
-            g_rest = gr;
-            r_rest = rr;
-            jobs.push((rows, g, r));
-        }
-    }
-    jobs.into_par_iter().for_each(|(rows, g, r)| {
+    let jobs = nl
+        .pair_blocks(&mut geom, BLOCK)
+        .into_par_iter()
+        .zip(nl.pair_blocks(&mut resist, BLOCK));
+    jobs.for_each(|((rows, g), (_, r))| {
         let base = nl.start[rows.start];
         for i in rows {
             for e in nl.start[i]..nl.start[i + 1] {
