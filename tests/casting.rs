@@ -287,6 +287,61 @@ fn report_counts_a_top_that_sank_all_over_as_pipe() {
     assert!(err.abs() < 0.1, "balance {err}");
 }
 
+/// Isolated liquid: a core of melt 8 × 6 mm (48 particles) shut in by solid tin, with a
+/// lid 4 mm thick, and a puddle 4 × 2 mm of melt on the lid, open to the air. The
+/// report finds one pocket, cut off from the first frame, of the core's 48 particles,
+/// whose shrinkage is the core's (1 − 6957/7157) × 48 mm² = 1.3413 mm² to round-off,
+/// centred at (10, 9) mm with its top at 12 mm, under a solid bridge 4 mm thick
+/// (within a voxel, 0.25 mm) with the open void above; the open puddle is not in it.
+#[test]
+fn report_finds_the_liquid_shut_in_under_a_bridge() {
+    let tmp = tempfile::tempdir().unwrap();
+    let head = &VOIDS[..VOIDS.find("  # metal 20").unwrap()];
+    let tail = &VOIDS[VOIDS.find("time:").unwrap()..];
+    let metal = r#"  - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0, 0], max: [0.02, 0.006]}}}
+  - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0, 0.006], max: [0.006, 0.012]}}}
+  - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0.014, 0.006], max: [0.02, 0.012]}}}
+  - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0, 0.012], max: [0.02, 0.016]}}}
+  - {material: tin, kind: liquid, temperature: 506, shape: {box: {min: [0.006, 0.006], max: [0.014, 0.012]}}}
+  - {material: tin, kind: liquid, temperature: 506, shape: {box: {min: [0, 0.016], max: [0.004, 0.018]}}}
+"#;
+    // three frames: t = 0, 0.01, 0.02 s
+    let tail = tail
+        .replace("end: 0.01,", "end: 0.02,")
+        .replace("every: 1}", "every: 0.01}");
+    let text = format!("{head}{metal}{tail}");
+    let case = write(tmp.path(), "pocket.yaml", &text);
+    let out = tmp.path().join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let iso = &r["isolated_liquid"];
+    println!("{}", serde_json::to_string_pretty(iso).unwrap());
+    assert_eq!(iso["frames"].as_u64().unwrap(), 3);
+    let pockets = iso["pockets"].as_array().unwrap();
+    assert_eq!(pockets.len(), 1);
+    let p = &pockets[0];
+    assert_eq!(p["particles"].as_u64().unwrap(), 48);
+    assert_eq!(p["cut_off_at"].as_f64().unwrap(), 0.0);
+    let expected = 48.0e-6 * (1.0 - 6957.0 / 7157.0);
+    let shrinkage = p["shrinkage"].as_f64().unwrap();
+    assert!(
+        (shrinkage / expected - 1.0).abs() < 1e-9,
+        "shrinkage {shrinkage}"
+    );
+    assert_eq!(iso["shrinkage"].as_f64().unwrap(), shrinkage);
+    let c = &p["centroid"];
+    assert!((c[0].as_f64().unwrap() - 0.010).abs() < 1e-9);
+    assert!((c[1].as_f64().unwrap() - 0.009).abs() < 1e-9);
+    assert!((p["top"].as_f64().unwrap() - 0.012).abs() < 1e-9);
+    let b = &p["bridge"];
+    assert!(
+        (b["thickness"].as_f64().unwrap() - 0.004).abs() <= 0.25e-3 + 1e-12,
+        "bridge {b}"
+    );
+    assert_eq!(b["above"], "pipe");
+}
+
 /// The PNG decodes, has the requested size, shows solid metal (blue) where the
 /// particles are, white in the hole, grey in the mold; the mesh file is a PLY.
 #[test]
@@ -637,6 +692,34 @@ fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
         err.abs() < 0.15,
         "fast pour: voids off the deficit by {:.1} %",
         100.0 * err
+    );
+    // the article: the slow pour leaves a smaller internal cavity. Its liquid feeds
+    // itself while it is poured, so less of it is ever cut off: measured 11.0 mm² of
+    // isolated shrinkage (4.9 % of the deficit) in the fast section, 0.15 mm² (0.1 %)
+    // in the slow one
+    let iso = |r: &serde_json::Value| r["isolated_liquid"]["shrinkage"].as_f64().unwrap();
+    let deficit = fr["balance"]["expected_deficit"].as_f64().unwrap();
+    println!(
+        "isolated shrinkage: fast {:.2} mm² ({:.1} % of the deficit), slow {:.2} mm²",
+        1e6 * iso(&fr),
+        100.0 * iso(&fr) / deficit,
+        1e6 * iso(&sr)
+    );
+    assert!(
+        iso(&fr) >= 0.01 * deficit,
+        "fast pour: isolated shrinkage {:.2} mm²",
+        1e6 * iso(&fr)
+    );
+    assert!(
+        iso(&fr) > 5.0 * iso(&sr),
+        "isolated shrinkage: fast {:.2} mm², slow {:.2} mm²",
+        1e6 * iso(&fr),
+        1e6 * iso(&sr)
+    );
+    let pocket = &fr["isolated_liquid"]["pockets"][0];
+    assert!(
+        pocket["bridge"]["thickness"].as_f64().unwrap_or(0.0) > 0.0,
+        "fast pour: no solid over its largest pocket: {pocket}"
     );
     // the metal that froze while it was poured must not have frozen compacted
     let err_slow = sr["balance"]["relative_error"].as_f64().unwrap();

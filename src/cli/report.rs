@@ -35,6 +35,8 @@ pub fn text(r: &Report) -> String {
         ("cm³", 1e6)
     };
     let v = |x: f64| format!("{:.3} {vu}", x * vs);
+    let short = if r.dimension == 2 { "mm²" } else { "cm³" };
+    let vshort = |x: f64| format!("{:.3} {short}", x * vs);
     let mut s = String::new();
     let _ = writeln!(s, "shrinkage report of {} at t = {:.2} s", r.result, r.time);
     let _ = writeln!(
@@ -81,6 +83,67 @@ pub fn text(r: &Report) -> String {
                 let _ = writeln!(s, "; no metal above it");
             }
         }
+    }
+    let iso = &r.isolated_liquid;
+    let share = |x: f64| {
+        if r.balance.expected_deficit > 0.0 {
+            format!(
+                " ({:.1} % of the deficit)",
+                100.0 * x / r.balance.expected_deficit
+            )
+        } else {
+            String::new()
+        }
+    };
+    let _ = writeln!(
+        s,
+        "  isolated liquid (cut off from every free surface until it froze; its shrinkage stays inside, as a cavity or as gaps between particles): {} pocket{}, shrinkage {}{}",
+        iso.pockets.len(),
+        if iso.pockets.len() == 1 { "" } else { "s" },
+        v(iso.shrinkage),
+        share(iso.shrinkage)
+    );
+    const LISTED: usize = 5;
+    for (k, p) in iso.pockets.iter().take(LISTED).enumerate() {
+        let at: Vec<String> = p.centroid.iter().map(|x| mm(*x)).collect();
+        let _ = write!(
+            s,
+            "    {}: cut off at t = {:.2} s, {} particles ({}), shrinkage {}{}, centroid ({}), top {}",
+            k + 1,
+            p.cut_off_at,
+            p.particles,
+            vshort(p.liquid_volume),
+            vshort(p.shrinkage),
+            share(p.shrinkage),
+            at.join(", "),
+            mm(p.top)
+        );
+        match &p.bridge {
+            Some(b) => {
+                let _ = writeln!(
+                    s,
+                    "; solid above it {} thick ({} to {}), then {}",
+                    mm(b.thickness),
+                    mm(b.bottom),
+                    mm(b.top),
+                    b.above
+                );
+            }
+            None => {
+                let _ = writeln!(s, "; no solid above it");
+            }
+        }
+    }
+    if iso.pockets.len() > LISTED {
+        let rest = iso.pockets[LISTED..]
+            .iter()
+            .fold(0.0, |a, p| a + p.shrinkage);
+        let _ = writeln!(
+            s,
+            "    and {} smaller, shrinkage {} together",
+            iso.pockets.len() - LISTED,
+            vshort(rest)
+        );
     }
     match r.freezing_time {
         Some(t) => {

@@ -13,6 +13,10 @@
 //! small gaps between particles (below `min_cavity`; reported) and the voxel
 //! resolution. In 2-D every volume is an area per unit depth (m²), said in the JSON.
 //!
+//! Isolated liquid ([`isolated`]): the pockets of liquid that were cut off from every
+//! free surface, followed through the frames, and the shrinkage each must leave
+//! inside the casting whether or not the particles show it as a cavity.
+//!
 //! Also: the casting's freezing time (the last particle to freeze), where that was,
 //! and the Niyama criterion G/√Ṫ over the metal (minimum and percentiles).
 
@@ -21,8 +25,12 @@ use serde::Serialize;
 use mpscast_pipeline::material::Materials;
 use mpscast_pipeline::Kind;
 
+pub mod isolated;
+
+pub use isolated::{IsolatedLiquid, Pocket};
+
 use crate::field::{label::components, metaball, Grid, SMOOTHING};
-use crate::result::ResultFile;
+use crate::result::{Frame, ResultFile};
 use crate::PostError;
 
 /// Options of the analysis.
@@ -113,6 +121,8 @@ pub struct Report {
     pub liquid_particles: usize,
     pub pipe: Pipe,
     pub internal_cavities: Vec<Cavity>,
+    /// Liquid cut off from every free surface until it froze, and its shrinkage.
+    pub isolated_liquid: IsolatedLiquid,
     /// Time the last metal particle froze, s (None if some metal is still liquid).
     pub freezing_time: Option<f64>,
     pub last_to_freeze: Option<Vec<f64>>,
@@ -198,20 +208,17 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
     // open top every pipe reaches
     hi[up] = top_height.max(fill_level) + h;
     let grid = Grid::covering(d, &lo, &hi, h);
-    let s = SMOOTHING * r0;
-    let phi_metal = metaball(&grid, metal.iter().map(|&i| (frame.pos(i), frame.r0[i])), s);
-    let phi_mold = metaball(&grid, mold.iter().map(|&i| (frame.pos(i), frame.r0[i])), s);
     let vv = grid.voxel_volume();
     // Voids count up to the higher of the metal's top and the fill level, so that a
     // top surface that sank all over is outer shrinkage (part of the pipe) too.
     let reference = top_height.max(fill_level);
-    let void: Vec<bool> = (0..grid.len())
-        .map(|c| phi_metal[c] + phi_mold[c] < 0.5)
-        .collect();
-    let is_metal: Vec<bool> = (0..grid.len())
-        .map(|c| phi_metal[c] >= 0.5 && phi_metal[c] >= phi_mold[c])
-        .collect();
-    let (label, count) = components(&grid, &void);
+    let Voxels {
+        grid,
+        is_metal,
+        label,
+        count,
+        ..
+    } = Voxels::of(grid, &frame, r0, false);
     let top_layer = ((reference - grid.origin[up]) / h).floor() as usize;
     struct Acc {
         n: usize,
@@ -316,6 +323,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         liquid_particles: liquid,
         pipe,
         internal_cavities: cavities,
+        isolated_liquid: isolated::isolated_liquid(file, opt.voxel)?,
         freezing_time: if liquid == 0 { last.map(|l| l.0) } else { None },
         last_to_freeze: last.map(|(_, i)| frame.pos(i).to_vec()),
         niyama: Niyama {
@@ -338,6 +346,56 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         fill_level,
         voxel_size: h,
     })
+}
+
+/// The voxel picture of one frame on a grid: where the metal is (φ_metal ≥ ½ and
+/// over φ_mold), where solid metal is (only if asked for; else empty), and the void
+/// (φ_metal + φ_mold < ½) labelled by connectivity.
+pub(crate) struct Voxels {
+    pub grid: Grid,
+    pub is_metal: Vec<bool>,
+    pub is_solid: Vec<bool>,
+    pub label: Vec<u32>,
+    pub count: usize,
+}
+
+impl Voxels {
+    pub fn of(grid: Grid, frame: &Frame, r0: f64, with_solid: bool) -> Self {
+        let s = SMOOTHING * r0;
+        let of = |keep: &dyn Fn(Kind) -> bool| {
+            metaball(
+                &grid,
+                (0..frame.len())
+                    .filter(|&i| keep(frame.kind[i]))
+                    .map(|i| (frame.pos(i), frame.r0[i])),
+                s,
+            )
+        };
+        let phi_metal = of(&|k| k.is_metal());
+        let phi_mold = of(&|k| k == Kind::Mold);
+        let void: Vec<bool> = (0..grid.len())
+            .map(|c| phi_metal[c] + phi_mold[c] < 0.5)
+            .collect();
+        let is_metal = (0..grid.len())
+            .map(|c| phi_metal[c] >= 0.5 && phi_metal[c] >= phi_mold[c])
+            .collect();
+        let is_solid = if with_solid {
+            let phi_solid = of(&|k| k == Kind::Solid);
+            (0..grid.len())
+                .map(|c| phi_solid[c] >= 0.5 && phi_solid[c] >= phi_mold[c])
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let (label, count) = components(&grid, &void);
+        Voxels {
+            grid,
+            is_metal,
+            is_solid,
+            label,
+            count,
+        }
+    }
 }
 
 /// The height to which `volume` fills the mold's cavity, counted on the scene's

@@ -1,0 +1,394 @@
+//! Isolated liquid: the shrinkage that liquid cut off from every free surface must
+//! leave inside the casting (DESIGN §5: "liquid cut off by a solid bridge leaves an
+//! internal cavity"), found from the frames of a result.
+//!
+//! The voids of the last frame (the rest of the report) show where the particles
+//! put the deficit; they see a cavity only once it is about a particle wide, and the
+//! shrinkage of a small pocket ends as gaps between particles narrower than that. So
+//! the report also follows the feeding, the way casting codes predict internal
+//! shrinkage from isolated liquid: in each frame the liquid particles are split into
+//! connected groups (centres closer than [`LINK`] r0), and a group is **open** if one
+//! of its particles has, within [`REACH`] r0 of its centre, a voxel of a void that
+//! reaches the top (the pipe or the space above the metal; voxels and metaball field
+//! as in the last-frame analysis), else **cut off**. A particle's liquid is isolated from the
+//! first frame after which it is in a cut-off group in every frame until it freezes;
+//! the particles isolated from the same frame and group form one **pocket**. Its
+//! shrinkage, Σ (r0_i^d − m_i/ρ_s,i) over its particles at that frame, is what no
+//! liquid from outside can feed. The frames set the time resolution: a pocket is
+//! dated at the first frame that shows it cut off, and shrinkage between the true
+//! moment and that frame is not counted.
+
+use std::collections::HashMap;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use mpscast_pipeline::material::Materials;
+use mpscast_pipeline::Kind;
+
+use super::{bridge_above, Bridge, Voxels};
+use crate::field::Grid;
+use crate::result::{Frame, ResultFile};
+use crate::PostError;
+
+/// Liquid particles whose centres are closer than this × r0 belong to one group
+/// (nearest and diagonal lattice neighbours, √2 = 1.41; not across a layer of solid).
+pub const LINK: f64 = 1.5;
+
+/// A liquid particle is at the open surface if an open void's voxel lies within this
+/// × r0 of its centre. The void's edge (φ = ½) lies r0/2 beyond a flat surface's
+/// centres, so under a lid of one solid particle it starts 1.5 r0 from the liquid's
+/// centres; at the bottom of a narrow pipe the smoothing pulls it in from 0.5 r0 to
+/// about r0 (measured 1.04 r0 at the tip of the Sn section's pipe).
+pub const REACH: f64 = 1.25;
+
+/// One pocket of isolated liquid.
+#[derive(Clone, Debug, Serialize)]
+pub struct Pocket {
+    /// Time of the first frame from which its liquid stays cut off until it freezes, s.
+    pub cut_off_at: f64,
+    pub particles: usize,
+    /// Σ r0^d of its particles at that frame, m³ (m² per unit depth in 2-D).
+    pub liquid_volume: f64,
+    /// Σ (r0^d − m/ρ_s) at that frame: the shrinkage it still has to undergo, which
+    /// stays inside the casting.
+    pub shrinkage: f64,
+    pub centroid: Vec<f64>,
+    /// Highest point of its particles at that frame (centre + r0/2), m.
+    pub top: f64,
+    /// The solid metal above it at that frame, along the vertical through its
+    /// highest particle; `above` is "pipe", "top", "cavity", "mold" or "liquid" (metal
+    /// that is not solid there: φ_solid < ½ ≤ φ_metal).
+    pub bridge: Option<Bridge>,
+}
+
+/// All pockets of a result, largest shrinkage first.
+#[derive(Clone, Debug, Serialize)]
+pub struct IsolatedLiquid {
+    pub pockets: Vec<Pocket>,
+    /// Σ of the pockets' shrinkage.
+    pub shrinkage: f64,
+    /// Frames examined.
+    pub frames: usize,
+}
+
+/// The liquid of one frame: rows, whether each row's group is cut off, and its
+/// group (the smallest row of the group).
+struct LiquidGroups {
+    rows: Vec<usize>,
+    cut_off: Vec<bool>,
+    group: Vec<usize>,
+}
+
+/// A frame's voxels over the metal's box (one r0 around it, one r0 and a voxel above
+/// its top, so that the top layer is open wherever the metal does not reach it), and
+/// which void components reach that top layer.
+struct OpenVoxels {
+    v: Voxels,
+    open: Vec<bool>,
+}
+
+fn voxelise(frame: &Frame, r0: f64, h: f64, with_solid: bool) -> Option<OpenVoxels> {
+    let d = frame.dim;
+    let up = d - 1;
+    let mut lo = vec![f64::INFINITY; d];
+    let mut hi = vec![f64::NEG_INFINITY; d];
+    for i in (0..frame.len()).filter(|&i| frame.kind[i].is_metal()) {
+        let x = frame.pos(i);
+        for a in 0..d {
+            lo[a] = lo[a].min(x[a] - frame.r0[i] - r0);
+            hi[a] = hi[a].max(x[a] + frame.r0[i] + r0);
+        }
+    }
+    if !lo[0].is_finite() {
+        return None;
+    }
+    hi[up] += h;
+    let v = Voxels::of(Grid::covering(d, &lo, &hi, h), frame, r0, with_solid);
+    let g = &v.grid;
+    let mut open = vec![false; v.count];
+    for c in 0..g.len() {
+        if v.label[c] != u32::MAX && g.ijk(c)[up] == g.n[up] - 1 {
+            open[v.label[c] as usize] = true;
+        }
+    }
+    Some(OpenVoxels { v, open })
+}
+
+/// Whether a voxel of an open void lies within `reach` of `x`.
+fn near_open_void(o: &OpenVoxels, x: &[f64], reach: f64) -> bool {
+    let g = &o.v.grid;
+    let d = g.dim;
+    let mut lo = [0usize; 3];
+    let mut hi = [1usize; 3];
+    for a in 0..d {
+        lo[a] = ((x[a] - reach - g.origin[a]) / g.h).floor().max(0.0) as usize;
+        hi[a] = ((((x[a] + reach - g.origin[a]) / g.h).ceil()).max(0.0) as usize).min(g.n[a]);
+    }
+    for kz in lo[2]..hi[2] {
+        for ky in lo[1]..hi[1] {
+            for kx in lo[0]..hi[0] {
+                let c = g.index([kx, ky, kz]);
+                let l = o.v.label[c];
+                if l == u32::MAX || !o.open[l as usize] {
+                    continue;
+                }
+                let p = g.centre(c);
+                let r2: f64 = (0..d).map(|a| (p[a] - x[a]).powi(2)).sum();
+                if r2 <= reach * reach {
+                    return true;
+                }
+            }
+        }
+    }
+    false
+}
+
+fn find(parent: &mut [usize], mut a: usize) -> usize {
+    while parent[a] != a {
+        parent[a] = parent[parent[a]];
+        a = parent[a];
+    }
+    a
+}
+
+/// The liquid groups of `frame` and which of them are cut off.
+fn liquid_groups(frame: &Frame, voxels: Option<&OpenVoxels>, r0: f64) -> LiquidGroups {
+    let d = frame.dim;
+    let rows: Vec<usize> = (0..frame.len())
+        .filter(|&i| frame.kind[i] == Kind::Liquid)
+        .collect();
+    let n = rows.len();
+    let link = LINK * r0;
+    let cell = |x: &[f64]| {
+        let mut k = [0i64; 3];
+        for a in 0..d {
+            k[a] = (x[a] / link).floor() as i64;
+        }
+        k
+    };
+    let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (q, &i) in rows.iter().enumerate() {
+        cells.entry(cell(frame.pos(i))).or_default().push(q);
+    }
+    let mut parent: Vec<usize> = (0..n).collect();
+    let span: Vec<i64> = vec![-1, 0, 1];
+    let zspan: &[i64] = if d == 3 { &span } else { &[0] };
+    for (q, &i) in rows.iter().enumerate() {
+        let x = frame.pos(i);
+        let k = cell(x);
+        for &dz in zspan {
+            for &dy in &span {
+                for &dx in &span {
+                    let Some(list) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else {
+                        continue;
+                    };
+                    for &p in list {
+                        if p <= q {
+                            continue;
+                        }
+                        let y = frame.pos(rows[p]);
+                        let r2: f64 = (0..d).map(|a| (x[a] - y[a]).powi(2)).sum();
+                        if r2 < link * link {
+                            let (a, b) = (find(&mut parent, q), find(&mut parent, p));
+                            // the smaller row is the root, so a group is named by its
+                            // smallest row whatever the order of the unions
+                            if a != b {
+                                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                                parent[hi] = lo;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let group: Vec<usize> = (0..n).map(|q| find(&mut parent, q)).collect();
+    let mut open = vec![false; n];
+    if let Some(v) = voxels {
+        for (q, &i) in rows.iter().enumerate() {
+            if !open[group[q]] && near_open_void(v, frame.pos(i), REACH * r0) {
+                open[group[q]] = true;
+            }
+        }
+    }
+    LiquidGroups {
+        cut_off: (0..n).map(|q| !open[group[q]]).collect(),
+        rows,
+        group,
+    }
+}
+
+/// For each particle id (below `capacity`), the first frame of the unbroken run of
+/// frames, up to its last frame as liquid, in which it was liquid and cut off; None if
+/// it was open in its last liquid frame or never liquid. `liquid[f]` lists the liquid
+/// particles of frame f as (id, cut off).
+fn isolated_since(liquid: &[Vec<(usize, bool)>], capacity: usize) -> Vec<Option<usize>> {
+    let mut since = vec![None; capacity];
+    let mut broken = vec![false; capacity];
+    for f in (0..liquid.len()).rev() {
+        for &(id, cut_off) in &liquid[f] {
+            if broken[id] {
+                continue;
+            }
+            if cut_off {
+                since[id] = Some(f);
+            } else {
+                broken[id] = true;
+            }
+        }
+    }
+    since
+}
+
+/// The isolated liquid of a result, every frame examined.
+pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, PostError> {
+    let r0 = file.config.r0;
+    let h = voxel * r0;
+    let d = file.dim;
+    let materials = Materials::from_config(&file.config);
+    let mass = file.per_particle("mass")?;
+    let frames = file.times.len();
+    // the frames are read in turn (one file handle), then examined in parallel: each
+    // frame's groups depend on that frame alone
+    let frame_list = (0..frames)
+        .map(|f| file.frame(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    let per_frame: Vec<(Frame, LiquidGroups)> = frame_list
+        .into_par_iter()
+        .map(|frame| {
+            let liquid = frame.kind.contains(&Kind::Liquid);
+            let voxels = if liquid {
+                voxelise(&frame, r0, h, false)
+            } else {
+                None
+            };
+            let groups = liquid_groups(&frame, voxels.as_ref(), r0);
+            (frame, groups)
+        })
+        .collect();
+    let since = isolated_since(
+        &per_frame
+            .iter()
+            .map(|(frame, g)| {
+                g.rows
+                    .iter()
+                    .zip(&g.cut_off)
+                    .map(|(&i, &c)| (frame.id[i], c))
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>(),
+        mass.len(),
+    );
+    // pockets: (frame, group) → rows, in frame and row order
+    let mut keys: Vec<(usize, usize)> = Vec::new();
+    let mut members: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+    for (f, (frame, g)) in per_frame.iter().enumerate() {
+        for (q, &i) in g.rows.iter().enumerate() {
+            if since[frame.id[i]] == Some(f) {
+                let key = (f, g.group[q]);
+                members
+                    .entry(key)
+                    .or_insert_with(|| {
+                        keys.push(key);
+                        Vec::new()
+                    })
+                    .push(i);
+            }
+        }
+    }
+    let up = d - 1;
+    let mut pockets = Vec::with_capacity(keys.len());
+    let mut voxels_of: Option<(usize, Option<OpenVoxels>)> = None;
+    for key in keys {
+        let (f, _) = key;
+        let frame = &per_frame[f].0;
+        let rows = &members[&key];
+        if voxels_of.as_ref().is_none_or(|(vf, _)| *vf != f) {
+            voxels_of = Some((f, voxelise(frame, r0, h, true)));
+        }
+        let mut liquid_volume = 0.0;
+        let mut shrinkage = 0.0;
+        let mut centroid = vec![0.0; d];
+        let mut top = f64::NEG_INFINITY;
+        let mut highest = rows[0];
+        for &i in rows {
+            let m = materials.get(frame.material[i]);
+            let ts = m.melting.map_or(0.0, |(ts, _)| ts);
+            let v = frame.r0[i].powi(d as i32);
+            liquid_volume += v;
+            shrinkage += v - mass[frame.id[i]] / m.density(ts, 1.0);
+            let x = frame.pos(i);
+            for a in 0..d {
+                centroid[a] += x[a] / rows.len() as f64;
+            }
+            if x[up] + 0.5 * frame.r0[i] > top {
+                top = x[up] + 0.5 * frame.r0[i];
+                highest = i;
+            }
+        }
+        let bridge = voxels_of
+            .as_ref()
+            .and_then(|(_, v)| v.as_ref())
+            .and_then(|v| solid_bridge(v, frame.pos(highest), top));
+        pockets.push(Pocket {
+            cut_off_at: frame.time,
+            particles: rows.len(),
+            liquid_volume,
+            shrinkage,
+            centroid,
+            top,
+            bridge,
+        });
+    }
+    pockets.sort_by(|a, b| b.shrinkage.total_cmp(&a.shrinkage));
+    Ok(IsolatedLiquid {
+        shrinkage: pockets.iter().fold(0.0, |a, p| a + p.shrinkage),
+        pockets,
+        frames,
+    })
+}
+
+/// The solid run above a pocket's top, along the vertical through `at`; what follows
+/// it is named as for a cavity's bridge, or "liquid" if the run ends in liquid metal.
+fn solid_bridge(o: &OpenVoxels, at: &[f64], top: f64) -> Option<Bridge> {
+    let v = &o.v;
+    let mut b = bridge_above(&v.grid, &v.label, &v.is_solid, &o.open, at, top)?;
+    let g = &v.grid;
+    let up = g.dim - 1;
+    let kz = ((b.top - g.origin[up]) / g.h).round() as usize;
+    if kz < g.n[up] {
+        let mut k = [0usize; 3];
+        for a in 0..g.dim {
+            k[a] = (((at[a] - g.origin[a]) / g.h).floor().max(0.0) as usize).min(g.n[a] - 1);
+        }
+        k[up] = kz;
+        if v.is_metal[g.index(k)] {
+            b.above = "liquid".into();
+        }
+    }
+    Some(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Particle 0 is cut off in every frame; 1 is cut off, open for a frame (a pocket
+    /// that was not yet shut), then cut off until it freezes after frame 3; 2 is open
+    /// in its last liquid frame; 3 is never liquid.
+    #[test]
+    fn isolated_from_the_last_unbroken_run_of_cut_off_frames() {
+        let frames = vec![
+            vec![(0, true), (1, true), (2, true)],
+            vec![(0, true), (1, false), (2, true)],
+            vec![(0, true), (1, true), (2, false)],
+            vec![(0, true), (1, true)],
+            vec![(0, true)],
+        ];
+        assert_eq!(
+            isolated_since(&frames, 4),
+            vec![Some(0), Some(2), None, None]
+        );
+    }
+}
