@@ -287,15 +287,10 @@ fn report_counts_a_top_that_sank_all_over_as_pipe() {
     assert!(err.abs() < 0.1, "balance {err}");
 }
 
-/// Isolated liquid: a core of melt 8 × 6 mm (48 particles) shut in by solid tin, with a
-/// lid 4 mm thick, and a puddle 4 × 2 mm of melt on the lid, open to the air. The
-/// report finds one pocket, cut off from the first frame, of the core's 48 particles,
-/// whose shrinkage is the core's (1 − 6957/7157) × 48 mm² = 1.3413 mm² to round-off,
-/// centred at (10, 9) mm with its top at 12 mm, under a solid bridge 4 mm thick
-/// (within a voxel, 0.25 mm) with the open void above; the open puddle is not in it.
-#[test]
-fn report_finds_the_liquid_shut_in_under_a_bridge() {
-    let tmp = tempfile::tempdir().unwrap();
+/// A core of melt 8 × 6 mm (48 particles) shut in by solid tin, with a lid 4 mm thick,
+/// and a puddle 4 × 2 mm of melt on the lid, open to the air; three frames, t = 0,
+/// 0.01, 0.02 s.
+fn pocket_result(dir: &Path) -> std::path::PathBuf {
     let head = &VOIDS[..VOIDS.find("  # metal 20").unwrap()];
     let tail = &VOIDS[VOIDS.find("time:").unwrap()..];
     let metal = r#"  - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0, 0], max: [0.02, 0.006]}}}
@@ -305,15 +300,25 @@ fn report_finds_the_liquid_shut_in_under_a_bridge() {
   - {material: tin, kind: liquid, temperature: 506, shape: {box: {min: [0.006, 0.006], max: [0.014, 0.012]}}}
   - {material: tin, kind: liquid, temperature: 506, shape: {box: {min: [0, 0.016], max: [0.004, 0.018]}}}
 "#;
-    // three frames: t = 0, 0.01, 0.02 s
     let tail = tail
         .replace("end: 0.01,", "end: 0.02,")
         .replace("every: 1}", "every: 0.01}");
-    let text = format!("{head}{metal}{tail}");
-    let case = write(tmp.path(), "pocket.yaml", &text);
-    let out = tmp.path().join("r");
+    let case = write(dir, "pocket.yaml", &format!("{head}{metal}{tail}"));
+    let out = dir.join("r");
     run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
-    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    out.join("result.nc")
+}
+
+/// Isolated liquid, on the case of `pocket_result`: the report finds one pocket, cut
+/// off from the first frame, of the core's 48 particles, whose shrinkage is the core's
+/// (1 − 6957/7157) × 48 mm² = 1.3413 mm² to round-off, centred at (10, 9) mm with its
+/// top at 12 mm, under a solid bridge 4 mm thick (within a voxel, 0.25 mm) with the
+/// open void above; the open puddle is not in it.
+#[test]
+fn report_finds_the_liquid_shut_in_under_a_bridge() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = pocket_result(tmp.path());
+    let rep = run_ok(&["report", nc.to_str().unwrap(), "--json"]);
     let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
     let iso = &r["isolated_liquid"];
     println!("{}", serde_json::to_string_pretty(iso).unwrap());
@@ -386,6 +391,48 @@ fn render_shows_the_metal_where_the_particles_are() {
     let mesh = std::fs::read_to_string(&ply).unwrap();
     assert!(mesh.starts_with("ply\nformat ascii 1.0"));
     assert!(mesh.contains("element face "));
+}
+
+/// `--field feeding` on the case of `pocket_result`: the shut-in core is magenta
+/// (liquid cut off from every free surface), the puddle on the lid red (liquid open to
+/// the air), the lid blue (solid).
+#[test]
+fn render_feeding_shows_the_liquid_shut_in() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = pocket_result(tmp.path());
+    let png_path = tmp.path().join("f.png");
+    run_ok(&[
+        "render",
+        nc.to_str().unwrap(),
+        "-o",
+        png_path.to_str().unwrap(),
+        "--time",
+        "0.02",
+        "--size",
+        "260x230",
+        "--field",
+        "feeding",
+        "--no-mesh",
+    ]);
+    let dec = png::Decoder::new(std::fs::File::open(&png_path).unwrap());
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    reader.next_frame(&mut buf).unwrap();
+    // the same world as the known-voids picture: x in [-3, 23] mm, y in [-3, 20] mm
+    let px = |x: f64, y: f64| {
+        let i = ((x - 0.010) / 1e-4 + 130.0) as usize;
+        let j = (115.0 - (y - 0.0085) / 1e-4) as usize;
+        let k = 3 * (j * 260 + i);
+        [buf[k], buf[k + 1], buf[k + 2]]
+    };
+    assert_eq!(px(0.010, 0.009), [200, 40, 200], "the core is not shown cut off");
+    let puddle = px(0.002, 0.017);
+    assert!(
+        puddle[0] > 150 && puddle[1] < 80 && puddle[2] < 80,
+        "the puddle {puddle:?} is not shown as open liquid"
+    );
+    let lid = px(0.010, 0.014);
+    assert!(lid[2] > 120 && lid[0] < 80, "the lid {lid:?} is not solid blue");
 }
 
 /// A bad --size is refused with the argument named.

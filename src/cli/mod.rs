@@ -82,7 +82,8 @@ enum Command {
         /// Times to show, s (the nearest frames); default six from first to last.
         #[arg(long = "time", num_args = 1..)]
         times: Vec<f64>,
-        /// solid_fraction or temperature.
+        /// solid_fraction, temperature or feeding (solid blue, liquid open to a free
+        /// surface red, liquid cut off from every free surface magenta).
         #[arg(long, default_value = "solid_fraction")]
         field: String,
         /// Size of each panel, pixels.

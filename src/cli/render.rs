@@ -38,7 +38,8 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
     let quantity = match a.field.as_str() {
         "solid_fraction" => Quantity::SolidFraction,
         "temperature" => Quantity::Temperature,
-        f => bail!("--field `{f}`: expected solid_fraction or temperature"),
+        "feeding" => Quantity::Feeding,
+        f => bail!("--field `{f}`: expected solid_fraction, temperature or feeding"),
     };
     let (width, height) = parse_size(&a.size)?;
     let file = ResultFile::open(&a.result)?;

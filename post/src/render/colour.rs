@@ -46,6 +46,8 @@ pub fn temperature(v: f64) -> [u8; 3] {
 }
 
 pub const MOLD: [u8; 3] = [150, 150, 150];
+/// Liquid cut off from every free surface (the `feeding` field).
+pub const ISOLATED: [u8; 3] = [200, 40, 200];
 pub const AIR: [u8; 3] = [220, 236, 248];
 pub const VOID: [u8; 3] = [255, 255, 255];
 pub const TEXT: [u8; 3] = [0, 0, 0];

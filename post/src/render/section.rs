@@ -12,6 +12,10 @@ use crate::PostError;
 pub enum Quantity {
     SolidFraction,
     Temperature,
+    /// Solid (blue), liquid open to a free surface (red), liquid cut off from every
+    /// free surface (magenta; [`crate::report::isolated`]), each pixel the one of the
+    /// three with the largest share of the metal's field.
+    Feeding,
 }
 
 #[derive(Clone, Debug)]
@@ -143,6 +147,15 @@ pub fn section(
         .map(|i| if d == 3 { f.pos(i)[1] - y0 } else { 0.0 })
         .collect();
     let keep: Vec<bool> = off.iter().map(|o| o.abs() < reach).collect();
+    let cut_off = if opt.quantity == Quantity::Feeding {
+        crate::report::isolated::cut_off_liquid(
+            &f,
+            r0,
+            crate::report::ReportOptions::default().voxel,
+        )
+    } else {
+        Vec::new()
+    };
     let (lo, hi) = world;
     let bins = Bins::new(
         xy,
@@ -164,6 +177,7 @@ pub fn section(
             ];
             let mut phi = [0.0f64; 3]; // metal, mold, air
             let mut q = 0.0;
+            let mut feed = [0.0f64; 3]; // solid, open liquid, cut-off liquid
             bins.near(p, |r| {
                 let dx = bins.xy[r][0] - p[0];
                 let dz = bins.xy[r][1] - p[1];
@@ -179,10 +193,18 @@ pub fn section(
                 };
                 phi[k] += w;
                 if k == 0 {
-                    q += w * match opt.quantity {
-                        Quantity::SolidFraction => f.solid_fraction[r],
-                        Quantity::Temperature => f.temperature[r],
-                    };
+                    match opt.quantity {
+                        Quantity::SolidFraction => q += w * f.solid_fraction[r],
+                        Quantity::Temperature => q += w * f.temperature[r],
+                        Quantity::Feeding => {
+                            let c = match (f.kind[r], cut_off[r]) {
+                                (Kind::Solid, _) => 0,
+                                (_, false) => 1,
+                                (_, true) => 2,
+                            };
+                            feed[c] += w;
+                        }
+                    }
                 }
             });
             let c = if phi[0] >= 0.5 && phi[0] >= phi[1] {
@@ -191,6 +213,14 @@ pub fn section(
                     Quantity::SolidFraction => colour::solid_fraction(v),
                     Quantity::Temperature => {
                         colour::temperature((v - range.0) / (range.1 - range.0).max(1e-12))
+                    }
+                    Quantity::Feeding => {
+                        let c = (0..3).fold(0, |b, c| if feed[c] > feed[b] { c } else { b });
+                        [
+                            colour::solid_fraction(1.0),
+                            colour::solid_fraction(0.0),
+                            colour::ISOLATED,
+                        ][c]
                     }
                 }
             } else if phi[1] >= 0.5 {

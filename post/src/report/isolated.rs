@@ -219,6 +219,22 @@ fn liquid_groups(frame: &Frame, voxels: Option<&OpenVoxels>, r0: f64) -> LiquidG
     }
 }
 
+/// Per row of `frame`: whether it is liquid in a group cut off from every free
+/// surface in this frame (the pictures' `feeding` field).
+pub fn cut_off_liquid(frame: &Frame, r0: f64, voxel: f64) -> Vec<bool> {
+    let voxels = if frame.kind.contains(&Kind::Liquid) {
+        voxelise(frame, r0, voxel * r0, false)
+    } else {
+        None
+    };
+    let g = liquid_groups(frame, voxels.as_ref(), r0);
+    let mut out = vec![false; frame.len()];
+    for (&i, &c) in g.rows.iter().zip(&g.cut_off) {
+        out[i] = c;
+    }
+    out
+}
+
 /// For each particle id (below `capacity`), the first frame of the unbroken run of
 /// frames, up to its last frame as liquid, in which it was liquid and cut off; None if
 /// it was open in its last liquid frame or never liquid. `liquid[f]` lists the liquid
