@@ -425,14 +425,21 @@ fn render_feeding_shows_the_liquid_shut_in() {
         let k = 3 * (j * 260 + i);
         [buf[k], buf[k + 1], buf[k + 2]]
     };
-    assert_eq!(px(0.010, 0.009), [200, 40, 200], "the core is not shown cut off");
+    assert_eq!(
+        px(0.010, 0.009),
+        [200, 40, 200],
+        "the core is not shown cut off"
+    );
     let puddle = px(0.002, 0.017);
     assert!(
         puddle[0] > 150 && puddle[1] < 80 && puddle[2] < 80,
         "the puddle {puddle:?} is not shown as open liquid"
     );
     let lid = px(0.010, 0.014);
-    assert!(lid[2] > 120 && lid[0] < 80, "the lid {lid:?} is not solid blue");
+    assert!(
+        lid[2] > 120 && lid[0] < 80,
+        "the lid {lid:?} is not solid blue"
+    );
 }
 
 /// A bad --size is refused with the argument named.

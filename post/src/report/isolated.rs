@@ -73,11 +73,46 @@ pub struct IsolatedLiquid {
 }
 
 /// The liquid of one frame: rows, whether each row's group is cut off, and its
-/// group (the smallest row of the group).
+/// group (the index in `rows` of its first member).
 struct LiquidGroups {
     rows: Vec<usize>,
     cut_off: Vec<bool>,
     group: Vec<usize>,
+}
+
+/// The liquid particles of one frame (in row order) with their groups: what the
+/// analysis keeps of a frame.
+struct LiquidFrame {
+    time: f64,
+    dim: usize,
+    id: Vec<usize>,
+    material: Vec<u8>,
+    /// Flat, `dim` per particle.
+    position: Vec<f64>,
+    r0: Vec<f64>,
+    cut_off: Vec<bool>,
+    /// The group, named by its first particle here.
+    group: Vec<usize>,
+}
+
+impl LiquidFrame {
+    fn of(frame: &Frame, g: LiquidGroups) -> Self {
+        let d = frame.dim;
+        LiquidFrame {
+            time: frame.time,
+            dim: d,
+            id: g.rows.iter().map(|&i| frame.id[i]).collect(),
+            material: g.rows.iter().map(|&i| frame.material[i]).collect(),
+            position: g.rows.iter().flat_map(|&i| frame.pos(i).to_vec()).collect(),
+            r0: g.rows.iter().map(|&i| frame.r0[i]).collect(),
+            cut_off: g.cut_off,
+            group: g.group,
+        }
+    }
+
+    fn pos(&self, q: usize) -> &[f64] {
+        &self.position[q * self.dim..(q + 1) * self.dim]
+    }
 }
 
 /// A frame's voxels over the metal's box (one r0 around it, one r0 and a voxel above
@@ -265,51 +300,50 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
     let materials = Materials::from_config(&file.config);
     let mass = file.per_particle("mass")?;
     let frames = file.times.len();
-    // the frames are read in turn (one file handle), then examined in parallel: each
-    // frame's groups depend on that frame alone
-    let frame_list = (0..frames)
-        .map(|f| file.frame(f))
-        .collect::<Result<Vec<_>, _>>()?;
-    let per_frame: Vec<(Frame, LiquidGroups)> = frame_list
-        .into_par_iter()
-        .map(|frame| {
-            let liquid = frame.kind.contains(&Kind::Liquid);
-            let voxels = if liquid {
+    // The frames are read in turn (one file handle) and examined in parallel a few at
+    // a time (each frame's groups depend on that frame alone); only their liquid
+    // particles are kept.
+    const CHUNK: usize = 8;
+    let mut liquid: Vec<LiquidFrame> = Vec::with_capacity(frames);
+    for first in (0..frames).step_by(CHUNK) {
+        let chunk = (first..(first + CHUNK).min(frames))
+            .map(|f| file.frame(f))
+            .collect::<Result<Vec<_>, _>>()?;
+        liquid.par_extend(chunk.into_par_iter().map(|frame| {
+            let voxels = if frame.kind.contains(&Kind::Liquid) {
                 voxelise(&frame, r0, h, false)
             } else {
                 None
             };
-            let groups = liquid_groups(&frame, voxels.as_ref(), r0);
-            (frame, groups)
-        })
-        .collect();
+            LiquidFrame::of(&frame, liquid_groups(&frame, voxels.as_ref(), r0))
+        }));
+    }
     let since = isolated_since(
-        &per_frame
+        &liquid
             .iter()
-            .map(|(frame, g)| {
-                g.rows
-                    .iter()
-                    .zip(&g.cut_off)
-                    .map(|(&i, &c)| (frame.id[i], c))
-                    .collect::<Vec<_>>()
+            .map(|l| {
+                l.id.iter()
+                    .copied()
+                    .zip(l.cut_off.iter().copied())
+                    .collect()
             })
-            .collect::<Vec<_>>(),
+            .collect::<Vec<Vec<_>>>(),
         mass.len(),
     );
-    // pockets: (frame, group) → rows, in frame and row order
+    // pockets: (frame, group) → liquid rows, in frame and row order
     let mut keys: Vec<(usize, usize)> = Vec::new();
     let mut members: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
-    for (f, (frame, g)) in per_frame.iter().enumerate() {
-        for (q, &i) in g.rows.iter().enumerate() {
-            if since[frame.id[i]] == Some(f) {
-                let key = (f, g.group[q]);
+    for (f, l) in liquid.iter().enumerate() {
+        for (q, &id) in l.id.iter().enumerate() {
+            if since[id] == Some(f) {
+                let key = (f, l.group[q]);
                 members
                     .entry(key)
                     .or_insert_with(|| {
                         keys.push(key);
                         Vec::new()
                     })
-                    .push(i);
+                    .push(q);
             }
         }
     }
@@ -318,37 +352,37 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
     let mut voxels_of: Option<(usize, Option<OpenVoxels>)> = None;
     for key in keys {
         let (f, _) = key;
-        let frame = &per_frame[f].0;
+        let l = &liquid[f];
         let rows = &members[&key];
         if voxels_of.as_ref().is_none_or(|(vf, _)| *vf != f) {
-            voxels_of = Some((f, voxelise(frame, r0, h, true)));
+            voxels_of = Some((f, voxelise(&file.frame(f)?, r0, h, true)));
         }
         let mut liquid_volume = 0.0;
         let mut shrinkage = 0.0;
         let mut centroid = vec![0.0; d];
         let mut top = f64::NEG_INFINITY;
         let mut highest = rows[0];
-        for &i in rows {
-            let m = materials.get(frame.material[i]);
+        for &q in rows {
+            let m = materials.get(l.material[q]);
             let ts = m.melting.map_or(0.0, |(ts, _)| ts);
-            let v = frame.r0[i].powi(d as i32);
+            let v = l.r0[q].powi(d as i32);
             liquid_volume += v;
-            shrinkage += v - mass[frame.id[i]] / m.density(ts, 1.0);
-            let x = frame.pos(i);
+            shrinkage += v - mass[l.id[q]] / m.density(ts, 1.0);
+            let x = l.pos(q);
             for a in 0..d {
                 centroid[a] += x[a] / rows.len() as f64;
             }
-            if x[up] + 0.5 * frame.r0[i] > top {
-                top = x[up] + 0.5 * frame.r0[i];
-                highest = i;
+            if x[up] + 0.5 * l.r0[q] > top {
+                top = x[up] + 0.5 * l.r0[q];
+                highest = q;
             }
         }
         let bridge = voxels_of
             .as_ref()
             .and_then(|(_, v)| v.as_ref())
-            .and_then(|v| solid_bridge(v, frame.pos(highest), top));
+            .and_then(|v| solid_bridge(v, l.pos(highest), top));
         pockets.push(Pocket {
-            cut_off_at: frame.time,
+            cut_off_at: l.time,
             particles: rows.len(),
             liquid_volume,
             shrinkage,
