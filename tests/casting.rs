@@ -311,8 +311,8 @@ fn pocket_result(dir: &Path) -> std::path::PathBuf {
 
 /// Isolated liquid, on the case of `pocket_result`: the report finds one pocket, cut
 /// off from the first frame, of the core's 48 particles, whose shrinkage is the core's
-/// (1 − 6957/7157) × 48 mm² = 1.3413 mm² to round-off, centred at (10, 9) mm with its
-/// top at 12 mm, under a solid bridge 4 mm thick (within a voxel, 0.25 mm) with the
+/// (1 − 6957/7157) × 48 mm² = 1.3413 mm² to round-off, centred at (10, 9) mm from 6 to
+/// 12 mm high, under a solid bridge 4 mm thick (within a voxel, 0.25 mm) with the
 /// open void above; the open puddle is not in it.
 #[test]
 fn report_finds_the_liquid_shut_in_under_a_bridge() {
@@ -339,6 +339,7 @@ fn report_finds_the_liquid_shut_in_under_a_bridge() {
     assert!((c[0].as_f64().unwrap() - 0.010).abs() < 1e-9);
     assert!((c[1].as_f64().unwrap() - 0.009).abs() < 1e-9);
     assert!((p["top"].as_f64().unwrap() - 0.012).abs() < 1e-9);
+    assert!((p["bottom"].as_f64().unwrap() - 0.006).abs() < 1e-9);
     let b = &p["bridge"];
     assert!(
         (b["thickness"].as_f64().unwrap() - 0.004).abs() <= 0.25e-3 + 1e-12,

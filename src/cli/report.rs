@@ -108,7 +108,7 @@ pub fn text(r: &Report) -> String {
         let at: Vec<String> = p.centroid.iter().map(|x| mm(*x)).collect();
         let _ = write!(
             s,
-            "    {}: cut off at t = {:.2} s, {} particles ({}), shrinkage {}{}, centroid ({}), top {}",
+            "    {}: cut off at t = {:.2} s, {} particles ({}), shrinkage {}{}, centroid ({}), from {} to {}",
             k + 1,
             p.cut_off_at,
             p.particles,
@@ -116,6 +116,7 @@ pub fn text(r: &Report) -> String {
             vshort(p.shrinkage),
             share(p.shrinkage),
             at.join(", "),
+            mm(p.bottom),
             mm(p.top)
         );
         match &p.bridge {

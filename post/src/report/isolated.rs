@@ -54,7 +54,8 @@ pub struct Pocket {
     /// stays inside the casting.
     pub shrinkage: f64,
     pub centroid: Vec<f64>,
-    /// Highest point of its particles at that frame (centre + r0/2), m.
+    /// Lowest and highest point of its particles at that frame (centre ∓ r0/2), m.
+    pub bottom: f64,
     pub top: f64,
     /// The solid metal above it at that frame, along the vertical through its
     /// highest particle; `above` is "pipe", "top", "cavity", "mold" or "liquid" (metal
@@ -361,6 +362,7 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
         let mut shrinkage = 0.0;
         let mut centroid = vec![0.0; d];
         let mut top = f64::NEG_INFINITY;
+        let mut bottom = f64::INFINITY;
         let mut highest = rows[0];
         for &q in rows {
             let m = materials.get(l.material[q]);
@@ -372,6 +374,7 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
             for a in 0..d {
                 centroid[a] += x[a] / rows.len() as f64;
             }
+            bottom = bottom.min(x[up] - 0.5 * l.r0[q]);
             if x[up] + 0.5 * l.r0[q] > top {
                 top = x[up] + 0.5 * l.r0[q];
                 highest = q;
@@ -387,6 +390,7 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
             liquid_volume,
             shrinkage,
             centroid,
+            bottom,
             top,
             bridge,
         });
