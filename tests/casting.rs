@@ -517,10 +517,11 @@ fn sn_bridging_2d_pipe_and_balance() {
 }
 
 /// What the article shows for Sn and this code does not yet reproduce: a solid bridge
-/// under the pipe with an internal cavity below it. The section's top stays open to
-/// the last liquid (all the deficit goes into the pipe).
+/// under the pipe with an internal cavity below it. The section's last liquid is shut
+/// in only 10 s before the end (7 particles under a 1.5 mm bridge, 1.1 % of the deficit
+/// by the isolated-liquid analysis), and its shrinkage stays as gaps between particles.
 #[test]
-#[ignore = "not met: the Sn section forms a pipe but no bridge and no internal cavity (issue 5)"]
+#[ignore = "not met: the Sn section forms a pipe but no internal cavity (issue 5)"]
 fn sn_bridging_2d_bridge_and_internal_cavity() {
     let (_, r) = sn_section_and_report();
     let cav = r["internal_cavities"].as_array().unwrap();
@@ -787,9 +788,12 @@ fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
 
 /// What the article shows for the fast pour and this code does not yet reproduce: a
 /// bridge across the casting with a tall internal cavity under it, split by further
-/// bridges. The section's last liquid stays open to the top (all of it feeds the pipe).
+/// bridges. The section's last liquid is shut in under a 2.5 mm bridge (48 particles,
+/// 35–62 mm high, 4.9 % of the deficit by the isolated-liquid analysis, tested in
+/// `al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower`), but its shrinkage, a
+/// centreline cavity 0.2 r0 wide on average, stays as gaps between the particles.
 #[test]
-#[ignore = "not met: the fast Al section forms a deep pipe but no bridge and no internal cavity (issue 5)"]
+#[ignore = "not met: the fast Al section forms a deep pipe and a bridge over isolated liquid but no internal cavity (issue 5)"]
 fn al_pour_fast_2d_bridges_and_split_cavity() {
     let (_tmp, _, r) = case_and_report("al_pour_fast_2d.yaml");
     let cav = r["internal_cavities"].as_array().unwrap();
