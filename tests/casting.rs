@@ -15,6 +15,14 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
     p.display().to_string()
 }
 
+/// Writes the case `text` as `dir/name`, runs it into `dir/r` and returns that folder.
+fn run_case(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let case = write(dir, name, text);
+    let out = dir.join("r");
+    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    out
+}
+
 fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
 }
@@ -42,9 +50,7 @@ output: {every: 0.1}
 #[test]
 fn inflow_volume_and_capacity() {
     let tmp = tempfile::tempdir().unwrap();
-    let case = write(tmp.path(), "inflow.yaml", INFLOW_3D);
-    let out = tmp.path().join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let out = run_case(tmp.path(), "inflow.yaml", INFLOW_3D);
     let s = summary(&out);
     let f = &s["stages"]["fill_inflow"];
     let emitted = f["volume_emitted"].as_f64().unwrap();
@@ -91,9 +97,7 @@ fn inflow_volume_2d_segment() {
         )
         .replace("end: 0.5}", "end: 5.0}")
         .replace("time: {end: 0.5,", "time: {end: 5.0,");
-    let case = write(tmp.path(), "inflow2.yaml", &text);
-    let out = tmp.path().join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let out = run_case(tmp.path(), "inflow2.yaml", &text);
     let s = summary(&out);
     let emitted = s["stages"]["fill_inflow"]["volume_emitted"]
         .as_f64()
@@ -194,10 +198,15 @@ output: {every: 1}
 "#;
 
 fn voids_result(dir: &Path) -> std::path::PathBuf {
-    let case = write(dir, "voids.yaml", VOIDS);
-    let out = dir.join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
-    out.join("result.nc")
+    run_case(dir, "voids.yaml", VOIDS).join("result.nc")
+}
+
+/// The known-voids case (its mold, materials, time and stages) with `metal` (YAML
+/// region lines) in place of its six blocks of metal.
+fn voids_case_with(metal: &str) -> String {
+    let head = &VOIDS[..VOIDS.find("  # metal 20").unwrap()];
+    let tail = &VOIDS[VOIDS.find("time:").unwrap()..];
+    format!("{head}{metal}{tail}")
 }
 
 /// The report finds a pipe of 16 mm² and 4 mm depth and one internal cavity of
@@ -258,13 +267,10 @@ fn report_measures_known_voids() {
 fn report_counts_a_top_that_sank_all_over_as_pipe() {
     let tmp = tempfile::tempdir().unwrap();
     // the known-voids case with one flat block of metal in place of its six
-    let head = &VOIDS[..VOIDS.find("  # metal 20").unwrap()];
-    let tail = &VOIDS[VOIDS.find("time:").unwrap()..];
-    let block = "  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0], max: [0.02, 0.016]}}}\n";
-    let text = format!("{head}{block}{tail}");
-    let case = write(tmp.path(), "sunk.yaml", &text);
-    let out = tmp.path().join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let text = voids_case_with(
+        "  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0], max: [0.02, 0.016]}}}\n",
+    );
+    let out = run_case(tmp.path(), "sunk.yaml", &text);
     let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
     let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
     let fill = r["fill_level"].as_f64().unwrap();
@@ -291,8 +297,6 @@ fn report_counts_a_top_that_sank_all_over_as_pipe() {
 /// and a puddle 4 × 2 mm of melt on the lid, open to the air; three frames, t = 0,
 /// 0.01, 0.02 s.
 fn pocket_result(dir: &Path) -> std::path::PathBuf {
-    let head = &VOIDS[..VOIDS.find("  # metal 20").unwrap()];
-    let tail = &VOIDS[VOIDS.find("time:").unwrap()..];
     let metal = r#"  - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0, 0], max: [0.02, 0.006]}}}
   - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0, 0.006], max: [0.006, 0.012]}}}
   - {material: tin, kind: solid, temperature: 504, shape: {box: {min: [0.014, 0.006], max: [0.02, 0.012]}}}
@@ -300,13 +304,10 @@ fn pocket_result(dir: &Path) -> std::path::PathBuf {
   - {material: tin, kind: liquid, temperature: 506, shape: {box: {min: [0.006, 0.006], max: [0.014, 0.012]}}}
   - {material: tin, kind: liquid, temperature: 506, shape: {box: {min: [0, 0.016], max: [0.004, 0.018]}}}
 "#;
-    let tail = tail
+    let text = voids_case_with(metal)
         .replace("end: 0.01,", "end: 0.02,")
         .replace("every: 1}", "every: 0.01}");
-    let case = write(dir, "pocket.yaml", &format!("{head}{metal}{tail}"));
-    let out = dir.join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
-    out.join("result.nc")
+    run_case(dir, "pocket.yaml", &text).join("result.nc")
 }
 
 /// Isolated liquid, on the case of `pocket_result`: the report finds one pocket, cut
@@ -546,9 +547,7 @@ fn inflow_keeps_the_courant_condition_from_the_first_step() {
             "temperature: 973.15, end: 0.5}",
             "temperature: 973.15, start: 0.1, end: 0.5}",
         );
-    let case = write(tmp.path(), "courant.yaml", &text);
-    let out = tmp.path().join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let out = run_case(tmp.path(), "courant.yaml", &text);
     let s = summary(&out);
     let (max, steps) = (
         s["dt"]["max"].as_f64().unwrap(),
@@ -576,9 +575,7 @@ fn inflow_waits_where_metal_sits_on_the_inlet() {
         "shape: {box: {min: [0.1, 0.1, 0.0], max: [0.104, 0.104, 0.004]}}}",
         "shape: {box: {min: [0.0, -0.006, 0.196], max: [0.004, 0.006, 0.204]}}}",
     );
-    let case = write(tmp.path(), "blocked.yaml", &text);
-    let out = tmp.path().join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let out = run_case(tmp.path(), "blocked.yaml", &text);
     let s = summary(&out);
     let f = &s["stages"]["fill_inflow"];
     let layers = f["layers_emitted"].as_u64().unwrap();
@@ -615,9 +612,7 @@ stages:
   - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8}
 output: {every: 1.0}
 "#;
-    let case = write(tmp.path(), "closed.yaml", text);
-    let out = tmp.path().join("r");
-    run_ok(&["run", &case, "--out", out.to_str().unwrap()]);
+    let out = run_case(tmp.path(), "closed.yaml", text);
     let s = summary(&out);
     assert_eq!(s["status"], "finished");
     let pockets = s["stages"]["flow_step"]["sealed_pocket_solves"]
