@@ -25,6 +25,7 @@ use serde::Serialize;
 
 use mpscast_pipeline::material::Materials;
 use mpscast_pipeline::Kind;
+use mpscast_stages::neighbour::CellList;
 
 use super::{bridge_above, Bridge, Voxels};
 use crate::field::Grid;
@@ -190,51 +191,31 @@ fn find(parent: &mut [usize], mut a: usize) -> usize {
 
 /// The liquid groups of `frame` and which of them are cut off.
 fn liquid_groups(frame: &Frame, voxels: Option<&OpenVoxels>, r0: f64) -> LiquidGroups {
-    let d = frame.dim;
-    let rows: Vec<usize> = (0..frame.len())
-        .filter(|&i| frame.kind[i] == Kind::Liquid)
-        .collect();
+    let liquid: Vec<bool> = frame.kind.iter().map(|&k| k == Kind::Liquid).collect();
+    let rows: Vec<usize> = (0..frame.len()).filter(|&i| liquid[i]).collect();
     let n = rows.len();
-    let link = LINK * r0;
-    let cell = |x: &[f64]| {
-        let mut k = [0i64; 3];
-        for a in 0..d {
-            k[a] = (x[a] / link).floor() as i64;
-        }
-        k
-    };
-    let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for (q, &i) in rows.iter().enumerate() {
-        cells.entry(cell(frame.pos(i))).or_default().push(q);
-    }
     let mut parent: Vec<usize> = (0..n).collect();
-    let span: Vec<i64> = vec![-1, 0, 1];
-    let zspan: &[i64] = if d == 3 { &span } else { &[0] };
-    for (q, &i) in rows.iter().enumerate() {
-        let x = frame.pos(i);
-        let k = cell(x);
-        for &dz in zspan {
-            for &dy in &span {
-                for &dx in &span {
-                    let Some(list) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else {
-                        continue;
-                    };
-                    for &p in list {
-                        if p <= q {
-                            continue;
-                        }
-                        let y = frame.pos(rows[p]);
-                        let r2: f64 = (0..d).map(|a| (x[a] - y[a]).powi(2)).sum();
-                        if r2 < link * link {
-                            let (a, b) = (find(&mut parent, q), find(&mut parent, p));
-                            // the smaller row is the root, so a group is named by its
-                            // smallest row whatever the order of the unions
-                            if a != b {
-                                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                                parent[hi] = lo;
-                            }
-                        }
-                    }
+    if n > 0 {
+        let link = LINK * r0;
+        let pos = &frame.position;
+        let near = CellList::build(pos, frame.dim, link, Some(&liquid)).neighbours(
+            pos,
+            link,
+            Some(&liquid),
+        );
+        // row → index among the liquid rows
+        let mut q_of = vec![usize::MAX; frame.len()];
+        for (q, &i) in rows.iter().enumerate() {
+            q_of[i] = q;
+        }
+        for (q, &i) in rows.iter().enumerate() {
+            for &j in near.of(i) {
+                let (a, b) = (find(&mut parent, q), find(&mut parent, q_of[j as usize]));
+                // the smaller index is the root, so a group is named by its first
+                // member whatever the order of the unions
+                if a != b {
+                    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                    parent[hi] = lo;
                 }
             }
         }
