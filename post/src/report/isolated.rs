@@ -364,7 +364,7 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
         let bridge = voxels_of
             .as_ref()
             .and_then(|(_, v)| v.as_ref())
-            .and_then(|v| solid_bridge(v, l.pos(highest), top));
+            .and_then(|o| bridge_above(&o.v, &o.open, &o.v.is_solid, l.pos(highest), top));
         pockets.push(Pocket {
             cut_off_at: l.time,
             particles: rows.len(),
@@ -382,27 +382,6 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
         pockets,
         frames,
     })
-}
-
-/// The solid run above a pocket's top, along the vertical through `at`; what follows
-/// it is named as for a cavity's bridge, or "liquid" if the run ends in liquid metal.
-fn solid_bridge(o: &OpenVoxels, at: &[f64], top: f64) -> Option<Bridge> {
-    let v = &o.v;
-    let mut b = bridge_above(&v.grid, &v.label, &v.is_solid, &o.open, at, top)?;
-    let g = &v.grid;
-    let up = g.dim - 1;
-    let kz = ((b.top - g.origin[up]) / g.h).round() as usize;
-    if kz < g.n[up] {
-        let mut k = [0usize; 3];
-        for a in 0..g.dim {
-            k[a] = (((at[a] - g.origin[a]) / g.h).floor().max(0.0) as usize).min(g.n[a] - 1);
-        }
-        k[up] = kz;
-        if v.is_metal[g.index(k)] {
-            b.above = "liquid".into();
-        }
-    }
-    Some(b)
 }
 
 #[cfg(test)]

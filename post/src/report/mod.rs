@@ -69,7 +69,8 @@ pub struct Bridge {
     pub top: f64,
     pub thickness: f64,
     /// What is above the bridge: "pipe", "cavity" (another one), "top" (the bridge
-    /// reaches the highest metal level) or "mold".
+    /// reaches the highest metal level), "mold", or for a pocket's solid bridge
+    /// "liquid" (metal that is not solid there).
     pub above: String,
 }
 
@@ -212,13 +213,8 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
     // Voids count up to the higher of the metal's top and the fill level, so that a
     // top surface that sank all over is outer shrinkage (part of the pipe) too.
     let reference = top_height.max(fill_level);
-    let Voxels {
-        grid,
-        is_metal,
-        label,
-        count,
-        ..
-    } = Voxels::of(grid, &frame, r0, false);
+    let voxels = Voxels::of(grid, &frame, r0, false);
+    let (grid, label, count) = (&voxels.grid, &voxels.label, voxels.count);
     let top_layer = ((reference - grid.origin[up]) / h).floor() as usize;
     struct Acc {
         n: usize,
@@ -281,7 +277,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
             let centroid: Vec<f64> = (0..d).map(|k| a.sum[k] / a.n as f64).collect();
             cavities.push(Cavity {
                 volume: vol,
-                bridge: bridge_above(&grid, &label, &is_metal, &open, &centroid, a.zmax),
+                bridge: bridge_above(&voxels, &open, &voxels.is_metal, &centroid, a.zmax),
                 centroid,
                 bottom: a.zmin,
                 top: a.zmax,
@@ -472,16 +468,18 @@ fn fill_level<'a>(
     (first[up] + n[up] as i64) as f64 * r0
 }
 
-/// The metal run above a cavity along the vertical through `centroid`, starting at
-/// the cavity's top `ztop`.
+/// The run of `bridge` voxels above a void (or pocket) along the vertical through
+/// `centroid`, starting at its top `ztop`; what follows the run is "top" (the grid's
+/// top), "pipe" or "cavity" (an open or enclosed void), "liquid" (metal outside
+/// `bridge`: a solid bridge ending in liquid) or "mold".
 fn bridge_above(
-    grid: &Grid,
-    label: &[u32],
-    is_metal: &[bool],
+    v: &Voxels,
     open: &[bool],
+    bridge: &[bool],
     centroid: &[f64],
     ztop: f64,
 ) -> Option<Bridge> {
+    let grid = &v.grid;
     let d = grid.dim;
     let up = d - 1;
     let mut k = [0usize; 3];
@@ -490,10 +488,10 @@ fn bridge_above(
         k[a] = (v.max(0.0) as usize).min(grid.n[a] - 1);
     }
     let mut kz = (((ztop - grid.origin[up]) / grid.h).round().max(0.0)) as usize;
-    // skip up to the first metal voxel
+    // skip up to the first bridge voxel
     while kz < grid.n[up] {
         k[up] = kz;
-        if is_metal[grid.index(k)] {
+        if bridge[grid.index(k)] {
             break;
         }
         kz += 1;
@@ -504,7 +502,7 @@ fn bridge_above(
     let bottom = grid.origin[up] + kz as f64 * grid.h;
     while kz < grid.n[up] {
         k[up] = kz;
-        if !is_metal[grid.index(k)] {
+        if !bridge[grid.index(k)] {
             break;
         }
         kz += 1;
@@ -512,12 +510,14 @@ fn bridge_above(
     let top = grid.origin[up] + kz as f64 * grid.h;
     let above = if kz >= grid.n[up] {
         "top"
-    } else if let Some(&o) = open.get(label[grid.index(k)] as usize) {
+    } else if let Some(&o) = open.get(v.label[grid.index(k)] as usize) {
         if o {
             "pipe"
         } else {
             "cavity"
         }
+    } else if v.is_metal[grid.index(k)] {
+        "liquid"
     } else {
         "mold"
     };
