@@ -54,6 +54,23 @@ impl Grid {
         ]
     }
 
+    /// The voxel index ranges `lo[a]..hi[a]` of the box x ± reach, clipped to the grid
+    /// (the unused third axis is 0..1 in 2-D); None if the box misses the grid.
+    pub fn span(&self, x: &[f64], reach: f64) -> Option<([usize; 3], [usize; 3])> {
+        let mut lo = [0usize; 3];
+        let mut hi = [1usize; 3];
+        for a in 0..self.dim {
+            let l = ((x[a] - reach - self.origin[a]) / self.h).floor();
+            let u = ((x[a] + reach - self.origin[a]) / self.h).ceil();
+            if u < 0.0 || l >= self.n[a] as f64 {
+                return None;
+            }
+            lo[a] = l.max(0.0) as usize;
+            hi[a] = (u.max(0.0) as usize).min(self.n[a]);
+        }
+        Some((lo, hi))
+    }
+
     /// Centre of voxel c (the unused third coordinate is 0 in 2-D).
     pub fn centre(&self, c: usize) -> [f64; 3] {
         let k = self.ijk(c);
@@ -98,24 +115,9 @@ pub fn metaball<'a>(
     let reach = 2.0 * s;
     for (x, r0j) in particles {
         let v = r0j.powi(d as i32);
-        let mut lo = [0usize; 3];
-        let mut hi = [0usize; 3];
-        let mut outside = false;
-        for a in 0..d {
-            let l = ((x[a] - reach - grid.origin[a]) / grid.h).floor();
-            let u = ((x[a] + reach - grid.origin[a]) / grid.h).ceil();
-            if u < 0.0 || l >= grid.n[a] as f64 {
-                outside = true;
-            }
-            lo[a] = l.max(0.0) as usize;
-            hi[a] = (u.max(0.0) as usize).min(grid.n[a]);
-        }
-        if outside {
+        let Some((lo, hi)) = grid.span(x, reach) else {
             continue;
-        }
-        if d == 2 {
-            hi[2] = 1;
-        }
+        };
         for kz in lo[2]..hi[2] {
             for ky in lo[1]..hi[1] {
                 for kx in lo[0]..hi[0] {

@@ -156,12 +156,9 @@ fn voxelise(frame: &Frame, r0: f64, h: f64, with_solid: bool) -> Option<OpenVoxe
 fn near_open_void(o: &OpenVoxels, x: &[f64], reach: f64) -> bool {
     let g = &o.v.grid;
     let d = g.dim;
-    let mut lo = [0usize; 3];
-    let mut hi = [1usize; 3];
-    for a in 0..d {
-        lo[a] = ((x[a] - reach - g.origin[a]) / g.h).floor().max(0.0) as usize;
-        hi[a] = ((((x[a] + reach - g.origin[a]) / g.h).ceil()).max(0.0) as usize).min(g.n[a]);
-    }
+    let Some((lo, hi)) = g.span(x, reach) else {
+        return false;
+    };
     for kz in lo[2]..hi[2] {
         for ky in lo[1]..hi[1] {
             for kx in lo[0]..hi[0] {
