@@ -18,7 +18,7 @@
 //! dated at the first frame that shows it cut off, and shrinkage between the true
 //! moment and that frame is not counted.
 
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -309,30 +309,22 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
             .collect::<Vec<Vec<_>>>(),
         mass.len(),
     );
-    // pockets: (frame, group) → liquid rows, in frame and row order
-    let mut keys: Vec<(usize, usize)> = Vec::new();
-    let mut members: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+    // pockets: (frame, group) → its liquid rows, in frame and group order
+    let mut members: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
     for (f, l) in liquid.iter().enumerate() {
         for (q, &id) in l.id.iter().enumerate() {
             if since[id] == Some(f) {
-                let key = (f, l.group[q]);
-                members
-                    .entry(key)
-                    .or_insert_with(|| {
-                        keys.push(key);
-                        Vec::new()
-                    })
-                    .push(q);
+                members.entry((f, l.group[q])).or_default().push(q);
             }
         }
     }
     let up = d - 1;
-    let mut pockets = Vec::with_capacity(keys.len());
+    let mut pockets = Vec::with_capacity(members.len());
     let mut voxels_of: Option<(usize, Option<OpenVoxels>)> = None;
-    for key in keys {
-        let (f, _) = key;
+    for (&(f, _), rows) in &members {
         let l = &liquid[f];
-        let rows = &members[&key];
+        // A frame that starts a pocket is read and voxelised again, with the solid
+        // field for its bridge: keeping every frame's voxels would hold the run.
         if voxels_of.as_ref().is_none_or(|(vf, _)| *vf != f) {
             voxels_of = Some((f, voxelise(&file.frame(f)?, r0, h, true)));
         }
