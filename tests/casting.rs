@@ -349,40 +349,56 @@ fn report_finds_the_liquid_shut_in_under_a_bridge() {
     assert_eq!(b["above"], "pipe");
 }
 
-/// The PNG decodes, has the requested size, shows solid metal (blue) where the
-/// particles are, white in the hole, grey in the mold; the mesh file is a PLY.
-#[test]
-fn render_shows_the_metal_where_the_particles_are() {
-    let tmp = tempfile::tempdir().unwrap();
-    let nc = voids_result(tmp.path());
-    let png_path = tmp.path().join("s.png");
-    let ply = tmp.path().join("s.ply");
-    run_ok(&[
+/// Renders one 260 × 230 panel of `nc` at time `t` with the extra `args`, checks the
+/// PNG decodes at that size, and returns its pixels by world point: the known-voids
+/// world (and the pocket case's), x in [-3, 23] mm, y in [-3, 20] mm (every particle
+/// ± r0/2), at 0.1 mm a pixel.
+fn render_panel(
+    nc: &Path,
+    png_path: &Path,
+    t: &str,
+    args: &[&str],
+) -> impl Fn(f64, f64) -> [u8; 3] {
+    let mut cmd = vec![
         "render",
         nc.to_str().unwrap(),
         "-o",
         png_path.to_str().unwrap(),
         "--time",
-        "0",
+        t,
         "--size",
         "260x230",
-        "--mesh",
-        ply.to_str().unwrap(),
-    ]);
-    let dec = png::Decoder::new(std::fs::File::open(&png_path).unwrap());
+    ];
+    cmd.extend_from_slice(args);
+    run_ok(&cmd);
+    let dec = png::Decoder::new(std::fs::File::open(png_path).unwrap());
     let mut reader = dec.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!((info.width, info.height), (260, 230));
-    // world: x in [-3, 23] mm, y in [-3, 20] mm (every particle ± r0/2), 0.1 mm/px
-    let px = |x: f64, y: f64| {
+    move |x: f64, y: f64| {
         let scale = 1e-4;
         let (cx, cy) = (0.010, 0.0085);
         let i = ((x - cx) / scale + 130.0) as usize;
         let j = (115.0 - (y - cy) / scale) as usize;
         let k = 3 * (j * 260 + i);
         [buf[k], buf[k + 1], buf[k + 2]]
-    };
+    }
+}
+
+/// The PNG decodes, has the requested size, shows solid metal (blue) where the
+/// particles are, white in the hole, grey in the mold; the mesh file is a PLY.
+#[test]
+fn render_shows_the_metal_where_the_particles_are() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = voids_result(tmp.path());
+    let ply = tmp.path().join("s.ply");
+    let px = render_panel(
+        &nc,
+        &tmp.path().join("s.png"),
+        "0",
+        &["--mesh", ply.to_str().unwrap()],
+    );
     let metal = px(0.003, 0.003);
     assert!(
         metal[2] > 120 && metal[0] < 80,
@@ -402,31 +418,12 @@ fn render_shows_the_metal_where_the_particles_are() {
 fn render_feeding_shows_the_liquid_shut_in() {
     let tmp = tempfile::tempdir().unwrap();
     let nc = pocket_result(tmp.path());
-    let png_path = tmp.path().join("f.png");
-    run_ok(&[
-        "render",
-        nc.to_str().unwrap(),
-        "-o",
-        png_path.to_str().unwrap(),
-        "--time",
+    let px = render_panel(
+        &nc,
+        &tmp.path().join("f.png"),
         "0.02",
-        "--size",
-        "260x230",
-        "--field",
-        "feeding",
-        "--no-mesh",
-    ]);
-    let dec = png::Decoder::new(std::fs::File::open(&png_path).unwrap());
-    let mut reader = dec.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size()];
-    reader.next_frame(&mut buf).unwrap();
-    // the same world as the known-voids picture: x in [-3, 23] mm, y in [-3, 20] mm
-    let px = |x: f64, y: f64| {
-        let i = ((x - 0.010) / 1e-4 + 130.0) as usize;
-        let j = (115.0 - (y - 0.0085) / 1e-4) as usize;
-        let k = 3 * (j * 260 + i);
-        [buf[k], buf[k + 1], buf[k + 2]]
-    };
+        &["--field", "feeding", "--no-mesh"],
+    );
     assert_eq!(
         px(0.010, 0.009),
         [200, 40, 200],
