@@ -44,8 +44,9 @@ interfaces:
   # 20 s pour freezes while it fills, as in the article
   - {between: [aluminium, iron], resistance: 1.0e-3}
   # free surface ≈ 20–40 W/m²K (casting_facts.md §5); air held at room temperature
-  # (it stands for the convection that renews it): about 26 W/m²K from the air's own
-  # conduction over r0 = 2 mm, so no resistance is added
+  # (it stands for the convection that renews it): 25.5 W/m²K from the air's own
+  # conduction over r0 = 2 mm (natural convection 18 + radiation 6.7 at ε = 0.1,
+  # casting_facts.md §5, is 24.7), so no resistance is added
   - {between: [aluminium, air], resistance: 0.0}
   - {between: [iron, air], resistance: 0.02}
 regions:

@@ -22,9 +22,15 @@ materials:
     density: 7200
     conductivity: 50
     specific_heat: 500
-  air:                                            # air at 300 K [M]
+  air:                                            # air at 300 K [M], but its conductivity
     density: 1.161
-    conductivity: 0.0263
+    # An effective value: the held air stands for the convection and radiation that
+    # carry the heat away, and its conduction over r0 sets the free surface's
+    # coefficient. With air's own 0.0263 W/m K that is only 12.2 W/m²K at r0 = 4 mm
+    # (half of the 2-D sections' at r0 = 2 mm); 0.054 gives 25.0 W/m²K, natural
+    # convection 18 + radiation 6.7 at ε = 0.1 (casting_facts.md §5). Measured by the
+    # test `every_case_top_loses_its_free_surface_coefficient`.
+    conductivity: 0.054
     specific_heat: 1007
 interfaces:
   # metal–mold IHTC 1000 W/m²K (casting_facts.md §4.5, §5: permanent molds 1135 in
@@ -33,8 +39,8 @@ interfaces:
   # 20 s pour freezes while it fills, as in the article
   - {between: [aluminium, iron], resistance: 1.0e-3}
   # free surface ≈ 20–40 W/m²K (casting_facts.md §5); air held at room temperature
-  # (it stands for the convection that renews it): about 13 W/m²K from the air's own
-  # conduction over r0 = 4 mm, so no resistance is added
+  # (it stands for the convection that renews it): 25.0 W/m²K from the air's
+  # effective conduction over r0 = 4 mm (above), so no resistance is added
   - {between: [aluminium, air], resistance: 0.0}
   - {between: [iron, air], resistance: 0.02}
 regions:

@@ -477,6 +477,82 @@ fn sn_section_and_report() -> (serde_json::Value, serde_json::Value) {
     (s, r)
 }
 
+/// The free surface's heat-transfer coefficient of every case, which decides when its
+/// top can freeze over: a flat top of the case's melt (40 mm wide, 20 mm deep, at
+/// its pour temperature) under the case's held air, with the case's r0, kernel,
+/// materials and interfaces, one thermal step: h = P_air / (A (T − T_air)).
+/// Reference: casting_facts.md §5, natural convection + radiation at ε = 0.1:
+/// 16 + 1.6 = 17.6 W/m²K for Sn at 505 K, 18 + 6.7 = 24.7 W/m²K for Al at 933 K.
+/// Tolerance 5 % (the sources' ranges, 15–20 and 20–40 W/m²K, are wider). Before the
+/// 3-D pours' effective air conductivity their top lost 12.2 W/m²K and this failed.
+#[test]
+fn every_case_top_loses_its_free_surface_coefficient() {
+    let cases = [
+        ("sn_bridging_2d", "tin", 535.08, 17.6),
+        ("sn_bridging_3d", "tin", 535.08, 17.6),
+        ("al_pour_fast_2d", "aluminium", 973.15, 24.7),
+        ("al_pour_slow_2d", "aluminium", 973.15, 24.7),
+        ("al_pour_fast_3d", "aluminium", 973.15, 24.7),
+        ("al_pour_slow_3d", "aluminium", 973.15, 24.7),
+    ];
+    let air_t = 298.15;
+    for (case, metal, t, want) in cases {
+        let three = case.ends_with("3d");
+        // the slab and the air: x (and y) in ±20 mm, melt from 0 to 20 mm, air to 40 mm
+        let b = |lo: f64, hi: f64| {
+            if three {
+                format!("{{min: [-0.02, -0.02, {lo}], max: [0.02, 0.02, {hi}]}}")
+            } else {
+                format!("{{min: [-0.02, {lo}], max: [0.02, {hi}]}}")
+            }
+        };
+        let regions = format!(
+            "regions=[{{name: melt, material: {metal}, kind: liquid, temperature: {t}, shape: {{box: {}}}}}, \
+             {{name: air, material: air, kind: air, temperature: {air_t}, shape: {{box: {}}}}}]",
+            b(0.0, 0.02),
+            b(0.02, 0.04)
+        );
+        let domain = if three {
+            "domain={min: [-0.03, -0.03, -0.01], max: [0.03, 0.03, 0.05]}"
+        } else {
+            "domain={min: [-0.03, -0.01], max: [0.03, 0.05]}"
+        };
+        let area = if three { 0.04 * 0.04 } else { 0.04 };
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("r");
+        let cfg = common::repo().join("configs").join(format!("{case}.yaml"));
+        run_ok(&[
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            &regions,
+            "--set",
+            domain,
+            "--set",
+            "stages=[{thermal_step: {held: [air]}}]",
+            "--set",
+            "time.end=0.001",
+            "--set",
+            "time.until_solid=false",
+            "--set",
+            "output={every: 0.001}",
+        ]);
+        let s = summary(&out);
+        assert_eq!(s["steps"], 1, "{case}: one step");
+        let p = s["stages"]["thermal_step"]["held_power"]["air"]
+            .as_f64()
+            .unwrap();
+        let h = p / (area * (t - air_t));
+        println!("{case}: h = {h:.2} W/m²K (reference {want})");
+        assert!(
+            (h / want - 1.0).abs() < 0.05,
+            "{case}: the top loses {h:.2} W/m²K, not {want} within 5 %"
+        );
+    }
+}
+
 /// The 2-D Sn section (configs/sn_bridging_2d.yaml, 306 metal particles, ≈ 1 min):
 /// every particle freezes, a pipe opens at the top (deeper than r0/2 and holding at
 /// least half the deficit), and the voids add up to the volume deficit
@@ -514,10 +590,13 @@ fn sn_bridging_2d_pipe_and_balance() {
     );
 }
 
-/// What the article shows for Sn and this code does not yet reproduce: a solid bridge
-/// under the pipe with an internal cavity below it. The section's last liquid is shut
-/// in only 10 s before the end (7 particles under a 1.5 mm bridge, 1.1 % of the deficit
-/// by the isolated-liquid analysis), and its shrinkage stays as gaps between particles.
+/// What the article shows for Sn and this code does not reproduce at the case's r0 =
+/// 2 mm: a solid bridge under the pipe with an internal cavity below it. The section's
+/// last liquid is shut in only 10 s before the end (7 particles under a 1.5 mm bridge,
+/// 1.1 % of the deficit by the isolated-liquid analysis): a 2 mm top particle needs
+/// ≈ 256 s of the air's cooling to freeze. At r0 = 0.5 mm the section does show a crust
+/// with three cavities under it (README, "The article's castings"), but that run takes
+/// 25 min, too long for a test.
 #[test]
 #[ignore = "not met: the Sn section forms a pipe but no internal cavity (issue 5)"]
 fn sn_bridging_2d_bridge_and_internal_cavity() {
