@@ -478,13 +478,17 @@ fn sn_section_and_report() -> (serde_json::Value, serde_json::Value) {
 }
 
 /// The free surface's heat-transfer coefficient of every case, which decides when its
-/// top can freeze over: a flat top of the case's melt (40 mm wide, 20 mm deep, at
-/// its pour temperature) under the case's held air, with the case's r0, kernel,
-/// materials and interfaces, one thermal step: h = P_air / (A (T − T_air)).
+/// top can freeze over: a flat top of the case's melt 40 mm wide (as the castings'
+/// tops), 20 mm deep, at its pour temperature, under the case's held air, with the
+/// case's r0, kernel, materials and interfaces, one thermal step: h = P_air / (A ΔT).
 /// Reference: casting_facts.md §5, natural convection + radiation at ε = 0.1:
 /// 16 + 1.6 = 17.6 W/m²K for Sn at 505 K, 18 + 6.7 = 24.7 W/m²K for Al at 933 K.
 /// Tolerance 5 % (the sources' ranges, 15–20 and 20–40 W/m²K, are wider). Before the
 /// 3-D pours' effective air conductivity their top lost 12.2 W/m²K and this failed.
+///
+/// Also the summary's `surface_coefficient`, the lattice sum for an endless face
+/// (`thermal::surface`), against the flux: the edges of a top of width W lose h∞ − E/W,
+/// so tops 40 and 80 mm wide give h∞ = 2 h(80) − h(40), within 1 %.
 #[test]
 fn every_case_top_loses_its_free_surface_coefficient() {
     let cases = [
@@ -498,57 +502,70 @@ fn every_case_top_loses_its_free_surface_coefficient() {
     let air_t = 298.15;
     for (case, metal, t, want) in cases {
         let three = case.ends_with("3d");
-        // the slab and the air: x (and y) in ±20 mm, melt from 0 to 20 mm, air to 40 mm
-        let b = |lo: f64, hi: f64| {
-            if three {
-                format!("{{min: [-0.02, -0.02, {lo}], max: [0.02, 0.02, {hi}]}}")
+        // h of a top of half-width a, and the lattice sum the run reports
+        let probe = |a: f64| -> (f64, f64) {
+            let b = |lo: f64, hi: f64| {
+                if three {
+                    format!("{{min: [-{a}, -{a}, {lo}], max: [{a}, {a}, {hi}]}}")
+                } else {
+                    format!("{{min: [-{a}, {lo}], max: [{a}, {hi}]}}")
+                }
+            };
+            let regions = format!(
+                "regions=[{{name: melt, material: {metal}, kind: liquid, temperature: {t}, shape: {{box: {}}}}}, \
+                 {{name: air, material: air, kind: air, temperature: {air_t}, shape: {{box: {}}}}}]",
+                b(0.0, 0.02),
+                b(0.02, 0.04)
+            );
+            let w = a + 0.01;
+            let domain = if three {
+                format!("domain={{min: [-{w}, -{w}, -0.01], max: [{w}, {w}, 0.05]}}")
             } else {
-                format!("{{min: [-0.02, {lo}], max: [0.02, {hi}]}}")
-            }
+                format!("domain={{min: [-{w}, -0.01], max: [{w}, 0.05]}}")
+            };
+            let area = if three { 4.0 * a * a } else { 2.0 * a };
+            let tmp = tempfile::tempdir().unwrap();
+            let out = tmp.path().join("r");
+            let cfg = common::repo().join("configs").join(format!("{case}.yaml"));
+            run_ok(&[
+                "run",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--set",
+                &regions,
+                "--set",
+                &domain,
+                "--set",
+                "stages=[{thermal_step: {held: [air]}}]",
+                "--set",
+                "time.end=0.001",
+                "--set",
+                "time.until_solid=false",
+                "--set",
+                "output={every: 0.001}",
+            ]);
+            let s = summary(&out);
+            assert_eq!(s["steps"], 1, "{case}: one step");
+            let th = &s["stages"]["thermal_step"];
+            let p = th["held_power"]["air"].as_f64().unwrap();
+            let lattice = th["surface_coefficient"]["air"][metal].as_f64().unwrap();
+            (p / (area * (t - air_t)), lattice)
         };
-        let regions = format!(
-            "regions=[{{name: melt, material: {metal}, kind: liquid, temperature: {t}, shape: {{box: {}}}}}, \
-             {{name: air, material: air, kind: air, temperature: {air_t}, shape: {{box: {}}}}}]",
-            b(0.0, 0.02),
-            b(0.02, 0.04)
+        let (h40, lattice) = probe(0.02);
+        let (h80, _) = probe(0.04);
+        let endless = 2.0 * h80 - h40;
+        println!(
+            "{case}: h = {h40:.2} W/m²K on a 40 mm top (reference {want}), {h80:.2} on 80 mm; \
+             endless {endless:.3}, lattice sum {lattice:.3}"
         );
-        let domain = if three {
-            "domain={min: [-0.03, -0.03, -0.01], max: [0.03, 0.03, 0.05]}"
-        } else {
-            "domain={min: [-0.03, -0.01], max: [0.03, 0.05]}"
-        };
-        let area = if three { 0.04 * 0.04 } else { 0.04 };
-        let tmp = tempfile::tempdir().unwrap();
-        let out = tmp.path().join("r");
-        let cfg = common::repo().join("configs").join(format!("{case}.yaml"));
-        run_ok(&[
-            "run",
-            cfg.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            &regions,
-            "--set",
-            domain,
-            "--set",
-            "stages=[{thermal_step: {held: [air]}}]",
-            "--set",
-            "time.end=0.001",
-            "--set",
-            "time.until_solid=false",
-            "--set",
-            "output={every: 0.001}",
-        ]);
-        let s = summary(&out);
-        assert_eq!(s["steps"], 1, "{case}: one step");
-        let p = s["stages"]["thermal_step"]["held_power"]["air"]
-            .as_f64()
-            .unwrap();
-        let h = p / (area * (t - air_t));
-        println!("{case}: h = {h:.2} W/m²K (reference {want})");
         assert!(
-            (h / want - 1.0).abs() < 0.05,
-            "{case}: the top loses {h:.2} W/m²K, not {want} within 5 %"
+            (h40 / want - 1.0).abs() < 0.05,
+            "{case}: the top loses {h40:.2} W/m²K, not {want} within 5 %"
+        );
+        assert!(
+            (lattice / endless - 1.0).abs() < 0.01,
+            "{case}: the lattice sum {lattice:.3} W/m²K is off the endless face's {endless:.3}"
         );
     }
 }

@@ -24,12 +24,13 @@ use serde::{Deserialize, Serialize};
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
+use super::surface::flat_face_coefficient;
 use crate::neighbour::{CellList, Grid, NeighbourList};
+use crate::operators::{separation, MixedKernel};
 
 /// Rows per parallel task: small tables run on one thread (no scheduling cost per
 /// sub-step); the result is the same either way.
 const MIN_LEN: usize = 2048;
-use crate::operators::{separation, MixedKernel};
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,6 +54,9 @@ pub struct ThermalStep {
     held: Vec<bool>,
     /// (material index, name) of each held material, in the order given.
     held_materials: Vec<(u8, String)>,
+    /// h of a flat face of every other material (liquid where it melts) to each held
+    /// one on the scene's lattice, W/m²K: held name → other name → h.
+    surface: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -85,7 +89,31 @@ impl ThermalStep {
             };
             held[m as usize] = true;
         }
+        let cfg = ctx.config;
+        let kernel = MixedKernel::new(cfg.kernel.weight, cfg.kernel.re_laplacian, cfg.dimension);
+        let mut surface = BTreeMap::new();
+        for held_name in &p.held {
+            let a = cfg.material_index(held_name).expect("checked above");
+            let ma = ctx.materials.get(a);
+            let mut faces = BTreeMap::new();
+            for (b, mb) in ctx.materials.list.iter().enumerate() {
+                if held[b] {
+                    continue;
+                }
+                let h = flat_face_coefficient(
+                    &kernel,
+                    cfg.r0,
+                    ma.conductivity_liquid,
+                    mb.conductivity_liquid,
+                    ctx.materials.resistance(a, b as u8),
+                );
+                tracing::info!("thermal_step: a flat face of {} loses {h:.2} W/m²K to held {held_name} at r0 = {}", mb.name, cfg.r0);
+                faces.insert(mb.name.clone(), h);
+            }
+            surface.insert(held_name.clone(), faces);
+        }
         Ok(ThermalStep {
+            surface,
             mold_pairs: Mutex::new(MoldPairs::default()),
             safety: p.safety,
             held,
@@ -458,6 +486,10 @@ impl Stage for ThermalStep {
         f.insert(
             "held_power".into(),
             serde_json::to_value(&s.held_power).unwrap_or_default(),
+        );
+        f.insert(
+            "surface_coefficient".into(),
+            serde_json::to_value(&self.surface).unwrap_or_default(),
         );
         let scale = s.energy_initial.abs().max(f64::MIN_POSITIVE);
         f.insert(

@@ -4,3 +4,4 @@
 
 pub mod conduction;
 pub mod shrinkage;
+pub mod surface;
