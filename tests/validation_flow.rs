@@ -62,7 +62,7 @@ fn dam_break_reference_is_the_shared_table() {
 /// T < 2.3 (within 10 % after), the same course as the experiment's but ΔT ≈ 0.24
 /// earlier (the next test), so the test is ignored until issue 3 is done.
 #[test]
-#[ignore = "front runs 11-18 % ahead for T < 2.3; issue 3 open"]
+#[ignore = "front runs 11-18 % ahead for T < 2.3; issue 3, blocked (needs a model of the gate)"]
 fn dam_break_surge_front() {
     let s = run_case::<&str>("configs/validation/dam_break_2d.yaml", &[]);
     let p = &s["stages"]["probe_surge_front"];
