@@ -21,6 +21,7 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use mpscast_pipeline::config::KernelConfig;
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
@@ -90,7 +91,7 @@ impl ThermalStep {
             held[m as usize] = true;
         }
         let cfg = ctx.config;
-        let kernel = MixedKernel::new(cfg.kernel.weight, cfg.kernel.re_laplacian, cfg.dimension);
+        let kernel = conduction_kernel(&cfg.kernel, cfg.dimension);
         let mut surface = BTreeMap::new();
         for held_name in &p.held {
             let a = cfg.material_index(held_name).expect("checked above");
@@ -220,7 +221,7 @@ fn pairs<'c>(
 ) -> RowPairs<'c> {
     let d = t.dim;
     let n = t.len();
-    let kernel = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_laplacian, d);
+    let kernel = conduction_kernel(ctx.kernel, d);
     let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
     let radius = kernel.search_radius(max_r0);
     let cl = CellList::build(&t.position, d, radius, None);
@@ -303,8 +304,8 @@ fn geometry(
                 let j = nl.index[e] as usize;
                 let r2 = separation(&t.position, d, i, j).1;
                 let rr = r2.sqrt();
-                let sv = kernel.pair_volume(rr, t.r0[i], t.r0[j], vol[i], vol[j]);
-                g[e - base] = c * sv / r2;
+                g[e - base] =
+                    pair_geometry(kernel, c, rr, r2, (t.r0[i], t.r0[j]), (vol[i], vol[j]));
                 r[e - base] = ctx.materials.resistance(t.material[i], t.material[j]) / rr;
             }
         }
@@ -312,11 +313,30 @@ fn geometry(
     Pairs { nl, geom, resist }
 }
 
+/// The kernel of the conduction: the Laplacian radius (`kernel.re_laplacian`).
+pub(super) fn conduction_kernel(k: &KernelConfig, dim: usize) -> MixedKernel {
+    MixedKernel::new(k.weight, k.re_laplacian, dim)
+}
+
+/// (2d/n0) S_ij / r² of a pair at distance `r` (`r2` = r²), with `c` = 2d/n0 of the
+/// lattice.
+#[inline]
+pub(super) fn pair_geometry(
+    kernel: &MixedKernel,
+    c: f64,
+    r: f64,
+    r2: f64,
+    (r0i, r0j): (f64, f64),
+    (vi, vj): (f64, f64),
+) -> f64 {
+    c * kernel.pair_volume(r, r0i, r0j, vi, vj) / r2
+}
+
 /// k_ij of the pair from each side's half resistance 0.5/k (computed once per
 /// particle, not once per pair): 1/(0.5/k_i + 0.5/k_j + R_ij/r). Symmetric in (i, j)
 /// bit for bit, as a sum of two terms is.
 #[inline]
-fn conductance(half_i: f64, half_j: f64, resist: f64) -> f64 {
+pub(super) fn conductance(half_i: f64, half_j: f64, resist: f64) -> f64 {
     1.0 / (half_i + half_j + resist)
 }
 

@@ -7,11 +7,13 @@
 //! ```
 //!
 //! i running down one lattice column of material a, j over the half-space of b, S_ij
-//! the pair volume of eq. (14) at equal sizes. Above a free surface, with held air
+//! the pair volume of eq. (14) at equal sizes: the stage's own pair geometry and
+//! conductance ([`super::conduction`]), on the lattice. Above a free surface, with held air
 //! standing for the convection and radiation, this is the surface's coefficient: it
 //! scales with k_air/r0 where R is small, so a case run at another r0 cools its top
 //! differently unless R (or the air's effective conductivity) follows.
 
+use super::conduction::{conductance, pair_geometry};
 use crate::operators::MixedKernel;
 
 /// h of a flat face, W/m²K (in 2-D per unit depth of the section, the same number),
@@ -44,10 +46,9 @@ pub fn flat_face_coefficient(
             for q in &lateral {
                 let r2 = ((q[0] * q[0] + q[1] * q[1]) as f64) * r0 * r0 + dz * dz;
                 let r = r2.sqrt();
-                let s = kernel.pair_volume(r, r0, r0, v, v);
-                if s > 0.0 {
-                    let k = 1.0 / (0.5 / ka + 0.5 / kb + resistance / r);
-                    sum += c * k * s / r2;
+                let g = pair_geometry(kernel, c, r, r2, (r0, r0), (v, v));
+                if g > 0.0 {
+                    sum += g * conductance(0.5 / ka, 0.5 / kb, resistance / r);
                 }
             }
         }
