@@ -39,6 +39,7 @@ pub struct DripState {
 
 impl Stage for Drip {
     type State = DripState;
+    type Scratch = ();
     fn name(&self) -> &'static str {
         "drip"
     }
@@ -64,6 +65,7 @@ impl Stage for Drip {
         &self,
         t: &mut ParticleTable,
         s: &mut DripState,
+        _scratch: &mut (),
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         if s.emitted < self.count && ctx.step % self.every_steps == 0 {
@@ -87,7 +89,7 @@ impl Stage for Drip {
         }
         Ok(())
     }
-    fn figures(&self, s: &DripState) -> Figures {
+    fn figures(&self, s: &DripState, _scratch: &()) -> Figures {
         [("emitted".to_string(), s.emitted.into())]
             .into_iter()
             .collect()

@@ -150,10 +150,16 @@ fn air_follows_the_surface_and_stays_out_of_sealed_voids() {
         .collect();
     table.retain(&keep);
     let mut state = setup.initial_state(table);
+    let mut scratch = setup.stages[0].new_scratch();
     for step in 1..=30 {
         let ctx = setup.context(step, 0.0, 0.01);
         setup.stages[0]
-            .apply(&mut state.table, &mut state.stage_states[0], &ctx)
+            .apply(
+                &mut state.table,
+                &mut state.stage_states[0],
+                &mut scratch,
+                &ctx,
+            )
             .unwrap();
     }
     let t = &state.table;

@@ -33,7 +33,7 @@ fn one_step_with(stage_yaml: &str, set: &[&str]) -> String {
     let (setup, table) = RunSetup::prepare(case, &mpscast_stages::registry()).unwrap();
     let s0 = setup.initial_state(table);
     let mut s1 = setup.initial_state(ParticleTable::new(2));
-    let dt = setup.step(&s0, &mut s1).unwrap();
+    let dt = setup.step(&s0, &mut s1, &mut setup.workspace()).unwrap();
     format!("dt = {dt:e}\n{}", print(&s1.table))
 }
 

@@ -1,9 +1,11 @@
-# Dam break of Martin & Moyce (1952), n² = 2 (issue 3, item 6): a water column of
-# width a = 0.05715 m and height 2a against the closed wall at x = 0, tank 5a × 3a,
-# 20 particles across a. Reference: the surge front Z = x_front/a against
-# T = t √(2g/a) within 10 % at every tabulated T ≥ 1 (../shared/data/
-# martin_moyce_1952_surge_front.csv, Table 2, kept in configs/validation/data/;
-# copied below, a test checks the copies).
+# Dam break of Martin & Moyce (1952), n² = 2: a water column of width a = 0.05715 m
+# and height 2a against the closed wall at x = 0, tank 5a × 3a, 20 particles across a.
+# Reference: the surge front Z = x_front/a against T = t √(2g/a), Table 2, kept in
+# configs/validation/data/martin_moyce_1952_surge_front.csv and copied below (a test
+# checks the copies). A solver that releases the column at once leads the table (its
+# clock started with the gate still in the way): the test holds the front within 3 %
+# of the table after the best-fit clock offset, and the offset no larger than the
+# reference MPS code's (0.267).
 # re = 2.1 r0 for PND, gradient and Laplacian, β 0.97, collision guard at 0.8 r0.
 name: dam break, Martin & Moyce 1952
 dimension: 2

@@ -1,7 +1,11 @@
-//! The stage chain and one time step of it: the clock picks Δt (DESIGN eq. 12), every
+//! The stage chain and one time step of it: the clock picks Δt (design eq. 12), every
 //! stage runs in order on a copy of the state, and the result is checked for
 //! non-finite values and particles outside the domain. A failed step leaves the
 //! previous state untouched, so the last good step can always be checkpointed.
+//!
+//! The stages' scratch lives in a [`Workspace`] beside the state; in debug builds
+//! (and so in `cargo test`) every stage's run is audited against its declarations
+//! (`pipeline/src/audit.rs`).
 
 use rayon::prelude::*;
 
@@ -9,7 +13,8 @@ use crate::config::{BoxSpec, Case, ConfigErrors};
 use crate::material::Materials;
 use crate::scene;
 use crate::stage::{
-    BuildContext, DynStage, Field, StageRegistry, StageState, StepContext, SCENE_FIELDS,
+    BuildContext, DynStage, Field, StageRegistry, StageScratch, StageState, StepContext,
+    SCENE_FIELDS,
 };
 use crate::table::{Kind, ParticleTable};
 
@@ -30,6 +35,22 @@ pub struct RunState {
     pub time: f64,
     pub table: ParticleTable,
     pub stage_states: Vec<StageState>,
+}
+
+/// The machinery beside a run's state: each stage's scratch (caches, solver
+/// workspaces, timings). Not checkpointed; a fresh one gives the same results.
+pub struct Workspace {
+    scratch: Vec<StageScratch>,
+    /// The table before the stage being audited (debug builds).
+    #[cfg(debug_assertions)]
+    before: ParticleTable,
+}
+
+impl Workspace {
+    /// Stage `i`'s scratch.
+    pub fn scratch(&self, i: usize) -> &StageScratch {
+        &self.scratch[i]
+    }
 }
 
 /// Why a step failed.
@@ -218,6 +239,15 @@ impl RunSetup {
         }
     }
 
+    /// A fresh workspace for this chain.
+    pub fn workspace(&self) -> Workspace {
+        Workspace {
+            scratch: self.stages.iter().map(|s| s.new_scratch()).collect(),
+            #[cfg(debug_assertions)]
+            before: ParticleTable::new(self.case.config.dimension),
+        }
+    }
+
     /// The state at t = 0.
     pub fn initial_state(&self, table: ParticleTable) -> RunState {
         let ctx = self.context(0, 0.0, 0.0);
@@ -235,7 +265,7 @@ impl RunSetup {
     }
 
     /// Δt for the next step from the Courant condition, dt_max, the stages' limits
-    /// and the end time (DESIGN eq. 12). Below `time.dt_min` is an error.
+    /// and the end time (design eq. 12). Below `time.dt_min` is an error.
     pub fn next_dt(&self, s: &RunState) -> Result<f64, StepError> {
         let t = &self.case.config.time;
         let r0 = self.case.config.r0;
@@ -269,9 +299,14 @@ impl RunSetup {
         Ok(dt.min(t.end - s.time))
     }
 
-    /// One step from `from` into `to` (whose buffers are reused). On error `from` is
-    /// still the last good state.
-    pub fn step(&self, from: &RunState, to: &mut RunState) -> Result<f64, StepError> {
+    /// One step from `from` into `to` (whose buffers are reused), with the stages'
+    /// scratch in `ws`. On error `from` is still the last good state.
+    pub fn step(
+        &self,
+        from: &RunState,
+        to: &mut RunState,
+        ws: &mut Workspace,
+    ) -> Result<f64, StepError> {
         let dt = self.next_dt(from)?;
         to.table.clone_from(&from.table);
         to.stage_states.clear();
@@ -279,15 +314,34 @@ impl RunSetup {
             to.stage_states.push(st.clone_state(ss));
         }
         let ctx = self.context(from.step + 1, from.time, dt);
-        for (st, ss) in self.stages.iter().zip(to.stage_states.iter_mut()) {
-            st.apply(&mut to.table, ss, &ctx)
-                .map_err(|e| StepError::Stage {
-                    step: ctx.step,
-                    time: from.time,
-                    stage: st.name().to_string(),
-                    message: e.message,
-                    particles: e.particles,
-                })?;
+        let failed = |st: &dyn DynStage, message: String, particles: Vec<u32>| StepError::Stage {
+            step: ctx.step,
+            time: from.time,
+            stage: st.name().to_string(),
+            message,
+            particles,
+        };
+        for ((st, ss), sc) in self
+            .stages
+            .iter()
+            .zip(to.stage_states.iter_mut())
+            .zip(ws.scratch.iter_mut())
+        {
+            #[cfg(debug_assertions)]
+            let state_before = {
+                ws.before.clone_from(&to.table);
+                st.clone_state(ss)
+            };
+            st.apply(&mut to.table, ss, sc, &ctx)
+                .map_err(|e| failed(st.as_ref(), e.message, e.particles))?;
+            #[cfg(debug_assertions)]
+            crate::audit::stage(
+                st.as_ref(),
+                (&ws.before, &state_before),
+                (&to.table, ss),
+                &ctx,
+            )
+            .map_err(|m| failed(st.as_ref(), m, vec![]))?;
         }
         to.step = from.step + 1;
         to.time = from.time + dt;

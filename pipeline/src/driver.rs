@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::chain::{RunSetup, RunState, StepError};
+use crate::chain::{RunSetup, RunState, StepError, Workspace};
 use crate::checkpoint::{self, CheckpointError, Snapshot};
 use crate::config::Format;
 use crate::config::{load_str, ConfigErrors, Override};
@@ -113,7 +113,10 @@ pub struct DtStats {
 pub struct Runner {
     pub setup: RunSetup,
     pub state: RunState,
-    scratch: Option<RunState>,
+    /// The stages' scratch (not checkpointed).
+    workspace: Workspace,
+    /// The buffers of the state before the last step, reused for the next.
+    spare: Option<RunState>,
     dir: PathBuf,
     run_id: String,
     capacity: usize,
@@ -249,9 +252,10 @@ impl Runner {
                 .checkpoint
                 .every_time
                 .unwrap_or(f64::INFINITY),
+            workspace: setup.workspace(),
             setup,
             state,
-            scratch: None,
+            spare: None,
             dir: dir.to_path_buf(),
             run_id,
             capacity,
@@ -322,9 +326,10 @@ impl Runner {
             None => f64::INFINITY,
         };
         Ok(Runner {
+            workspace: setup.workspace(),
             setup,
             state,
-            scratch: None,
+            spare: None,
             dir,
             run_id: snap.run_id,
             capacity: snap.capacity,
@@ -419,20 +424,20 @@ impl Runner {
             if interrupt.load(Ordering::SeqCst) {
                 break Ok(Status::Interrupted);
             }
-            let mut next = self.scratch.take().unwrap_or_else(|| RunState {
+            let mut next = self.spare.take().unwrap_or_else(|| RunState {
                 step: 0,
                 time: 0.0,
                 table: crate::table::ParticleTable::new(cfg.dimension),
                 stage_states: vec![],
             });
-            match self.setup.step(&self.state, &mut next) {
+            match self.setup.step(&self.state, &mut next, &mut self.workspace) {
                 Ok(dt) => {
                     let old = std::mem::replace(&mut self.state, next);
-                    self.scratch = Some(old);
+                    self.spare = Some(old);
                     self.dt_stats = (self.dt_stats.0.min(dt), self.dt_stats.1.max(dt), dt);
                 }
                 Err(e) => {
-                    self.scratch = Some(next);
+                    self.spare = Some(next);
                     break Err(RunError::Failed {
                         error: e,
                         checkpoint: PathBuf::new(),
@@ -533,7 +538,13 @@ impl Runner {
             .stages
             .iter()
             .zip(&self.state.stage_states)
-            .map(|(s, ss)| (s.name().to_string(), s.figures(ss)))
+            .enumerate()
+            .map(|(i, (s, ss))| {
+                (
+                    s.name().to_string(),
+                    s.figures(ss, self.workspace.scratch(i)),
+                )
+            })
             .collect();
         Summary {
             status,

@@ -1,10 +1,12 @@
 //! mpscast's pipeline: the particle table, the YAML case, the stage interface and
-//! chain, the clock, checkpoints and the NetCDF result (DESIGN §1, §7, §8).
+//! chain, the clock, checkpoints and the NetCDF result (design §1, §7, §8).
 //!
 //! State is plain data ([`table::ParticleTable`], [`chain::RunState`]); stages are
 //! functions over it ([`stage::Stage`]); [`driver::Runner`] is the only part that
 //! writes files, through [`sink`] and [`checkpoint`].
 
+#[cfg(debug_assertions)]
+mod audit;
 pub mod chain;
 pub mod checkpoint;
 pub mod config;
@@ -15,7 +17,9 @@ pub mod sink;
 pub mod stage;
 pub mod table;
 
-pub use chain::{RunSetup, RunState, StepError};
+pub use chain::{RunSetup, RunState, StepError, Workspace};
 pub use driver::{Progress, RunError, Runner, Status, Summary};
-pub use stage::{BuildContext, DynStage, Field, Stage, StageError, StageRegistry, StepContext};
+pub use stage::{
+    BuildContext, DynStage, Field, Probe, Stage, StageError, StageRegistry, StepContext,
+};
 pub use table::{Kind, Particle, ParticleTable};

@@ -1,5 +1,5 @@
 //! Material data resolved from the case, and the phase relations of the enthalpy
-//! method (DESIGN §4–5): h(T), (T, f_s) from h, ρ(T, f_s), k(f_s).
+//! method (design §4–5): h(T), (T, f_s) from h, ρ(T, f_s), k(f_s).
 //!
 //! Enthalpy reference: h = 0 at T = 0 K. With solidus T_s, liquidus T_l, latent heat
 //! L and c̄ = (c_s + c_l)/2 in the freezing range:
@@ -10,7 +10,7 @@
 //! h = c_s T_s + c̄ (T_l − T_s) + L + c_l (T − T_l)     T ≥ T_l
 //! ```
 //!
-//! For a pure metal (T_s = T_l) this is exactly DESIGN §4's three branches.
+//! For a pure metal (T_s = T_l) this is exactly design §4's three branches.
 //! Materials without a melting range (mold, air) have h = c T and f_s = 0.
 
 use crate::config::{Config, MaterialSpec};
@@ -164,7 +164,17 @@ impl Material {
         }
     }
 
-    /// ρ from 1/ρ = f_s/ρ_s(T) + (1 − f_s)/ρ_l(T) (DESIGN eq. 13).
+    /// design eq. (13), the shrinkage of a particle of mass `mass` at temperature `t`
+    /// and solid fraction `fs` in `dim` dimensions: its density ρ from
+    /// 1/ρ = f_s/ρ_s(T) + (1 − f_s)/ρ_l(T) ([`Material::density`]) and its size
+    /// r0 = (m/ρ)^(1/d), the mass being fixed. Returns (ρ, r0).
+    pub fn shrunk(&self, t: f64, fs: f64, mass: f64, dim: usize) -> (f64, f64) {
+        let rho = self.density(t, fs);
+        (rho, (mass / rho).powf(1.0 / dim as f64))
+    }
+
+    /// ρ from 1/ρ = f_s/ρ_s(T) + (1 − f_s)/ρ_l(T) (design eq. 13), each phase's density
+    /// with its linear thermal expansion where given.
     pub fn density(&self, t: f64, fs: f64) -> f64 {
         let (ts, tl) = self.melting.unwrap_or((t, t));
         let rs = self.phase_density(

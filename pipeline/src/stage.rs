@@ -1,8 +1,13 @@
-//! The stage interface (DESIGN §1): a stage is a function of the particle table, its
-//! own checkpointed state and a step context. It declares the fields it reads and
-//! writes so that the chain can be checked before it runs, and it holds no hidden
-//! state: everything it carries from one step to the next is its `State`, which the
-//! checkpoint stores.
+//! The stage interface (design §1): a stage is a function of the particle table, its
+//! own checkpointed state, its scratch and a step context. It declares the fields it
+//! reads and writes so that the chain can be checked before it runs (and, in debug
+//! builds, checked as it runs: `chain::audit`). It holds no hidden state: everything
+//! it carries from one step to the next that the results depend on is its `State`,
+//! which the checkpoint stores; its `Scratch` (caches, solver workspaces, timings) is
+//! machinery the chain owns and never checkpoints, and the results do not depend on it.
+//!
+//! A [`Probe`] is the read-only kind of stage: it sees `&ParticleTable` and writes
+//! nothing; [`ProbeStage`] puts one in the chain.
 
 use std::any::Any;
 use std::collections::BTreeMap;
@@ -95,7 +100,7 @@ pub struct StepContext<'a> {
     pub dim: usize,
     /// Lattice spacing at creation, m.
     pub r0: f64,
-    /// `time.courant`: Δt ≤ C r0 / |u| (DESIGN eq. 12), for a stage that knows of a
+    /// `time.courant`: Δt ≤ C r0 / |u| (design eq. 12), for a stage that knows of a
     /// speed the table does not show yet (metal about to be poured).
     pub courant: f64,
     pub gravity: &'a [f64],
@@ -132,6 +137,10 @@ pub type Figures = BTreeMap<String, serde_json::Value>;
 pub trait Stage: Send + Sync + 'static {
     /// What the stage carries between steps; part of every checkpoint.
     type State: Serialize + DeserializeOwned + Default + Clone + fmt::Debug + Send + Sync + 'static;
+    /// Work buffers, caches and timing counters kept between steps, never
+    /// checkpointed: a run started from `Scratch::default()` at any step gives the
+    /// same bits. A cache in it carries a key of everything it depends on.
+    type Scratch: Default + Send + 'static;
 
     /// The name used in YAML.
     fn name(&self) -> &'static str;
@@ -175,12 +184,77 @@ pub trait Stage: Send + Sync + 'static {
         &self,
         table: &mut ParticleTable,
         state: &mut Self::State,
+        scratch: &mut Self::Scratch,
+        ctx: &StepContext,
+    ) -> Result<(), StageError>;
+
+    /// Figures for the summary (the scratch holds the wall-clock timings).
+    fn figures(&self, _state: &Self::State, _scratch: &Self::Scratch) -> Figures {
+        Figures::new()
+    }
+}
+
+/// A read-only stage: it observes the table after the stages before it and keeps
+/// what it finds in its state (a validation probe comparing with an analytical
+/// solution). It cannot change the table.
+pub trait Probe: Send + Sync + 'static {
+    /// What the probe has recorded; part of every checkpoint.
+    type State: Serialize + DeserializeOwned + Default + Clone + fmt::Debug + Send + Sync + 'static;
+
+    /// The name used in YAML.
+    fn name(&self) -> &'static str;
+    fn reads(&self) -> &'static [Field];
+
+    /// The state at the start of a run (default: `State::default()`).
+    fn initial_state(&self, _table: &ParticleTable, _ctx: &StepContext) -> Self::State {
+        Self::State::default()
+    }
+
+    /// Looks at the table at the end of the step `ctx` describes.
+    fn observe(
+        &self,
+        table: &ParticleTable,
+        state: &mut Self::State,
         ctx: &StepContext,
     ) -> Result<(), StageError>;
 
     /// Figures for the summary.
     fn figures(&self, _state: &Self::State) -> Figures {
         Figures::new()
+    }
+}
+
+/// A [`Probe`] as a stage of the chain: it reads what the probe reads and writes
+/// nothing.
+pub struct ProbeStage<P>(pub P);
+
+impl<P: Probe> Stage for ProbeStage<P> {
+    type State = P::State;
+    type Scratch = ();
+
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn reads(&self) -> &'static [Field] {
+        self.0.reads()
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[]
+    }
+    fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> P::State {
+        self.0.initial_state(table, ctx)
+    }
+    fn apply(
+        &self,
+        table: &mut ParticleTable,
+        state: &mut P::State,
+        _scratch: &mut (),
+        ctx: &StepContext,
+    ) -> Result<(), StageError> {
+        self.0.observe(table, state, ctx)
+    }
+    fn figures(&self, state: &P::State, _scratch: &()) -> Figures {
+        self.0.figures(state)
     }
 }
 
@@ -193,6 +267,15 @@ impl fmt::Debug for StageState {
     }
 }
 
+/// A stage's scratch, type-erased; owned by the chain's [`crate::chain::Workspace`].
+pub struct StageScratch(Box<dyn Any + Send>);
+
+impl fmt::Debug for StageScratch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("StageScratch")
+    }
+}
+
 /// Object-safe face of [`Stage`]; implemented for every `Stage`.
 pub trait DynStage: Send + Sync {
     fn name(&self) -> &'static str;
@@ -202,13 +285,15 @@ pub trait DynStage: Send + Sync {
     fn capacity(&self) -> usize;
     fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState;
     fn max_dt(&self, table: &ParticleTable, state: &StageState, ctx: &StepContext) -> Option<f64>;
+    fn new_scratch(&self) -> StageScratch;
     fn apply(
         &self,
         table: &mut ParticleTable,
         state: &mut StageState,
+        scratch: &mut StageScratch,
         ctx: &StepContext,
     ) -> Result<(), StageError>;
-    fn figures(&self, state: &StageState) -> Figures;
+    fn figures(&self, state: &StageState, scratch: &StageScratch) -> Figures;
     fn pending(&self, state: &StageState) -> bool;
     fn clone_state(&self, state: &StageState) -> StageState;
     fn encode_state(&self, state: &StageState) -> Vec<u8>;
@@ -241,20 +326,32 @@ impl<S: Stage> DynStage for S {
     fn max_dt(&self, table: &ParticleTable, state: &StageState, ctx: &StepContext) -> Option<f64> {
         Stage::max_dt(self, table, typed::<S>(state), ctx)
     }
+    fn new_scratch(&self) -> StageScratch {
+        StageScratch(Box::new(S::Scratch::default()))
+    }
     fn apply(
         &self,
         table: &mut ParticleTable,
         state: &mut StageState,
+        scratch: &mut StageScratch,
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         let st = state
             .0
             .downcast_mut()
             .expect("stage state of another stage");
-        Stage::apply(self, table, st, ctx)
+        let sc = scratch
+            .0
+            .downcast_mut()
+            .expect("stage scratch of another stage");
+        Stage::apply(self, table, st, sc, ctx)
     }
-    fn figures(&self, state: &StageState) -> Figures {
-        Stage::figures(self, typed::<S>(state))
+    fn figures(&self, state: &StageState, scratch: &StageScratch) -> Figures {
+        let sc = scratch
+            .0
+            .downcast_ref()
+            .expect("stage scratch of another stage");
+        Stage::figures(self, typed::<S>(state), sc)
     }
     fn pending(&self, state: &StageState) -> bool {
         Stage::pending(self, typed::<S>(state))
@@ -331,6 +428,25 @@ pub fn params<P: DeserializeOwned>(value: &serde_json::Value) -> Result<P, Param
     let empty = serde_json::Value::Object(Default::default());
     let v = if value.is_null() { &empty } else { value };
     crate::config::deserialize_with_path(v)
+}
+
+/// A factory for a probe: builds `P` from parameters `Q` with `make` and puts it in
+/// the chain as a [`ProbeStage`].
+pub fn probe_factory<Q, P, F>(
+    make: F,
+) -> impl Fn(&serde_json::Value, &BuildContext) -> Result<Box<dyn DynStage>, ParamError>
+       + Send
+       + Sync
+       + 'static
+where
+    Q: DeserializeOwned,
+    P: Probe,
+    F: Fn(Q, &BuildContext) -> Result<P, ParamError> + Send + Sync + 'static,
+{
+    move |v, ctx| {
+        let q: Q = params(v)?;
+        Ok(Box::new(ProbeStage(make(q, ctx)?)) as Box<dyn DynStage>)
+    }
 }
 
 /// A convenience for factories: builds `S` from parameters `P` with `make`.

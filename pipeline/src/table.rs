@@ -1,15 +1,14 @@
 //! The particle table: plain data, struct of arrays, one row per live particle.
 //!
 //! Every vector field is stored flat with stride `dim` (2 or 3), so the table is the
-//! same type in 2-D and 3-D while the hot operators are monomorphised over the
-//! dimension (see [`crate::dim`]). A particle's `id` is assigned once and never reused;
+//! same type in 2-D and 3-D and every operator is written once for both. A particle's `id` is assigned once and never reused;
 //! it is also its index along the `particle` dimension of the NetCDF result, so one
 //! particle can be followed through time even when rows are removed (air leaving the
 //! domain) or appended (inflow).
 
 use serde::{Deserialize, Serialize};
 
-/// What a particle is for the solvers (DESIGN §1).
+/// What a particle is for the solvers (design §1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
 #[repr(u8)]
@@ -74,7 +73,7 @@ pub struct ParticleTable {
     pub solid_fraction: Vec<f64>,
     /// kg/m³.
     pub density: Vec<f64>,
-    /// Particle size, m: r0_i = (m_i/ρ_i)^(1/d) (DESIGN eq. 13).
+    /// Particle size, m: r0_i = (m_i/ρ_i)^(1/d) (design eq. 13).
     pub r0: Vec<f64>,
     /// Simulated time at which the particle froze, s; NaN while it has not.
     pub freeze_time: Vec<f64>,

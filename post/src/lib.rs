@@ -1,4 +1,4 @@
-//! Post-processing of a result file (DESIGN §7): the shrinkage report
+//! Post-processing of a result file (design §7): the shrinkage report
 //! ([`report`]), mid-plane section pictures and montages ([`render`]) and the
 //! casting's surface mesh ([`render::mesh`]), all from a smoothed particle indicator
 //! (the metaball field of [`field`]).

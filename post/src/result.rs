@@ -1,4 +1,4 @@
-//! Reading a result file (the NetCDF layout of DESIGN §7): frame times, one frame's
+//! Reading a result file (the NetCDF layout of design §7): frame times, one frame's
 //! particles (rows of the particles alive in that frame), the freezing records and
 //! the case the run was made from.
 

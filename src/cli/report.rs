@@ -1,4 +1,4 @@
-//! `mpscast report`: the shrinkage report of a result (DESIGN §7), as text or JSON.
+//! `mpscast report`: the shrinkage report of a result (design §7), as text or JSON.
 
 use std::fmt::Write;
 use std::path::Path;

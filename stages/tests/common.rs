@@ -12,14 +12,18 @@ pub fn setup(yaml: &str) -> (RunSetup, RunState) {
     (setup, state)
 }
 
-/// Advances `n` steps (or to the end time).
+/// Advances `n` steps (or to the end time), with a fresh workspace (the stages'
+/// results do not depend on their scratch).
 pub fn advance(setup: &RunSetup, s: &mut RunState, n: usize) {
     let mut next = setup.initial_state(mpscast_pipeline::ParticleTable::new(s.table.dim));
+    let mut ws = setup.workspace();
     for _ in 0..n {
         if s.time >= setup.case.config.time.end * (1.0 - 1e-12) {
             break;
         }
-        setup.step(s, &mut next).unwrap_or_else(|e| panic!("{e}"));
+        setup
+            .step(s, &mut next, &mut ws)
+            .unwrap_or_else(|e| panic!("{e}"));
         std::mem::swap(s, &mut next);
     }
 }
@@ -35,5 +39,5 @@ pub fn stage(setup: &RunSetup, name: &str) -> usize {
 
 pub fn figures(setup: &RunSetup, s: &RunState, name: &str) -> mpscast_pipeline::stage::Figures {
     let i = stage(setup, name);
-    setup.stages[i].figures(&s.stage_states[i])
+    setup.stages[i].figures(&s.stage_states[i], setup.workspace().scratch(i))
 }

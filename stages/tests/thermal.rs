@@ -242,8 +242,8 @@ stages:
 }
 
 /// The thermal step keeps the pairs of mold rows with only mold in reach from one
-/// step to the next. Reference: the same steps taken by a stage built afresh for
-/// every step (nothing kept), bit for bit, while liquid falls through the mold
+/// step to the next in its scratch. Reference: the same steps taken with a fresh
+/// workspace every step (nothing kept), bit for bit, while liquid falls through the mold
 /// (ballistic, so it enters the reach of kept rows and leaves it again).
 #[test]
 fn kept_mold_pairs_give_the_bits_of_a_fresh_search() {
@@ -266,11 +266,15 @@ stages:
     let (kept, mut a) = setup(yaml);
     let (_, mut b) = setup(yaml);
     let mut next = kept.initial_state(mpscast_pipeline::ParticleTable::new(2));
+    let mut ws = kept.workspace();
     for step in 0..60 {
-        kept.step(&a, &mut next).unwrap_or_else(|e| panic!("{e}"));
+        kept.step(&a, &mut next, &mut ws)
+            .unwrap_or_else(|e| panic!("{e}"));
         std::mem::swap(&mut a, &mut next);
         let (fresh, _) = setup(yaml);
-        fresh.step(&b, &mut next).unwrap_or_else(|e| panic!("{e}"));
+        fresh
+            .step(&b, &mut next, &mut fresh.workspace())
+            .unwrap_or_else(|e| panic!("{e}"));
         std::mem::swap(&mut b, &mut next);
         let same = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits());
         assert!(

@@ -1,4 +1,4 @@
-//! The YAML case schema (DESIGN §1, §8). All quantities are SI: m, s, kg, K, W, J, Pa.
+//! The YAML case schema (design §1, §8). All quantities are SI: m, s, kg, K, W, J, Pa.
 //! Unknown keys are refused everywhere (`deny_unknown_fields`).
 
 use std::collections::BTreeMap;
@@ -41,7 +41,7 @@ pub struct Config {
     pub checkpoint: CheckpointConfig,
 }
 
-/// MPS kernel choices (DESIGN §2).
+/// MPS kernel choices (design §2).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct KernelConfig {
@@ -207,7 +207,7 @@ pub enum Shape {
     },
 }
 
-/// Time control (DESIGN §3, eq. 12).
+/// Time control (design §3, eq. 12).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TimeConfig {

@@ -1,4 +1,4 @@
-//! The NetCDF-4 result file (DESIGN §7): dimensions `time` (unlimited), `particle`
+//! The NetCDF-4 result file (design §7): dimensions `time` (unlimited), `particle`
 //! (capacity: the initial particles plus all the inflow will emit; a particle's id is
 //! its index) and `spatial`; CF attributes; the case's YAML as a global attribute.
 //! A particle not alive at a frame holds the fill value there.

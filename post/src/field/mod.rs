@@ -1,4 +1,4 @@
-//! Voxel grids and the metaball field (DESIGN §7): a smoothed particle indicator
+//! Voxel grids and the metaball field (design §7): a smoothed particle indicator
 //! φ(x) = Σ_j V_j W(|x − x_j|, s) with V_j = r0_j^d and W the Wendland C2 kernel of
 //! smoothing length s = [`SMOOTHING`] r0 (support 2s), normalised so that ∫W = 1; its
 //! lattice sums are within 2 % of 1 wherever they are taken (at s = r0 they are 4 % off). Inside a body of particles at their own

@@ -1,4 +1,4 @@
-//! Pictures of a result (DESIGN §7): mid-plane sections coloured by solid fraction or
+//! Pictures of a result (design §7): mid-plane sections coloured by solid fraction or
 //! temperature (like the article's Figs. 2–4), a montage of several times in one
 //! PNG, and the casting's surface as a mesh ([`mesh`]).
 //!

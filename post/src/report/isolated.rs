@@ -1,5 +1,5 @@
 //! Isolated liquid: the shrinkage that liquid cut off from every free surface must
-//! leave inside the casting (DESIGN §5: "liquid cut off by a solid bridge leaves an
+//! leave inside the casting (design §5: "liquid cut off by a solid bridge leaves an
 //! internal cavity"), found from the frames of a result.
 //!
 //! The voids of the last frame (the rest of the report) show where the particles

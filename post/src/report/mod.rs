@@ -1,4 +1,4 @@
-//! The shrinkage report (DESIGN §7) of the last frame of a result: the mold cavity is
+//! The shrinkage report (design §7) of the last frame of a result: the mold cavity is
 //! voxelised, metal and mold are marked by their metaball fields (φ ≥ ½), and the
 //! voids (neither metal nor mold) are labelled by connectivity below a reference
 //! height, the higher of the highest metal point and the **fill level** (the height

@@ -1,4 +1,4 @@
-//! `air_coupling` (DESIGN §6): air particles follow the sinking metal surface and
+//! `air_coupling` (design §6): air particles follow the sinking metal surface and
 //! fill the pipe, so that the top of the casting keeps losing heat to air through
 //! `thermal_step` (k_air and the metal–air resistance) wherever the surface goes.
 //!
@@ -206,12 +206,20 @@ impl AirCoupling {
 
 impl Stage for AirCoupling {
     type State = AirState;
+    type Scratch = ();
 
     fn name(&self) -> &'static str {
         "air_coupling"
     }
     fn reads(&self) -> &'static [Field] {
-        &[Field::Kind, Field::Position, Field::R0]
+        // mass and enthalpy: the energy of the air it removes and re-seeds
+        &[
+            Field::Kind,
+            Field::Position,
+            Field::R0,
+            Field::Mass,
+            Field::Enthalpy,
+        ]
     }
     fn writes(&self) -> &'static [Field] {
         // it creates and moves particles (every field the scene sets) and puts the
@@ -227,6 +235,7 @@ impl Stage for AirCoupling {
         &self,
         t: &mut ParticleTable,
         s: &mut AirState,
+        _scratch: &mut (),
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         let d = self.dim;
@@ -402,7 +411,7 @@ impl Stage for AirCoupling {
         Ok(())
     }
 
-    fn figures(&self, s: &AirState) -> Figures {
+    fn figures(&self, s: &AirState, _scratch: &()) -> Figures {
         let mut f = Figures::new();
         f.insert("sites".into(), self.sites().into());
         f.insert("seeded".into(), s.seeded.into());

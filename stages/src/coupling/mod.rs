@@ -1,3 +1,3 @@
-//! Coupling of the metal with what surrounds it (DESIGN §6): `air_coupling`.
+//! Coupling of the metal with what surrounds it (design §6): `air_coupling`.
 
 pub mod air;

@@ -1,4 +1,4 @@
-//! `fill_inflow` (DESIGN §6): metal enters through an inlet patch (a disk or a
+//! `fill_inflow` (design §6): metal enters through an inlet patch (a disk or a
 //! rectangle in 3-D, a segment in 2-D) as layers of particles on the r0 lattice of the
 //! patch, one layer each time the previous one has travelled r0 at the inlet speed,
 //! inside the time window `[start, end)`.
@@ -312,12 +312,14 @@ impl FillInflow {
 
 impl Stage for FillInflow {
     type State = InflowState;
+    type Scratch = ();
 
     fn name(&self) -> &'static str {
         "fill_inflow"
     }
     fn reads(&self) -> &'static [Field] {
-        &[Field::Position, Field::Velocity]
+        // kind: the particles still driven in the nozzle, and what blocks the inlet
+        &[Field::Kind, Field::Position, Field::Velocity]
     }
     fn writes(&self) -> &'static [Field] {
         // it creates particles: every field the scene sets
@@ -351,6 +353,7 @@ impl Stage for FillInflow {
         &self,
         t: &mut ParticleTable,
         s: &mut InflowState,
+        _scratch: &mut (),
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         let d = self.dim;
@@ -431,7 +434,7 @@ impl Stage for FillInflow {
         Ok(())
     }
 
-    fn figures(&self, s: &InflowState) -> Figures {
+    fn figures(&self, s: &InflowState, _scratch: &()) -> Figures {
         let mut f = Figures::new();
         let npts = self.points.len() / self.dim;
         f.insert("patch_points".into(), npts.into());

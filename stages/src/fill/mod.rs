@@ -1,3 +1,3 @@
-//! Pouring (DESIGN §6): `fill_inflow`, metal emitted through an inlet patch.
+//! Pouring (design §6): `fill_inflow`, metal emitted through an inlet patch.
 
 pub mod inflow;

@@ -1,4 +1,4 @@
-//! Collision guard (DESIGN §3, step 6): a liquid particle closer than α r0 to another
+//! Collision guard (design §3, step 6): a liquid particle closer than α r0 to another
 //! particle that it approaches exchanges the approaching momentum, with restitution e.
 //! Liquid–liquid pairs share it by mass (momentum is conserved pair by pair); a fixed
 //! particle (solid, mold) is a wall of infinite mass. Each particle sums its own

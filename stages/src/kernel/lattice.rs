@@ -1,5 +1,5 @@
 //! n0 = Σ_{j≠i} w(|r_ij|) and λ = Σ |r_ij|² w / Σ w on a perfect square (cubic)
-//! lattice of spacing r0, the lattice the scene builder fills (DESIGN §2).
+//! lattice of spacing r0, the lattice the scene builder fills (design §2).
 
 use super::weight::{Weight, WeightFn};
 

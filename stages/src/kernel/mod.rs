@@ -1,5 +1,5 @@
 //! MPS kernel: weight functions (the article's eqs. 1–2) and the lattice constants
-//! n0 and λ (DESIGN §2).
+//! n0 and λ (design §2).
 
 mod lattice;
 mod weight;

@@ -1,4 +1,4 @@
-//! Weight functions of DESIGN §2 (the article's eqs. 1 and 2), for 0 < r < re.
+//! Weight functions of design §2 (the article's eqs. 1 and 2), for 0 < r < re.
 //!
 //! The spline is used without its normalisation A: every operator divides by n0, so
 //! a constant factor cancels, and A ∝ re^-d would not be constant once particles

@@ -21,6 +21,7 @@ pub struct BallisticState {
 
 impl Stage for BallisticMotion {
     type State = BallisticState;
+    type Scratch = ();
 
     fn name(&self) -> &'static str {
         "ballistic_motion"
@@ -39,6 +40,7 @@ impl Stage for BallisticMotion {
         &self,
         t: &mut ParticleTable,
         state: &mut BallisticState,
+        _scratch: &mut (),
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         let d = t.dim;
@@ -57,7 +59,7 @@ impl Stage for BallisticMotion {
         Ok(())
     }
 
-    fn figures(&self, s: &BallisticState) -> mpscast_pipeline::stage::Figures {
+    fn figures(&self, s: &BallisticState, _scratch: &()) -> mpscast_pipeline::stage::Figures {
         [("particle_steps".to_string(), s.particle_steps.into())]
             .into_iter()
             .collect()

@@ -1,4 +1,4 @@
-//! The MPS gradient of DESIGN §2, written with φ_j − φ_ref:
+//! The MPS gradient of design §2, written with φ_j − φ_ref:
 //!
 //! ```text
 //! ∇φ_i = d/n0 Σ_j (φ_j − φ_ref) r_ij / |r_ij|² w_ij

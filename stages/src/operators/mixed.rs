@@ -1,4 +1,4 @@
-//! The mixed-size weight of DESIGN eq. (14): particles that shrink as they freeze
+//! The mixed-size weight of design eq. (14): particles that shrink as they freeze
 //! keep their own effective radius c_k r0_i, and
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! MPS operators shared by the stages (DESIGN §2): the pair separation, the
+//! MPS operators shared by the stages (design §2): the pair separation, the
 //! mixed-size pair weight of eq. (14) and the gradient.
 
 mod gradient;

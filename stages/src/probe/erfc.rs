@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
-use mpscast_pipeline::{Field, ParticleTable, Stage, StageError, StepContext};
+use mpscast_pipeline::{Field, ParticleTable, Probe, StageError, StepContext};
 
 use super::{due, erf, in_band, ProbeRecord};
 
@@ -59,7 +59,7 @@ impl ProbeErfc {
     }
 }
 
-impl Stage for ProbeErfc {
+impl Probe for ProbeErfc {
     type State = ErfcState;
     fn name(&self) -> &'static str {
         "probe_erfc"
@@ -67,12 +67,9 @@ impl Stage for ProbeErfc {
     fn reads(&self) -> &'static [Field] {
         &[Field::Position, Field::Material, Field::Temperature]
     }
-    fn writes(&self) -> &'static [Field] {
-        &[]
-    }
-    fn apply(
+    fn observe(
         &self,
-        t: &mut ParticleTable,
+        t: &ParticleTable,
         s: &mut ErfcState,
         ctx: &StepContext,
     ) -> Result<(), StageError> {

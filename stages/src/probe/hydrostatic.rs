@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
-use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+use mpscast_pipeline::{Field, Kind, ParticleTable, Probe, StageError, StepContext};
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,7 +53,7 @@ impl ProbeHydrostatic {
     }
 }
 
-impl Stage for ProbeHydrostatic {
+impl Probe for ProbeHydrostatic {
     type State = HydrostaticState;
     fn name(&self) -> &'static str {
         "probe_hydrostatic"
@@ -68,12 +68,9 @@ impl Stage for ProbeHydrostatic {
             Field::R0,
         ]
     }
-    fn writes(&self) -> &'static [Field] {
-        &[]
-    }
-    fn apply(
+    fn observe(
         &self,
-        t: &mut ParticleTable,
+        t: &ParticleTable,
         s: &mut HydrostaticState,
         ctx: &StepContext,
     ) -> Result<(), StageError> {

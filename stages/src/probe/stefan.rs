@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
-use mpscast_pipeline::{Field, ParticleTable, Stage, StageError, StepContext};
+use mpscast_pipeline::{Field, ParticleTable, Probe, StageError, StepContext};
 
 use super::{due, in_band, ProbeRecord};
 
@@ -49,7 +49,7 @@ impl ProbeStefan {
     }
 }
 
-impl Stage for ProbeStefan {
+impl Probe for ProbeStefan {
     type State = StefanState;
     fn name(&self) -> &'static str {
         "probe_stefan"
@@ -62,12 +62,9 @@ impl Stage for ProbeStefan {
             Field::R0,
         ]
     }
-    fn writes(&self) -> &'static [Field] {
-        &[]
-    }
-    fn apply(
+    fn observe(
         &self,
-        t: &mut ParticleTable,
+        t: &ParticleTable,
         s: &mut StefanState,
         ctx: &StepContext,
     ) -> Result<(), StageError> {

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
-use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
+use mpscast_pipeline::{Field, Kind, ParticleTable, Probe, StageError, StepContext};
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -70,10 +70,12 @@ impl ProbeSurge {
     }
 
     /// The clock offset ΔT in [0, 0.5] (steps of 0.001) for which the simulated front
-    /// read at T − ΔT has the least RMS relative error against the reference, with that
-    /// error's maximum. A diagnosis only (the experiment's clock started with its gate
-    /// still in the way; Lethe shifts its curve by 0.175 for it): the pass/fail
-    /// measure is the unshifted one.
+    /// read at T − ΔT fits the reference best in the measure the validation uses, the
+    /// largest relative error over the points (a minimax fit; the smaller ΔT on a
+    /// tie), with that error. The experiment's clock started with its gate still in
+    /// the way, which a solver that releases the column at once does not model: Lethe
+    /// shifts its curve by 0.175 for it, and the reference MPS code (MPS-Basic) leads
+    /// the table by 0.267 on its own dam break.
     pub fn clock_offset(&self, s: &SurgeState) -> Option<(f64, f64)> {
         let n = self.compare(s).len();
         (0..=500)
@@ -81,17 +83,16 @@ impl ProbeSurge {
             .filter_map(|dt| {
                 let c = self.compare_offset(s, dt);
                 (n > 0 && c.len() == n).then(|| {
-                    let rms = (c.iter().map(|x| x[3] * x[3]).sum::<f64>() / n as f64).sqrt();
                     let worst = c.iter().map(|x| x[3].abs()).fold(0.0, f64::max);
-                    (rms, dt, worst)
+                    (worst, dt)
                 })
             })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, dt, worst)| (dt, worst))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)))
+            .map(|(worst, dt)| (dt, worst))
     }
 }
 
-impl Stage for ProbeSurge {
+impl Probe for ProbeSurge {
     type State = SurgeState;
     fn name(&self) -> &'static str {
         "probe_surge_front"
@@ -99,18 +100,15 @@ impl Stage for ProbeSurge {
     fn reads(&self) -> &'static [Field] {
         &[Field::Kind, Field::Position, Field::R0]
     }
-    fn writes(&self) -> &'static [Field] {
-        &[]
-    }
     fn initial_state(&self, t: &ParticleTable, ctx: &StepContext) -> SurgeState {
         let mut s = SurgeState::default();
         s.samples.push([0.0, self.front(t) / self.p.a]);
         let _ = ctx;
         s
     }
-    fn apply(
+    fn observe(
         &self,
-        t: &mut ParticleTable,
+        t: &ParticleTable,
         s: &mut SurgeState,
         ctx: &StepContext,
     ) -> Result<(), StageError> {

@@ -1,5 +1,5 @@
 //! Linear solvers: the pressure Poisson equation's sparse symmetric matrix and its
-//! preconditioned conjugate gradients (DESIGN §3, step 4).
+//! preconditioned conjugate gradients (design §3, step 4).
 
 pub mod multigrid;
 pub mod pcg;

@@ -1,5 +1,5 @@
 //! Aggregation multigrid, used as the preconditioner of the PPE's conjugate gradients
-//! (`preconditioner: multigrid`, DESIGN §3 step 4). IC(0) needs more iterations the
+//! (`preconditioner: multigrid`, design §3 step 4). IC(0) needs more iterations the
 //! finer the particles (37 → 209 per solve from 5k to 80k particles in the dam
 //! break); a multigrid cycle smooths the short waves on the particles and corrects
 //! the long ones on coarser levels, so its count barely grows (13 → 14).

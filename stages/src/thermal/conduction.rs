@@ -1,14 +1,6 @@
 //! `thermal_step`: explicit enthalpy update of every particle (metal, mold, air) by
-//! the corrected eq. (8) of DESIGN §4,
-//!
-//! ```text
-//! ρ_i dh_i/dt = 2d/n0 Σ_j k_ij (T_j − T_i) / |r_ij|² w_ij,
-//! k_ij = 1 / ( 1/(2k_i) + 1/(2k_j) + R_ij/|r_ij| ),
-//! ```
-//!
-//! written as pairwise heat flows Q_ij = (2d/n0) k_ij (T_j − T_i) S_ij / |r_ij|² with
-//! the symmetric pair volume S_ij = r0_i^d w_ij (eq. 14), so that Q_ij = −Q_ji to the
-//! bit and m_i dh_i/dt = Σ_j Q_ij conserves Σ m h to round-off. T and f_s follow
+//! the corrected eq. (8) of design §4, m_i dh_i/dt = Σ_j Q_ij, with the pairwise heat
+//! flows Q_ij = −Q_ji of [`super::pair`], so that Σ m h is conserved to round-off. T and f_s follow
 //! from h through the material's enthalpy relation. The stage sub-cycles when Δt
 //! exceeds the explicit limit (Gershgorin bound of the conduction operator).
 //!
@@ -16,15 +8,14 @@
 //! that flows into them is booked per material, so the energy balance stays closed.
 
 use std::collections::BTreeMap;
-use std::sync::Mutex;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use mpscast_pipeline::config::KernelConfig;
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
+use super::pair::{conduction_kernel, heat_flow, pair_geometry, series};
 use super::surface::flat_face_coefficient;
 use crate::neighbour::{CellList, Grid, NeighbourList};
 use crate::operators::{separation, MixedKernel};
@@ -49,8 +40,6 @@ fn default_safety() -> f64 {
 }
 
 pub struct ThermalStep {
-    /// Scratch kept between steps (see `MoldPairs`); not run state.
-    mold_pairs: Mutex<MoldPairs>,
     safety: f64,
     held: Vec<bool>,
     /// (material index, name) of each held material, in the order given.
@@ -115,7 +104,6 @@ impl ThermalStep {
         }
         Ok(ThermalStep {
             surface,
-            mold_pairs: Mutex::new(MoldPairs::default()),
             safety: p.safety,
             held,
             held_materials: p
@@ -153,19 +141,22 @@ impl Pairs {
     }
 }
 
-/// The pairs of the mold rows whose neighbours are all mold. Mold particles never
-/// move, change size or change material, so such a row's list and geometry stay the
-/// same, bit for bit, as long as the cell grid does (it fixes the order of each
-/// list) and no other particle comes within reach. They make up most of a casting's
-/// pairs (the mold is most of its particles), and finding them again each step was
-/// most of the stage's time. Kept between steps as scratch, not as state: a resumed
-/// run fills it again on its first step from the same numbers.
+/// The pairs of the mold rows whose neighbours are all mold. Mold particles do not
+/// move, change size or change material in any stage of this crate, so such a row's
+/// list and geometry stay the same, bit for bit, as long as the cell grid does (it
+/// fixes the order of each list) and no other particle comes within reach. They make
+/// up most of a casting's pairs (the mold is most of its particles), and finding them
+/// again each step was most of the stage's time. The cache is the stage's scratch:
+/// its key covers everything the kept pairs depend on (the grid, and each mold row's
+/// row, id, position, size, mass and material), so a stage that moves or changes mold
+/// empties it rather than having stale geometry read; a resumed run fills it again
+/// on its first step from the same numbers.
 #[derive(Default)]
-struct MoldPairs {
+pub struct MoldPairs {
     /// The grid and search radius it was filled on.
     grid: Option<(Grid, f64)>,
-    /// (row, id) of every mold row when it was filled.
-    mold: Vec<(u32, u32)>,
+    /// Digest of the mold rows when it was filled (`mold_digest`).
+    mold: u64,
     /// Rows whose pairs it keeps for later steps.
     kept: Vec<bool>,
     /// Every row's pairs on the step it was filled (only the kept rows' are read after).
@@ -174,16 +165,29 @@ struct MoldPairs {
     rate: Vec<f64>,
 }
 
+/// A digest of every mold row's row index, id, position, r0, mass and material: what
+/// the kept pairs' lists, geometry, resistances and rates are computed from.
+fn mold_digest(t: &ParticleTable, mold: &[bool]) -> u64 {
+    // FxHash's mixing step: a change-detector, not a defence against collisions made
+    // on purpose
+    let mix = |h: u64, x: u64| (h.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    let d = t.dim;
+    (0..t.len()).filter(|&i| mold[i]).fold(0u64, |mut h, i| {
+        h = mix(h, i as u64);
+        h = mix(h, t.id[i] as u64);
+        for a in 0..d {
+            h = mix(h, t.position[i * d + a].to_bits());
+        }
+        h = mix(h, t.r0[i].to_bits());
+        h = mix(h, t.mass[i].to_bits());
+        mix(h, t.material[i] as u64)
+    })
+}
+
 impl MoldPairs {
     /// Whether its kept rows are this step's: same grid, same mold rows.
-    fn fits(&self, grid: (Grid, f64), t: &ParticleTable, mold: &[bool]) -> bool {
-        let n = t.len();
-        self.grid == Some(grid)
-            && self.mold.len() == mold.iter().filter(|&&m| m).count()
-            && self
-                .mold
-                .iter()
-                .all(|&(i, id)| (i as usize) < n && mold[i as usize] && t.id[i as usize] == id)
+    fn fits(&self, grid: (Grid, f64), digest: u64) -> bool {
+        self.grid == Some(grid) && self.mold == digest
     }
 }
 
@@ -227,15 +231,13 @@ fn pairs<'c>(
     let cl = CellList::build(&t.position, d, radius, None);
     let grid = (cl.grid(), radius);
     let mold: Vec<bool> = t.kind.iter().map(|k| *k == Kind::Mold).collect();
-    if !cache.fits(grid, t, &mold) {
+    let digest = mold_digest(t, &mold);
+    if !cache.fits(grid, digest) {
         tracing::debug!(rows = n, "thermal_step: mold pairs found afresh");
         let all = geometry(t, ctx, &kernel, cl.neighbours(&t.position, radius, None));
         *cache = MoldPairs {
             grid: Some(grid),
-            mold: (0..n)
-                .filter(|&i| mold[i])
-                .map(|i| (i as u32, t.id[i]))
-                .collect(),
+            mold: digest,
             kept: (0..n)
                 .map(|i| mold[i] && all.nl.of(i).iter().all(|&j| mold[j as usize]))
                 .collect(),
@@ -313,41 +315,17 @@ fn geometry(
     Pairs { nl, geom, resist }
 }
 
-/// The kernel of the conduction: the Laplacian radius (`kernel.re_laplacian`).
-pub(super) fn conduction_kernel(k: &KernelConfig, dim: usize) -> MixedKernel {
-    MixedKernel::new(k.weight, k.re_laplacian, dim)
-}
-
-/// (2d/n0) S_ij / r² of a pair at distance `r` (`r2` = r²), with `c` = 2d/n0 of the
-/// lattice.
-#[inline]
-pub(super) fn pair_geometry(
-    kernel: &MixedKernel,
-    c: f64,
-    r: f64,
-    r2: f64,
-    (r0i, r0j): (f64, f64),
-    (vi, vj): (f64, f64),
-) -> f64 {
-    c * kernel.pair_volume(r, r0i, r0j, vi, vj) / r2
-}
-
-/// k_ij of the pair from each side's half resistance 0.5/k (computed once per
-/// particle, not once per pair): 1/(0.5/k_i + 0.5/k_j + R_ij/r). Symmetric in (i, j)
-/// bit for bit, as a sum of two terms is.
-#[inline]
-pub(super) fn conductance(half_i: f64, half_j: f64, resist: f64) -> f64 {
-    1.0 / (half_i + half_j + resist)
-}
-
 impl Stage for ThermalStep {
     type State = ThermalState;
+    type Scratch = MoldPairs;
 
     fn name(&self) -> &'static str {
         "thermal_step"
     }
     fn reads(&self) -> &'static [Field] {
         &[
+            // which rows are mold, for the mold-pair cache
+            Field::Kind,
             Field::Position,
             Field::Material,
             Field::Mass,
@@ -392,6 +370,7 @@ impl Stage for ThermalStep {
         &self,
         t: &mut ParticleTable,
         s: &mut ThermalState,
+        cache: &mut MoldPairs,
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         let n = t.len();
@@ -410,12 +389,11 @@ impl Stage for ThermalStep {
         let row_rate = |i: usize, (nb, geom, resist): Row<'_>| {
             let mut sum = 0.0;
             for ((&j, &g), &res) in nb.iter().zip(geom).zip(resist) {
-                sum += g * conductance(half_max[i], half_max[j as usize], res);
+                sum += g * series(half_max[i], half_max[j as usize], res);
             }
             sum / (t.mass[i] * mats.get(t.material[i]).min_specific_heat())
         };
-        let mut cache = self.mold_pairs.lock().unwrap_or_else(|e| e.into_inner());
-        let p = pairs(t, ctx, &mut cache, row_rate);
+        let p = pairs(t, ctx, cache, row_rate);
         let rate_max = (0..n)
             .into_par_iter()
             .filter(|&i| !held[i])
@@ -450,7 +428,7 @@ impl Stage for ThermalStep {
                     let (nb, geom, resist) = p.row(i);
                     for (&j, (&g, &res)) in nb.iter().zip(geom.iter().zip(resist)) {
                         let j = j as usize;
-                        sum += g * conductance(k[i], k[j], res) * (temp[j] - temp[i]);
+                        sum += heat_flow(g, series(k[i], k[j], res), temp[j] - temp[i]);
                     }
                     *qi = sum;
                 });
@@ -491,7 +469,7 @@ impl Stage for ThermalStep {
         Ok(())
     }
 
-    fn figures(&self, s: &ThermalState) -> Figures {
+    fn figures(&self, s: &ThermalState, _cache: &MoldPairs) -> Figures {
         let mut f = Figures::new();
         f.insert("steps".into(), s.steps.into());
         f.insert("substeps".into(), s.substeps.into());

@@ -1,4 +1,4 @@
-//! `shrinkage_update` (DESIGN §4–5, eq. 13): density of every metal particle from its
+//! `shrinkage_update` (design §4–5, eq. 13): density of every metal particle from its
 //! temperature and solid fraction, 1/ρ = f_s/ρ_s(T) + (1 − f_s)/ρ_l(T); particle size
 //! r0_i = (m_i/ρ_i)^(1/d) with the mass fixed; a liquid particle whose solid fraction
 //! reaches the threshold becomes `solid` (fixed in space, a wall for the flow), and
@@ -59,7 +59,7 @@ impl ShrinkageUpdate {
     }
 }
 
-/// |∇T_i| by the MPS gradient over neighbours of the same material, DESIGN §2 (with
+/// |∇T_i| by the MPS gradient over neighbours of the same material, design §2 (with
 /// T_j − T_i; no minimum correction, which is for pressure).
 fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> Vec<f64> {
     let d = t.dim;
@@ -98,6 +98,7 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
 
 impl Stage for ShrinkageUpdate {
     type State = ShrinkageState;
+    type Scratch = ();
 
     fn name(&self) -> &'static str {
         "shrinkage_update"
@@ -141,11 +142,11 @@ impl Stage for ShrinkageUpdate {
         &self,
         t: &mut ParticleTable,
         s: &mut ShrinkageState,
+        _scratch: &mut (),
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         let d = t.dim;
         let mats = ctx.materials;
-        let inv_d = 1.0 / d as f64;
         {
             let (kind, mat, temp, fs, mass) = (
                 &t.kind,
@@ -160,8 +161,7 @@ impl Stage for ShrinkageUpdate {
                 .enumerate()
                 .filter(|(i, _)| kind[*i].is_metal())
                 .for_each(|(i, (rho, r0))| {
-                    *rho = mats.get(mat[i]).density(temp[i], fs[i]);
-                    *r0 = (mass[i] / *rho).powf(inv_d);
+                    (*rho, *r0) = mats.get(mat[i]).shrunk(temp[i], fs[i], mass[i], d);
                 });
         }
         let freezing: Vec<usize> = (0..t.len())
@@ -192,7 +192,7 @@ impl Stage for ShrinkageUpdate {
         Ok(())
     }
 
-    fn figures(&self, s: &ShrinkageState) -> Figures {
+    fn figures(&self, s: &ShrinkageState, _scratch: &()) -> Figures {
         let mut f = Figures::new();
         f.insert("metal_particles".into(), s.metal_particles.into());
         f.insert("solid_particles".into(), s.solid_particles.into());

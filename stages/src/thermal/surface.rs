@@ -1,5 +1,5 @@
 //! The heat-transfer coefficient of a flat face between two materials on the scene's
-//! lattice, from the pairwise conduction of eq. (8) (DESIGN §4). Per unit area of the
+//! lattice, from the pairwise conduction of eq. (8) (design §4). Per unit area of the
 //! face,
 //!
 //! ```text
@@ -8,12 +8,12 @@
 //!
 //! i running down one lattice column of material a, j over the half-space of b, S_ij
 //! the pair volume of eq. (14) at equal sizes: the stage's own pair geometry and
-//! conductance ([`super::conduction`]), on the lattice. Above a free surface, with held air
+//! conductance ([`super::pair`]), on the lattice. Above a free surface, with held air
 //! standing for the convection and radiation, this is the surface's coefficient: it
 //! scales with k_air/r0 where R is small, so a case run at another r0 cools its top
 //! differently unless R (or the air's effective conductivity) follows.
 
-use super::conduction::{conductance, pair_geometry};
+use super::pair::{pair_conductance, pair_geometry};
 use crate::operators::MixedKernel;
 
 /// h of a flat face, W/m²K (in 2-D per unit depth of the section, the same number),
@@ -48,7 +48,7 @@ pub fn flat_face_coefficient(
                 let r = r2.sqrt();
                 let g = pair_geometry(kernel, c, r, r2, (r0, r0), (v, v));
                 if g > 0.0 {
-                    sum += g * conductance(0.5 / ka, 0.5 / kb, resistance / r);
+                    sum += g * pair_conductance(ka, kb, resistance, r);
                 }
             }
         }

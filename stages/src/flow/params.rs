@@ -1,0 +1,189 @@
+//! The parameters of `flow_step` (its YAML map), each with its default beside it, and
+//! their validation.
+
+use serde::Deserialize;
+
+use mpscast_pipeline::stage::ParamError;
+
+use crate::solver::Preconditioner;
+
+/// The source term of the pressure Poisson equation (eq. 10; `ppe::ppe_source`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PpeSource {
+    /// (ρ/Δt²)(n* − n0)/n0: the number-density error.
+    #[default]
+    Pnd,
+    /// −(ρ/Δt) ∇·u* + γ (ρ/Δt²)(n* − n0)/n0 (Tanaka & Masunaga 2010).
+    Mixed,
+}
+
+/// How a particle is found to be on the free surface (`surface::free_surface`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfaceTest {
+    /// n*/n0 < β only.
+    #[default]
+    Density,
+    /// Also require an asymmetric neighbourhood: |Σ r_ij w_ij| / n0 > `asymmetry` r0.
+    NeighbourDistribution,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowParams {
+    /// β: a particle with n*/n0 below β is on the free surface (p = 0). Default 0.97
+    /// (Koshizuka & Oka 1996).
+    #[serde(default = "default::beta")]
+    pub beta: f64,
+    /// With `neighbour_distribution`: n*/n0 below this is free surface whatever the
+    /// neighbourhood (an isolated particle has no asymmetry to show). Default 0.8.
+    #[serde(default = "default::beta_low")]
+    pub beta_low: f64,
+    /// Which free-surface test. Default `density`.
+    #[serde(default)]
+    pub surface_test: SurfaceTest,
+    /// With `neighbour_distribution`: the asymmetry |Σ r_ij w_ij|/n0 above which a
+    /// particle with n* < β n0 is free surface, in r0. Default 0.2.
+    #[serde(default = "default::asymmetry")]
+    pub asymmetry: f64,
+    /// The PPE source while the flow has inertia. Default `pnd`.
+    #[serde(default)]
+    pub ppe_source: PpeSource,
+    /// The PPE source while the flow is creep flow. Default `pnd`: with the mixed
+    /// source the creeping melt's number-density error, restored by only γ of itself
+    /// a step, settles at about 1/γ times what each step's gravity predictor adds;
+    /// the number-density source restores all of it every step.
+    #[serde(default)]
+    pub creep_source: PpeSource,
+    /// Multiply the pressure gradient by the inverse of its moment matrix (Khayyer &
+    /// Gotoh 2011's corrective matrix): exact for a linear pressure on a stencil cut
+    /// by the free surface or by the dummy particles, which the plain operator is not.
+    /// Default off.
+    #[serde(default)]
+    pub corrected_gradient: bool,
+    /// γ of the mixed source. Default 0.01 (Tanaka & Masunaga's). Each step restores
+    /// γ of the number-density error, so it settles at ~1/γ times what a step's
+    /// predictor adds, and metal that freezes meanwhile keeps it.
+    #[serde(default = "default::relaxation")]
+    pub relaxation: f64,
+    /// Coefficient on the PPE source (Hirata & Anzai 2017's adjusting coefficient).
+    /// Default 1.
+    #[serde(default = "default::one")]
+    pub source_scale: f64,
+    /// Pressure corrections per step (1: the plain method). Default 1.
+    #[serde(default = "default::one_count")]
+    pub corrections: usize,
+    /// Relative residual ‖r‖/‖b‖ at which the PCG stops. Default 1e-8.
+    #[serde(default = "default::tolerance")]
+    pub tolerance: f64,
+    /// PCG iterations before a solve counts as failed. Default 2000.
+    #[serde(default = "default::max_iterations")]
+    pub max_iterations: usize,
+    /// The PCG's preconditioner. Default IC(0) (`incomplete_cholesky`).
+    #[serde(default)]
+    pub preconditioner: Preconditioner,
+    /// α: collision distance as a fraction of the pair's mean r0. Default 0.5.
+    #[serde(default = "default::collision_distance")]
+    pub collision_distance: f64,
+    /// e: restitution of the collision guard. Default 0.2.
+    #[serde(default = "default::restitution")]
+    pub restitution: f64,
+    /// Creep flow (no inertia term), Hirata & Anzai 2011. Default off.
+    #[serde(default)]
+    pub creep: bool,
+    /// Switch to creep flow from this time on, s (a pour with inertia, then the slow
+    /// melt of the freezing casting as creep flow). Default none.
+    #[serde(default)]
+    pub creep_after: Option<f64>,
+    /// κ, the gravity adjustment coefficient, applied while the flow is creep flow.
+    /// Default 1.
+    #[serde(default = "default::one")]
+    pub gravity_scale: f64,
+    /// Artificial compressibility α, 1/Pa (Ikeda et al. 2001): the PPE gains the term
+    /// (ρ α / Δt²) p on its diagonal side, ∇²p − (ρα/Δt²) p = source. Default 0, the
+    /// plain incompressible equation.
+    #[serde(default)]
+    pub compressibility: f64,
+    /// Viscous limit Δt ≤ viscous_number r0²/ν. Default 0.2.
+    #[serde(default = "default::viscous_number")]
+    pub viscous_number: f64,
+}
+
+mod default {
+    pub fn beta() -> f64 {
+        0.97
+    }
+    pub fn beta_low() -> f64 {
+        0.8
+    }
+    pub fn asymmetry() -> f64 {
+        0.2
+    }
+    pub fn relaxation() -> f64 {
+        0.01
+    }
+    pub fn one() -> f64 {
+        1.0
+    }
+    pub fn one_count() -> usize {
+        1
+    }
+    pub fn tolerance() -> f64 {
+        1e-8
+    }
+    pub fn max_iterations() -> usize {
+        2000
+    }
+    pub fn collision_distance() -> f64 {
+        0.5
+    }
+    pub fn restitution() -> f64 {
+        0.2
+    }
+    pub fn viscous_number() -> f64 {
+        0.2
+    }
+}
+
+impl FlowParams {
+    /// The parameters as given, or the first key out of its range.
+    pub fn validate(self) -> Result<Self, ParamError> {
+        let p = self;
+        let bad = |k: &str, m: String| Err((k.to_string(), m));
+        if !(p.beta > 0.0 && p.beta < 1.0) {
+            return bad("beta", format!("must lie in (0, 1), not {}", p.beta));
+        }
+        if !(p.tolerance > 0.0 && p.tolerance < 1.0) {
+            return bad(
+                "tolerance",
+                format!("must lie in (0, 1), not {}", p.tolerance),
+            );
+        }
+        if p.max_iterations == 0 || p.corrections == 0 {
+            return bad(
+                "max_iterations",
+                "max_iterations and corrections must be at least 1".into(),
+            );
+        }
+        if !(p.collision_distance >= 0.0 && p.collision_distance < 1.0) {
+            return bad(
+                "collision_distance",
+                format!("must lie in [0, 1), not {}", p.collision_distance),
+            );
+        }
+        if !(0.0..=1.0).contains(&p.restitution) {
+            return bad(
+                "restitution",
+                format!("must lie in [0, 1], not {}", p.restitution),
+            );
+        }
+        if !(p.relaxation >= 0.0 && p.relaxation <= 1.0) {
+            return bad(
+                "relaxation",
+                format!("must lie in [0, 1], not {}", p.relaxation),
+            );
+        }
+        Ok(p)
+    }
+}

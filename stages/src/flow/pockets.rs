@@ -1,0 +1,165 @@
+//! Liquid sealed off from every free surface (a pocket under a solid bridge, or a
+//! closed mold full of melt) has no pressure level: its block of the PPE is singular.
+//! The shrinking pocket cavitates where its pressure is lowest, at its top, so that
+//! row is held at p = 0 like a free surface and the rest of the pocket is solved
+//! below it; the liquid settles under gravity and leaves the cavity at the pocket's
+//! top (design §3, step 4).
+
+use crate::solver::Csr;
+
+/// The unit vector against gravity (the last axis without gravity).
+pub fn unit_up(gravity: &[f64], d: usize) -> [f64; 3] {
+    let gn = gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut up = [0.0; 3];
+    if gn > 0.0 {
+        for a in 0..d {
+            up[a] = -gravity[a] / gn;
+        }
+    } else {
+        up[d - 1] = 1.0;
+    }
+    up
+}
+
+/// Groups of rows of the assembled pressure equation, connected over its
+/// off-diagonal couplings, of which no row is `anchored` (coupled to a free-surface
+/// particle): such a group's block has no pressure level, it is singular. Returns
+/// each row's group (its smallest row) or `None` for rows of anchored groups.
+///
+/// A search from the anchored rows first: nearly always it reaches every row, and
+/// nothing else is done.
+pub fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
+    let n = a.n;
+    // marks every row reachable from `stack` over the couplings, calling `on` for
+    // each one newly marked
+    fn flood(a: &Csr, stack: &mut Vec<u32>, reached: &mut [bool], mut on: impl FnMut(usize)) {
+        while let Some(i) = stack.pop() {
+            let i = i as usize;
+            for &q in &a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]] {
+                if !reached[q as usize] {
+                    reached[q as usize] = true;
+                    on(q as usize);
+                    stack.push(q);
+                }
+            }
+        }
+    }
+    let mut reached = anchored.to_vec();
+    let mut stack: Vec<u32> = (0..n as u32).filter(|&i| anchored[i as usize]).collect();
+    flood(a, &mut stack, &mut reached, |_| {});
+    let mut group = vec![None; n];
+    // the rows left: in row order, the first of a group met is its smallest row
+    for g in 0..n {
+        if reached[g] {
+            continue;
+        }
+        reached[g] = true;
+        group[g] = Some(g as u32);
+        stack.push(g as u32);
+        flood(a, &mut stack, &mut reached, |q| group[q] = Some(g as u32));
+    }
+    group
+}
+
+/// The row at which each sealed group is held at p = 0: its highest liquid row
+/// (height along `up`), the lower row index on a tie; a group without liquid rows
+/// is held at its highest row.
+pub fn pocket_tops(
+    groups: &[Option<u32>],
+    rows: &[usize],
+    liquid: &[bool],
+    pos: &[f64],
+    d: usize,
+    up: &[f64; 3],
+) -> Vec<usize> {
+    let height = |i: usize| (0..d).map(|a| up[a] * pos[i * d + a]).sum::<f64>();
+    // per group: (has liquid, height, row) of the best row so far
+    let mut best: std::collections::BTreeMap<u32, (bool, f64, usize)> = Default::default();
+    for (r, g) in groups.iter().enumerate() {
+        let Some(g) = *g else { continue };
+        let i = rows[r];
+        let cand = (liquid[i], height(i), r);
+        best.entry(g)
+            .and_modify(|b| {
+                if (cand.0, cand.1) > (b.0, b.1) {
+                    *b = cand;
+                }
+            })
+            .or_insert(cand);
+    }
+    best.values().map(|b| b.2).collect()
+}
+
+/// Holds each row of `tops` at p = 0: its row becomes the identity and its column is
+/// dropped from the other rows (p = 0 is known), so the matrix stays symmetric.
+pub fn hold_at_zero(csr: &mut Csr, b: &mut [f64], x: &mut [f64], tops: &[usize]) {
+    for &r in tops {
+        let (s0, e0) = (csr.row_ptr[r], csr.row_ptr[r + 1]);
+        for k in s0 + 1..e0 {
+            let q = csr.col[k] as usize;
+            for kq in csr.row_ptr[q] + 1..csr.row_ptr[q + 1] {
+                if csr.col[kq] as usize == r {
+                    csr.val[kq] = 0.0;
+                }
+            }
+        }
+        csr.val[s0] = 1.0;
+        csr.val[s0 + 1..e0].iter_mut().for_each(|v| *v = 0.0);
+        b[r] = 0.0;
+        x[r] = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric pattern from undirected couplings (values 1, diagonal first).
+    fn graph(n: usize, edges: &[(u32, u32)]) -> Csr {
+        let mut rows = vec![vec![]; n];
+        for &(a, b) in edges {
+            rows[a as usize].push(b);
+            rows[b as usize].push(a);
+        }
+        let mut c = Csr::default();
+        c.clear(n);
+        for (i, r) in rows.iter().enumerate() {
+            c.col.push(i as u32);
+            c.val.push(1.0);
+            for &q in r {
+                c.col.push(q);
+                c.val.push(-1.0);
+            }
+            c.row_ptr.push(c.col.len());
+        }
+        c
+    }
+
+    /// Three groups: {0, 3, 5} anchored at 5, {1, 4} and {2, 6, 7} not anchored; each
+    /// sealed group is named by its smallest row, as the union–find it replaced named
+    /// it (its root: the smaller root always wins).
+    #[test]
+    fn sealed_groups_are_the_unanchored_components_by_smallest_row() {
+        let a = graph(8, &[(0, 3), (3, 5), (4, 1), (7, 6), (6, 2)]);
+        let mut anchored = vec![false; 8];
+        anchored[5] = true;
+        let g = sealed_groups(&a, &anchored);
+        assert_eq!(
+            g,
+            vec![
+                None,
+                Some(1),
+                Some(2),
+                None,
+                Some(1),
+                None,
+                Some(2),
+                Some(2)
+            ]
+        );
+        // all anchored: nothing sealed
+        anchored[1] = true;
+        anchored[7] = true;
+        assert!(sealed_groups(&a, &anchored).iter().all(|x| x.is_none()));
+    }
+}

@@ -1,0 +1,194 @@
+//! Steps 2–3 of the flow step (design §3): the neighbours of the liquid at the
+//! predicted positions, the fixed particles that are walls (within the number-density
+//! radius of a liquid particle; the others are dummies), the number density n*_i of
+//! eq. (14), and the free surface: liquid and wall particles with n*_i < β n0
+//! (p = 0), optionally only where the neighbourhood is lopsided as well.
+
+use rayon::prelude::*;
+
+use mpscast_pipeline::ParticleTable;
+
+use super::params::{FlowParams, SurfaceTest};
+use crate::neighbour::{CellList, NeighbourList};
+use crate::operators::{separation, MixedKernel};
+
+/// The kernels of one step and their lattice constants (design §2): the number
+/// density, walls and gradient use the PND radius, the PPE and viscosity the
+/// Laplacian radius.
+pub struct Kernels {
+    pub pnd: MixedKernel,
+    pub lap: MixedKernel,
+    pub n0_pnd: f64,
+    pub n0_lap: f64,
+    pub lambda_lap: f64,
+}
+
+/// Neighbours at `pos` within the Laplacian radius, of the liquid rows and, with
+/// `walls`, of the walls (fixed rows within the PND radius of a liquid row); returns
+/// the lists and the wall flags (all false without `walls`). A liquid row's list is
+/// the same either way.
+pub fn search(
+    t: &ParticleTable,
+    pos: &[f64],
+    flow: &[bool],
+    liquid: &[bool],
+    k: &Kernels,
+    max_r0: f64,
+    walls: bool,
+) -> (NeighbourList, Vec<bool>) {
+    let d = t.dim;
+    let rl = k.lap.search_radius(max_r0);
+    let rp = k.pnd.search_radius(max_r0);
+    let h = rl.max(rp);
+    // Only particles within reach of the liquid can be its neighbours or walls:
+    // binning the rest (most of a thick mold) would cost without use. The box is
+    // widened by two search radii, one for the neighbours of the liquid and one for
+    // the walls' own neighbours.
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for i in (0..t.len()).filter(|&i| liquid[i]) {
+        for a in 0..d {
+            lo[a] = lo[a].min(pos[i * d + a]);
+            hi[a] = hi[a].max(pos[i * d + a]);
+        }
+    }
+    let near: Vec<bool> = (0..t.len())
+        .map(|i| {
+            flow[i]
+                && (0..d)
+                    .all(|a| pos[i * d + a] >= lo[a] - 2.0 * h && pos[i * d + a] <= hi[a] + 2.0 * h)
+        })
+        .collect();
+    let cl = CellList::build(pos, d, h, Some(&near));
+    let nl = cl.neighbours(pos, h, Some(liquid));
+    let mut wall = vec![false; t.len()];
+    if !walls {
+        return (nl, wall);
+    }
+    for i in 0..t.len() {
+        if !liquid[i] {
+            continue;
+        }
+        for &j in nl.of(i) {
+            let j = j as usize;
+            if t.kind[j].is_fixed() && !wall[j] {
+                let r = separation(pos, d, i, j).1.sqrt();
+                if r < k.pnd.search_radius(0.5 * (t.r0[i] + t.r0[j])) {
+                    wall[j] = true;
+                }
+            }
+        }
+    }
+    let nw = cl.neighbours(pos, h, Some(&wall));
+    (nl.merge(&nw), wall)
+}
+
+/// S_ij = r0_i^d w_ij (eq. (14)) of every entry of a neighbour list, for the PND and
+/// gradient kernel and, if its radius differs, the Laplacian's: evaluated once a pass
+/// for the number density, the matrix, the source and the corrector (each reads it
+/// once per pair; the same function of the same arguments, so the same bits).
+pub struct PairVolumes {
+    pub pnd: Vec<f64>,
+    /// None when the Laplacian kernel is the PND kernel.
+    lap: Option<Vec<f64>>,
+}
+
+impl PairVolumes {
+    pub fn lap(&self) -> &[f64] {
+        self.lap.as_deref().unwrap_or(&self.pnd)
+    }
+}
+
+pub fn pair_volumes(
+    t: &ParticleTable,
+    pos: &[f64],
+    nl: &NeighbourList,
+    k: &Kernels,
+    vol: &[f64],
+) -> PairVolumes {
+    let d = t.dim;
+    let eval = |kernel: &MixedKernel| {
+        let mut out = vec![0.0; nl.pairs()];
+        nl.pair_blocks(&mut out, 256)
+            .into_par_iter()
+            .for_each(|(rows, s)| {
+                let base = nl.start[rows.start];
+                for i in rows {
+                    for (e, &j) in (nl.start[i]..).zip(nl.of(i)) {
+                        let j = j as usize;
+                        let r = separation(pos, d, i, j).1.sqrt();
+                        s[e - base] = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+                    }
+                }
+            });
+        out
+    };
+    PairVolumes {
+        pnd: eval(&k.pnd),
+        lap: (k.lap != k.pnd).then(|| eval(&k.lap)),
+    }
+}
+
+/// n*_i = Σ_j w_ij of eq. (14) of every row of the pressure equation (liquid and
+/// walls; 0 for the others), with, for the neighbour-distribution test, the asymmetry
+/// |Σ_j r_ij w_ij| / n0 of its stencil.
+pub fn number_density(
+    pos: &[f64],
+    d: usize,
+    nl: &NeighbourList,
+    pv: &PairVolumes,
+    vol: &[f64],
+    row_of: impl Fn(usize) -> bool + Sync,
+    n0_pnd: f64,
+    asymmetry_test: bool,
+) -> Vec<(f64, f64)> {
+    (0..vol.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|i| {
+            if !row_of(i) {
+                return (0.0, 0.0);
+            }
+            let mut ni = 0.0;
+            let mut c = [0.0; 3];
+            let e0 = nl.start[i];
+            for (e, &j) in nl.of(i).iter().enumerate() {
+                // w_ij of eq. (14): S_ij / r0_i^d, as MixedKernel::weight
+                let w = pv.pnd[e0 + e] / vol[i];
+                ni += w;
+                if asymmetry_test {
+                    let rij = separation(pos, d, i, j as usize).0;
+                    for a in 0..d {
+                        c[a] += rij[a] * w;
+                    }
+                }
+            }
+            let asym = c.iter().map(|x| x * x).sum::<f64>().sqrt() / n0_pnd;
+            (ni, asym)
+        })
+        .collect()
+}
+
+/// The free-surface flags of the rows (`row_of`) from their number density and
+/// asymmetry. Walls take the same test: a wall particle above the liquid's surface,
+/// short of neighbours, is at p = 0 like the surface it touches.
+pub fn free_surface(
+    p: &FlowParams,
+    t: &ParticleTable,
+    stats: &[(f64, f64)],
+    row_of: impl Fn(usize) -> bool,
+    n0_pnd: f64,
+) -> Vec<bool> {
+    (0..stats.len())
+        .map(|i| {
+            row_of(i)
+                && stats[i].0 < p.beta * n0_pnd
+                && match p.surface_test {
+                    SurfaceTest::Density => true,
+                    SurfaceTest::NeighbourDistribution => {
+                        stats[i].0 < p.beta_low * n0_pnd || stats[i].1 > p.asymmetry * t.r0[i]
+                    }
+                }
+        })
+        .collect()
+}

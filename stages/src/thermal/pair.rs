@@ -1,0 +1,55 @@
+//! The pair terms of design eq. (8), the conduction between particles i and j:
+//!
+//! ```text
+//! Q_ij = (2d/n0) k_ij (T_j − T_i) S_ij / |r_ij|²,
+//! k_ij = 1 / ( 1/(2k_i) + 1/(2k_j) + R_ij/|r_ij| ),
+//! ```
+//!
+//! the heat flow into i (W, W/m in 2-D), with S_ij = r0_i^d w_ij the symmetric pair
+//! volume of eq. (14) and R_ij the interface resistance of the material pair. Every
+//! factor is symmetric in (i, j) to the bit and T_j − T_i changes sign exactly, so
+//! Q_ij = −Q_ji and Σ m h is conserved to round-off.
+
+use mpscast_pipeline::config::KernelConfig;
+
+use crate::operators::MixedKernel;
+
+/// k_ij of eq. (8): the series conductance of half a pair's distance in each material
+/// and the interface resistance `r_ij` (m²K/W) between them, at distance `r`.
+#[inline]
+pub fn pair_conductance(k_i: f64, k_j: f64, r_ij: f64, r: f64) -> f64 {
+    series(0.5 / k_i, 0.5 / k_j, r_ij / r)
+}
+
+/// [`pair_conductance`] from each side's half resistance 0.5/k (computed once per
+/// particle, not once per pair) and R_ij/r. Symmetric in (i, j) bit for bit, as a sum
+/// of two terms is.
+#[inline]
+pub fn series(half_i: f64, half_j: f64, resist: f64) -> f64 {
+    1.0 / (half_i + half_j + resist)
+}
+
+/// (2d/n0) S_ij / r² of a pair at distance `r` (`r2` = r²), with `c` = 2d/n0 of the
+/// lattice: eq. (8)'s geometric factor, which does not change while the pair stands.
+#[inline]
+pub fn pair_geometry(
+    kernel: &MixedKernel,
+    c: f64,
+    r: f64,
+    r2: f64,
+    (r0i, r0j): (f64, f64),
+    (vi, vj): (f64, f64),
+) -> f64 {
+    c * kernel.pair_volume(r, r0i, r0j, vi, vj) / r2
+}
+
+/// Q_ij from the pair's geometry, its conductance and T_j − T_i.
+#[inline]
+pub fn heat_flow(geometry: f64, k_ij: f64, dt_ji: f64) -> f64 {
+    geometry * k_ij * dt_ji
+}
+
+/// The kernel of the conduction: the Laplacian radius (`kernel.re_laplacian`).
+pub fn conduction_kernel(k: &KernelConfig, dim: usize) -> MixedKernel {
+    MixedKernel::new(k.weight, k.re_laplacian, dim)
+}
