@@ -247,20 +247,26 @@ fn report_measures_known_voids() {
     // 18.106 mm (below the top here, so it changes nothing), to 1 µm
     let fill = r["fill_level"].as_f64().unwrap();
     assert!((fill - 0.018106).abs() < 1e-6, "fill level {fill}");
-    // the JSON keys the issue asks for
-    for k in [
-        "pipe",
-        "internal_cavities",
-        "freezing_time",
-        "niyama",
-        "balance",
-        "top_height",
-    ] {
-        assert!(r.get(k).is_some(), "missing key {k}");
-    }
-    assert!(r["balance"]["cavity_volume"].is_number());
-    assert!(r["balance"]["expected_deficit"].is_number());
-    assert!(r["niyama"].get("min").is_some());
+    // the balance: 352 particles of 1 mm², solid from the start, whose liquid
+    // volume Σ m/ρ_l = 352 mm² × 7157/6957 loses the deficit (1 − 6957/7157) of it,
+    // 352 × 200/6957 mm²; the voids are the pipe and the cavity; nothing froze in the
+    // run, so there is no freezing time and no Niyama value (to 1e-12)
+    let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-12;
+    let bal = &r["balance"];
+    assert_eq!(r["metal_particles"], 352);
+    assert!(
+        close(bal["metal_volume"].as_f64().unwrap(), 352e-6),
+        "{bal}"
+    );
+    let deficit = bal["expected_deficit"].as_f64().unwrap();
+    assert!(close(deficit, 352e-6 * 200.0 / 6957.0), "{bal}");
+    let voids = bal["cavity_volume"].as_f64().unwrap();
+    assert!(close(voids, pipe + v), "{bal}: pipe {pipe} + cavity {v}");
+    let rel = bal["relative_error"].as_f64().unwrap();
+    assert!(close(rel, (voids - deficit) / deficit), "{bal}");
+    assert!(r["freezing_time"].is_null(), "{}", r["freezing_time"]);
+    assert_eq!(r["niyama"]["particles"], 0);
+    assert!(r["niyama"]["min"].is_null());
 }
 
 /// A casting whose top sank all over, flat (solid Sn 20 × 16 mm in a 20 mm wide

@@ -13,16 +13,34 @@ fn check_default_case() {
     insta::assert_snapshot!(String::from_utf8_lossy(&o.stdout));
 }
 
-#[test]
-fn ncdump_reads_the_header() {
-    let Ok(o) = std::process::Command::new("ncdump")
-        .arg("-h")
-        .arg(common::repo().join("Cargo.toml"))
+/// The numbers ncdump prints, after `name =` of the data section, up to its `;`.
+fn ncdump_values(file: &std::path::Path, var: &str) -> Vec<f64> {
+    let o = std::process::Command::new("ncdump")
+        .args(["-p", "9,17", "-v", var])
+        .arg(file)
         .output()
-    else {
-        panic!("ncdump (Debian netcdf-bin) is not installed; .ci/run installs it");
-    };
-    let _ = o;
+        .expect("ncdump (Debian netcdf-bin) runs; scripts/setup.sh installs it");
+    assert!(
+        o.status.success(),
+        "ncdump -v {var}: {}",
+        common::stderr(&o)
+    );
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let data = &text[text.find("data:").expect("a data section")..];
+    let body = &data[data.find(&format!(" {var} =")).expect("the variable") + var.len() + 3..];
+    body[..body.find(';').unwrap()]
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().unwrap())
+        .collect()
+}
+
+/// The default case (324 tin particles at 6957 kg/m³ and 576 sand at 1600 kg/m³, r0
+/// = 2 mm, frames every 10 s) run to 20 s, as ncdump reads it: the header's layout,
+/// and the values: times 0, 10, 20 s; at t = 0 kinds 324 liquid (0) and 576 mold
+/// (2); masses ρ r0² (0.027828 and 0.0064 kg/m, to 1e-12), adding up to the metal
+/// mass `check` prints (9.016272 kg/m).
+#[test]
+fn ncdump_reads_the_header_and_the_values() {
     let tmp = tempfile::tempdir().unwrap();
     common::run_ok(&[
         "run",
@@ -31,19 +49,44 @@ fn ncdump_reads_the_header() {
         "--set",
         "time.end=20",
     ]);
+    let nc = tmp.path().join("r/result.nc");
     let o = std::process::Command::new("ncdump")
         .arg("-h")
-        .arg(tmp.path().join("r/result.nc"))
+        .arg(&nc)
         .output()
-        .unwrap();
+        .expect("ncdump (Debian netcdf-bin) runs; scripts/setup.sh installs it");
     assert!(o.status.success());
     let h = String::from_utf8_lossy(&o.stdout);
     for s in [
         "time = UNLIMITED",
+        "particle = 900",
         "double position(time, particle, spatial)",
         "byte kind(time, particle)",
         ":Conventions = \"CF-1.8\"",
+        ":dimension = 2",
+        "name: tin block freezing in sand",
     ] {
         assert!(h.contains(s), "ncdump -h lacks `{s}`:\n{h}");
     }
+    assert_eq!(ncdump_values(&nc, "time"), vec![0.0, 10.0, 20.0]);
+    let kind = ncdump_values(&nc, "kind");
+    assert_eq!(kind.len(), 3 * 900);
+    let first = &kind[..900];
+    assert_eq!(
+        first.iter().filter(|&&k| k == 0.0).count(),
+        324,
+        "liquid at t = 0"
+    );
+    assert_eq!(
+        first.iter().filter(|&&k| k == 2.0).count(),
+        576,
+        "mold at t = 0"
+    );
+    let mass = ncdump_values(&nc, "mass");
+    let (tin, sand) = (6957.0 * 0.002 * 0.002, 1600.0 * 0.002 * 0.002);
+    let near = |m: f64, want: f64| (m / want - 1.0).abs() < 1e-12;
+    assert_eq!(mass.iter().filter(|&&m| near(m, tin)).count(), 324);
+    assert_eq!(mass.iter().filter(|&&m| near(m, sand)).count(), 576);
+    let metal: f64 = mass.iter().filter(|&&m| near(m, tin)).sum();
+    assert!((metal / 9.016272 - 1.0).abs() < 1e-12, "metal mass {metal}");
 }

@@ -90,8 +90,70 @@ fn thermal_step_then_shrinkage_update() {
     insta::assert_snapshot!(out);
 }
 
-/// One semi-implicit step of the small scene: liquid over a sand row (the wall).
+/// A tank of sand (four rows thick, so that every wall particle has its full
+/// neighbourhood) holding a 5 × 8 block of tin at rest: one semi-implicit step, after
+/// which the block's interior carries pressure.
+const TANK: &str = r#"
+dimension: 2
+r0: 0.002
+kernel: {re_laplacian: 2.1}
+materials:
+  tin: {density: {liquid: 6957, solid: 7157}, conductivity: {liquid: 30, solid: 60}, specific_heat: {liquid: 250, solid: 240}, latent_heat: 59200, solidus: 505.08, liquidus: 505.08, viscosity: 1.9e-3}
+  sand: {density: 1600, conductivity: 0.52, specific_heat: 1170}
+regions:
+  - {material: sand, kind: mold, temperature: 300, shape: {box_shell: {min: [0, 0], max: [0.01, 0.016], thickness: 0.008, open_top: true}}}
+  - {material: tin, kind: liquid, temperature: 540, shape: {box: {min: [0, 0], max: [0.01, 0.016]}}}
+domain: {min: [-0.01, -0.01], max: [0.02, 0.03]}
+time: {end: 1, dt_max: 0.001}
+output: {every: 1}
+stages:
+  - flow_step: {}
+"#;
+
+fn tank_step(set: &[&str]) -> ParticleTable {
+    let set: Vec<_> = set
+        .iter()
+        .map(|s| mpscast_pipeline::config::parse_override(s).unwrap())
+        .collect();
+    let case = load_str(TANK, "snapshot", &set).unwrap();
+    let (setup, table) = RunSetup::prepare(case, &mpscast_stages::registry()).unwrap();
+    let s0 = setup.initial_state(table);
+    let mut s1 = setup.initial_state(ParticleTable::new(2));
+    setup.step(&s0, &mut s1, &mut setup.workspace()).unwrap();
+    s1.table
+}
+
+/// One semi-implicit step of the tank. Besides the snapshot: the liquid below the
+/// surface row carries pressure, and the pressure follows the PPE's source (with
+/// `source_scale` 7 every pressure is 7 times as large, to the solver's tolerance),
+/// so the snapshot fails if the source or the matrix changes.
 #[test]
 fn flow_step() {
-    insta::assert_snapshot!(one_step_with("flow_step: {}", &["kernel.re_laplacian=2.1"]));
+    let t = tank_step(&[]);
+    let liquid: Vec<usize> = (0..t.len())
+        .filter(|&i| t.kind[i] == mpscast_pipeline::Kind::Liquid)
+        .collect();
+    let interior = liquid
+        .iter()
+        .filter(|&&i| t.position[2 * i + 1] < 0.012 && t.pressure[i] > 0.0)
+        .count();
+    assert!(
+        interior >= 25,
+        "{interior} liquid particles in the bottom six rows carry pressure"
+    );
+    let t7 = tank_step(&["stages[0].flow_step.source_scale=7"]);
+    for &i in &liquid {
+        let (p, p7) = (t.pressure[i], t7.pressure[i]);
+        assert!(
+            (p7 - 7.0 * p).abs() <= 1e-6 * (7.0 * p).abs().max(1.0),
+            "particle {i}: p = {p}, with the source ×7 {p7}"
+        );
+    }
+    // the liquid and the walls that carry pressure (the dummy mold does not)
+    let mut shown = t.clone();
+    let keep: Vec<bool> = (0..t.len())
+        .map(|i| t.kind[i] == mpscast_pipeline::Kind::Liquid || t.pressure[i] != 0.0)
+        .collect();
+    shown.retain(&keep);
+    insta::assert_snapshot!(print(&shown));
 }

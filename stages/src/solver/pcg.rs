@@ -438,4 +438,99 @@ mod tests {
         let rep = Pcg::default().solve(&a, &b, &mut x, 1e-10, 50, Preconditioner::Multigrid);
         assert!(rep.converged && rep.iterations <= 1, "{rep:?}");
     }
+    /// A PPE-like matrix: the MPS Laplacian stencil of a particle at re = 2.1 r0 on an
+    /// m × m lattice (12 neighbours, weights re/r − 1), scaled so that the diagonal is
+    /// the sum of the couplings; the rows along the top are anchored to a free surface
+    /// (p = 0 beyond them adds to the diagonal only), the others insulated, with a few
+    /// particles out of place (their couplings scaled), as after a flow step.
+    fn ppe_like(m: usize) -> Csr {
+        let mut a = Csr::default();
+        a.clear(m * m);
+        for y in 0..m as i64 {
+            for x in 0..m as i64 {
+                let i = (y * m as i64 + x) as usize;
+                let first = a.col.len();
+                a.col.push(i as u32);
+                a.val.push(0.0);
+                let mut diag = 0.0;
+                for dy in -2i64..=2 {
+                    for dx in -2i64..=2 {
+                        let r = ((dx * dx + dy * dy) as f64).sqrt();
+                        if r == 0.0 || r >= 2.1 {
+                            continue;
+                        }
+                        let (nx, ny) = (x + dx, y + dy);
+                        let j = ny * m as i64 + nx;
+                        // particles out of place: a symmetric factor per pair
+                        let f = 1.0 + 0.3 * (((i as i64 * j) % 7) as f64 / 7.0);
+                        let w = (2.1 / r - 1.0) * f;
+                        if ny >= m as i64 {
+                            diag += w;
+                        } else if nx >= 0 && ny >= 0 && nx < m as i64 {
+                            diag += w;
+                            a.col.push(j as u32);
+                            a.val.push(-w);
+                        }
+                    }
+                }
+                a.val[first] = diag;
+                a.row_ptr.push(a.col.len());
+            }
+        }
+        a
+    }
+
+    /// Reference: the direct solution of the same system by faer's dense Cholesky
+    /// factorisation (LLᵀ). Each preconditioner at tolerance 1e-12 gives it to 1e-9
+    /// relative (the error is at most the condition number, ~10³ here, times the
+    /// residual), from zero and from a warm start; and a solver reused after another
+    /// system gives the bits of a fresh one (the flow step keeps its solver in its
+    /// scratch from step to step).
+    #[test]
+    fn pcg_matches_a_direct_solve() {
+        let m = 24;
+        let a = ppe_like(m);
+        let n = a.n;
+        let mut dense = faer::Mat::<f64>::zeros(n, n);
+        for i in 0..n {
+            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
+                dense[(i, a.col[k] as usize)] = a.val[k];
+            }
+        }
+        let b: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let rhs = faer::Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
+        let llt = dense.llt(faer::Side::Lower).expect("the matrix is SPD");
+        let exact = faer::linalg::solvers::Solve::solve(&llt, &rhs);
+        let scale = (0..n).map(|i| exact[(i, 0)].abs()).fold(0.0, f64::max);
+        let other = laplacian(17);
+        let b_other: Vec<f64> = (0..other.n).map(|i| (i % 5) as f64).collect();
+        for kind in [
+            Preconditioner::Jacobi,
+            Preconditioner::IncompleteCholesky,
+            Preconditioner::Multigrid,
+        ] {
+            for warm in [0.0, 1.0] {
+                let mut x: Vec<f64> = (0..n).map(|i| warm * (i % 3) as f64).collect();
+                let rep = Pcg::default().solve(&a, &b, &mut x, 1e-12, 5000, kind);
+                assert!(rep.converged, "{kind:?}: {rep:?}");
+                let err = (0..n)
+                    .map(|i| (x[i] - exact[(i, 0)]).abs())
+                    .fold(0.0, f64::max)
+                    / scale;
+                assert!(
+                    err < 1e-9,
+                    "{kind:?} from {warm}: error {err:e} against LLᵀ"
+                );
+            }
+            let mut reused = Pcg::default();
+            reused.solve(&other, &b_other, &mut vec![0.0; other.n], 1e-10, 1000, kind);
+            let (mut x1, mut x2) = (vec![0.0; n], vec![0.0; n]);
+            reused.solve(&a, &b, &mut x1, 1e-10, 1000, kind);
+            Pcg::default().solve(&a, &b, &mut x2, 1e-10, 1000, kind);
+            assert!(
+                x1.iter().zip(&x2).all(|(p, q)| p.to_bits() == q.to_bits()),
+                "{kind:?}: a reused solver differs from a fresh one"
+            );
+        }
+    }
 }
