@@ -1,20 +1,15 @@
-//! Connected components of a voxel mask (face neighbours: 4 in 2-D, 6 in 3-D), by a
-//! breadth-first flood in voxel order, so labels are numbered deterministically.
+//! Connected components of a voxel mask (face neighbours: 4 in 2-D, 6 in 3-D), labelled
+//! in voxel order by the project's one component routine
+//! (`mpscast_stages::neighbour::components`).
 
 use super::Grid;
 
 /// Labels 0.. for the components of `mask`; `u32::MAX` outside the mask.
 pub fn components(grid: &Grid, mask: &[bool]) -> (Vec<u32>, usize) {
-    let mut label = vec![u32::MAX; grid.len()];
-    let mut count = 0u32;
-    let mut queue = std::collections::VecDeque::new();
-    for start in 0..grid.len() {
-        if !mask[start] || label[start] != u32::MAX {
-            continue;
-        }
-        label[start] = count;
-        queue.push_back(start);
-        while let Some(c) = queue.pop_front() {
+    let (label, first) = mpscast_stages::neighbour::components(
+        grid.len(),
+        |c| mask[c],
+        |c, f| {
             let k = grid.ijk(c);
             for a in 0..grid.dim {
                 for step in [-1i64, 1] {
@@ -24,17 +19,12 @@ pub fn components(grid: &Grid, mask: &[bool]) -> (Vec<u32>, usize) {
                     }
                     let mut kk = k;
                     kk[a] = v as usize;
-                    let n = grid.index(kk);
-                    if mask[n] && label[n] == u32::MAX {
-                        label[n] = count;
-                        queue.push_back(n);
-                    }
+                    f(grid.index(kk));
                 }
             }
-        }
-        count += 1;
-    }
-    (label, count as usize)
+        },
+    );
+    (label, first.len())
 }
 
 #[cfg(test)]

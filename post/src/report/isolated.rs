@@ -25,7 +25,7 @@ use serde::Serialize;
 
 use mpscast_pipeline::material::Materials;
 use mpscast_pipeline::Kind;
-use mpscast_stages::neighbour::CellList;
+use mpscast_stages::neighbour::{components, CellList};
 
 use super::{bridge_above, Bridge, Voxels};
 use crate::field::Grid;
@@ -178,20 +178,12 @@ fn near_open_void(o: &OpenVoxels, x: &[f64], reach: f64) -> bool {
     false
 }
 
-fn find(parent: &mut [usize], mut a: usize) -> usize {
-    while parent[a] != a {
-        parent[a] = parent[parent[a]];
-        a = parent[a];
-    }
-    a
-}
-
 /// The liquid groups of `frame` and which of them are cut off.
 fn liquid_groups(frame: &Frame, voxels: Option<&OpenVoxels>, r0: f64) -> LiquidGroups {
     let liquid: Vec<bool> = frame.kind.iter().map(|&k| k == Kind::Liquid).collect();
     let rows: Vec<usize> = (0..frame.len()).filter(|&i| liquid[i]).collect();
     let n = rows.len();
-    let mut parent: Vec<usize> = (0..n).collect();
+    let mut group: Vec<usize> = (0..n).collect();
     if n > 0 {
         let link = LINK * r0;
         let pos = &frame.position;
@@ -205,19 +197,14 @@ fn liquid_groups(frame: &Frame, voxels: Option<&OpenVoxels>, r0: f64) -> LiquidG
         for (q, &i) in rows.iter().enumerate() {
             q_of[i] = q;
         }
-        for (q, &i) in rows.iter().enumerate() {
-            for &j in near.of(i) {
-                let (a, b) = (find(&mut parent, q), find(&mut parent, q_of[j as usize]));
-                // the smaller index is the root, so a group is named by its first
-                // member whatever the order of the unions
-                if a != b {
-                    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                    parent[hi] = lo;
-                }
-            }
-        }
+        // a group is named by its first member
+        let (label, first) = components(
+            n,
+            |_| true,
+            |q, f| near.of(rows[q]).iter().for_each(|&j| f(q_of[j as usize])),
+        );
+        group = label.iter().map(|&l| first[l as usize]).collect();
     }
-    let group: Vec<usize> = (0..n).map(|q| find(&mut parent, q)).collect();
     let mut open = vec![false; n];
     if let Some(v) = voxels {
         for (q, &i) in rows.iter().enumerate() {

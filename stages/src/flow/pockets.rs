@@ -5,6 +5,7 @@
 //! below it; the liquid settles under gravity and leaves the cavity at the pocket's
 //! top (design §3, step 4).
 
+use crate::neighbour::components;
 use crate::solver::Csr;
 
 /// The unit vector against gravity (the last axis without gravity).
@@ -25,40 +26,24 @@ pub fn unit_up(gravity: &[f64], d: usize) -> [f64; 3] {
 /// off-diagonal couplings, of which no row is `anchored` (coupled to a free-surface
 /// particle): such a group's block has no pressure level, it is singular. Returns
 /// each row's group (its smallest row) or `None` for rows of anchored groups.
-///
-/// A search from the anchored rows first: nearly always it reaches every row, and
-/// nothing else is done.
 pub fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
-    let n = a.n;
-    // marks every row reachable from `stack` over the couplings, calling `on` for
-    // each one newly marked
-    fn flood(a: &Csr, stack: &mut Vec<u32>, reached: &mut [bool], mut on: impl FnMut(usize)) {
-        while let Some(i) = stack.pop() {
-            let i = i as usize;
-            for &q in &a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]] {
-                if !reached[q as usize] {
-                    reached[q as usize] = true;
-                    on(q as usize);
-                    stack.push(q);
-                }
-            }
-        }
+    let (label, first) = components(
+        a.n,
+        |_| true,
+        |i, f| {
+            a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]]
+                .iter()
+                .for_each(|&q| f(q as usize))
+        },
+    );
+    let mut has_anchor = vec![false; first.len()];
+    for (i, &l) in label.iter().enumerate() {
+        has_anchor[l as usize] |= anchored[i];
     }
-    let mut reached = anchored.to_vec();
-    let mut stack: Vec<u32> = (0..n as u32).filter(|&i| anchored[i as usize]).collect();
-    flood(a, &mut stack, &mut reached, |_| {});
-    let mut group = vec![None; n];
-    // the rows left: in row order, the first of a group met is its smallest row
-    for g in 0..n {
-        if reached[g] {
-            continue;
-        }
-        reached[g] = true;
-        group[g] = Some(g as u32);
-        stack.push(g as u32);
-        flood(a, &mut stack, &mut reached, |q| group[q] = Some(g as u32));
-    }
-    group
+    label
+        .iter()
+        .map(|&l| (!has_anchor[l as usize]).then(|| first[l as usize] as u32))
+        .collect()
 }
 
 /// The row at which each sealed group is held at p = 0: its highest liquid row
@@ -136,8 +121,7 @@ mod tests {
     }
 
     /// Three groups: {0, 3, 5} anchored at 5, {1, 4} and {2, 6, 7} not anchored; each
-    /// sealed group is named by its smallest row, as the union–find it replaced named
-    /// it (its root: the smaller root always wins).
+    /// sealed group is named by its smallest row.
     #[test]
     fn sealed_groups_are_the_unanchored_components_by_smallest_row() {
         let a = graph(8, &[(0, 3), (3, 5), (4, 1), (7, 6), (6, 2)]);
