@@ -78,7 +78,7 @@ impl Stage for Drip {
                 material: self.material,
                 position: self.at.clone(),
                 velocity: vec![0.0; ctx.dim],
-                mass: density * ctx.r0.powi(ctx.dim as i32),
+                mass: density * mpscast_pipeline::table::particle_volume(ctx.r0, ctx.dim),
                 enthalpy: h,
                 temperature,
                 solid_fraction: fs,

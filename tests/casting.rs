@@ -1,4 +1,4 @@
-//! Pouring, air coupling, the shrinkage report and pictures (issue 5): each test
+//! Pouring, air coupling, the shrinkage report and pictures: each test
 //! states the number it checks and its tolerance.
 
 mod common;
@@ -44,7 +44,7 @@ stages:
 output: {every: 0.1}
 "#;
 
-/// Emitted volume = area × v × time within 1 % (issue 5, item 1), for the article's
+/// Emitted volume = area × v × time within 1 %, for the article's
 /// inlet (96 mm², 0.2 m/s, r0 = 4 mm: 6 lattice points), and the result file has
 /// room for every emitted particle from the start.
 #[test]
@@ -627,7 +627,7 @@ fn sn_bridging_2d_pipe_and_balance() {
 /// with three cavities under it (README, "The article's castings"), but that run takes
 /// 25 min, too long for a test.
 #[test]
-#[ignore = "not met: the Sn section forms a pipe but no internal cavity (issue 5)"]
+#[ignore = "not met: the Sn section forms a pipe but no internal cavity (the cavity issue)"]
 fn sn_bridging_2d_bridge_and_internal_cavity() {
     let (_, r) = sn_section_and_report();
     let cav = r["internal_cavities"].as_array().unwrap();
@@ -893,7 +893,7 @@ fn al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower() {
 /// `al_pour_2d_slow_pour_freezes_while_pouring_and_ends_lower`), but its shrinkage, a
 /// centreline cavity 0.2 r0 wide on average, stays as gaps between the particles.
 #[test]
-#[ignore = "not met: the fast Al section forms a deep pipe and a bridge over isolated liquid but no internal cavity (issue 5)"]
+#[ignore = "not met: the fast Al section forms a deep pipe and a bridge over isolated liquid but no internal cavity (the cavity issue)"]
 fn al_pour_fast_2d_bridges_and_split_cavity() {
     let (_tmp, _, r) = case_and_report("al_pour_fast_2d.yaml");
     let cav = r["internal_cavities"].as_array().unwrap();

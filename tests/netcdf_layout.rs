@@ -1,4 +1,4 @@
-//! The result file has the layout of design §7 / issue 2 item 6, read back with the
+//! The result file has the layout of design §7, read back with the
 //! netcdf library; a user-defined stage (examples/custom_stage.rs) runs from YAML.
 //! (This binary writes NetCDF in-process; tests that spawn processes live elsewhere,
 //! since a child inheriting an open HDF5 file keeps its lock.)

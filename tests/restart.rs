@@ -1,4 +1,4 @@
-//! Exact restart and determinism (issue 2, item 8), checkpoint refusal, Ctrl-C.
+//! Exact restart and determinism, checkpoint refusal, Ctrl-C.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Flow validation cases (issue 3, item 6), through the CLI; errors from summary.json.
+//! Flow validation cases, through the CLI; errors from summary.json.
 
 mod common;
 

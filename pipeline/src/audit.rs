@@ -2,9 +2,13 @@
 //! test`): the chain check before a run trusts `reads()` and `writes()`; this module
 //! verifies them on every stage as it runs.
 //!
-//! - **Writes**, every step: each column the stage does not declare in `writes()`
+//! - **Writes**, on every one of the first 64 steps and every 16th after (and on
+//!   the steps whose reads are audited): each column the stage does not declare in `writes()`
 //!   must hold the same bits afterwards on every row that existed before (rows the
-//!   stage appends carry a new particle's values and are not compared).
+//!   stage appends carry a new particle's values and are not compared). A stage that
+//!   adds particles (`capacity()` > 0) may also remove some: its rows are matched by
+//!   id against a copy of the table; for the others a digest of each column is
+//!   compared, and adding or removing particles is itself an undeclared change.
 //! - **Reads**, on steps 1, 2, 4, 8, …: the stage runs a second time from the same
 //!   table and state, with a fresh scratch, on a table whose columns outside
 //!   `reads()` ∪ `writes()` are perturbed (values nudged, NaN made finite, kinds and
@@ -152,20 +156,109 @@ fn audit_reads_at(step: u64) -> bool {
     step.is_power_of_two()
 }
 
-/// Audits one stage's run: `before` is the table and the stage's state it started
-/// from, `after` what it left. Returns what it did that it does not declare.
+/// Steps on which a stage is audited at all: every one of the first 64 (where a
+/// chain starts, pours its first layers and makes its first contacts), every 16th
+/// after, and those of the reads. A stage's undeclared write recurs (it is in its
+/// code path for a kind of event: freezing, emitting, venting), so a sample of the
+/// steps finds it; the audit then costs the tests a few per cent, not a tenth.
+pub(crate) fn audited(step: u64) -> bool {
+    step <= 64 || step % 16 == 0 || audit_reads_at(step)
+}
+
+/// A digest of a column: the wrapping sum of its words, each XORed with a multiple
+/// of its index by an odd constant, so that a changed value, or two values swapped,
+/// change it (short of a change made to cancel). It vectorises: the audit of every
+/// stage on every step costs a few passes over the table.
+fn digest(col: impl Iterator<Item = u64>) -> u64 {
+    const ODD: u64 = 0x9e37_79b9_7f4a_7c15;
+    col.enumerate().fold(0u64, |acc, (k, x)| {
+        acc.wrapping_add(x ^ (k as u64).wrapping_mul(ODD))
+    })
+}
+
+fn column_digests(t: &ParticleTable, fields: &[Field], rows: usize) -> Vec<u64> {
+    fields
+        .iter()
+        .map(|&f| match f {
+            Field::Kind => digest(t.kind[..rows].iter().map(|&k| k as u64)),
+            Field::Material => digest(t.material[..rows].iter().map(|&m| m as u64)),
+            _ => float_columns(t, f)
+                .into_iter()
+                .map(|(c, s)| digest(c[..rows * s].iter().map(|x| x.to_bits())))
+                .fold(0u64, |a, h| a.rotate_left(7) ^ h),
+        })
+        .collect()
+}
+
+/// What the audit keeps of a stage's input: the digests of the columns it must not
+/// change, and, where it needs them, a copy of the table and the stage's state.
+#[derive(Default)]
+pub(crate) struct Before {
+    ids: Vec<u32>,
+    kept: Vec<Field>,
+    digests: Vec<u64>,
+    /// The input, kept on the steps whose reads are audited and for stages that
+    /// add particles (matched by id).
+    copy: Option<(ParticleTable, StageState)>,
+}
+
+impl Before {
+    /// Takes what the audit of `st`'s run from `table` and `state` needs.
+    pub(crate) fn take(
+        &mut self,
+        st: &dyn DynStage,
+        table: &ParticleTable,
+        state: &StageState,
+        ctx: &StepContext,
+    ) {
+        self.ids.clone_from(&table.id);
+        self.kept = COLUMN_FIELDS
+            .iter()
+            .filter(|f| !st.writes().contains(f))
+            .copied()
+            .collect();
+        self.digests = column_digests(table, &self.kept, table.len());
+        self.copy = (audit_reads_at(ctx.step) || st.capacity() > 0)
+            .then(|| (table.clone(), st.clone_state(state)));
+    }
+}
+
+/// Audits one stage's run: `before` is what [`Before::take`] kept of its input,
+/// `after` what it left. Returns what it did that it does not declare.
 pub(crate) fn stage(
     st: &dyn DynStage,
-    before: (&ParticleTable, &StageState),
+    before: &Before,
     after: (&ParticleTable, &StageState),
     ctx: &StepContext,
 ) -> Result<(), String> {
-    let rows = common_rows(before.0, after.0);
-    let changed: Vec<&str> = COLUMN_FIELDS
-        .iter()
-        .filter(|f| !st.writes().contains(f) && !same(**f, before.0, after.0, &rows))
-        .map(|f| f.name())
-        .collect();
+    let changed: Vec<&str> = match &before.copy {
+        Some((table, _)) => {
+            let rows = common_rows(table, after.0);
+            before
+                .kept
+                .iter()
+                .filter(|f| !same(**f, table, after.0, &rows))
+                .map(|f| f.name())
+                .collect()
+        }
+        None => {
+            let n = before.ids.len();
+            if after.0.len() < n || after.0.id[..n] != before.ids[..] {
+                return Err(
+                    "added or removed particles, but declares no capacity() for them (audit of the declarations)"
+                        .into(),
+                );
+            }
+            let now = column_digests(after.0, &before.kept, n);
+            before
+                .kept
+                .iter()
+                .zip(now.iter().zip(&before.digests))
+                .filter(|(_, (a, b))| a != b)
+                .map(|(f, _)| f.name())
+                .collect()
+        }
+    };
     if !changed.is_empty() {
         return Err(format!(
             "changed `{}`, which it does not declare in writes() (audit of the declarations)",
@@ -175,10 +268,13 @@ pub(crate) fn stage(
     if !audit_reads_at(ctx.step) {
         return Ok(());
     }
+    let Some((table0, state0)) = &before.copy else {
+        return Ok(());
+    };
     let keep: Vec<Field> = st.reads().iter().chain(st.writes()).copied().collect();
-    let mut table = before.0.clone();
+    let mut table = table0.clone();
     perturb(&mut table, &keep, ctx.materials.list.len());
-    let mut state = st.clone_state(before.1);
+    let mut state = st.clone_state(state0);
     let mut scratch = st.new_scratch();
     let run = catch_unwind(AssertUnwindSafe(|| {
         st.apply(&mut table, &mut state, &mut scratch, ctx)

@@ -18,6 +18,13 @@ use crate::stage::{
 };
 use crate::table::{Kind, ParticleTable};
 
+/// The default domain extends the regions' bounds by this × r0 on every side: the
+/// default Laplacian radius (`kernel.re_laplacian` 4), the farthest any operator
+/// reaches, so that a particle that leaves its region by less than a kernel radius
+/// (the top of a melt that rises, a splash) is still inside, while one that flies off
+/// stops the run early.
+const DOMAIN_MARGIN: f64 = 4.0;
+
 /// Everything about a run that does not change while it runs: the case and the
 /// machinery built from it. All that changes is in [`RunState`].
 pub struct RunSetup {
@@ -41,9 +48,9 @@ pub struct RunState {
 /// workspaces, timings). Not checkpointed; a fresh one gives the same results.
 pub struct Workspace {
     scratch: Vec<StageScratch>,
-    /// The table before the stage being audited (debug builds).
+    /// What the audit keeps of the input of the stage it audits (debug builds).
     #[cfg(debug_assertions)]
-    before: ParticleTable,
+    before: crate::audit::Before,
 }
 
 impl Workspace {
@@ -190,8 +197,8 @@ impl RunSetup {
         let domain = c.domain.clone().unwrap_or_else(|| {
             let mut b = scene::regions_bounds(c);
             for a in 0..c.dimension {
-                b.min[a] -= 4.0 * c.r0;
-                b.max[a] += 4.0 * c.r0;
+                b.min[a] -= DOMAIN_MARGIN * c.r0;
+                b.max[a] += DOMAIN_MARGIN * c.r0;
             }
             b
         });
@@ -244,7 +251,7 @@ impl RunSetup {
         Workspace {
             scratch: self.stages.iter().map(|s| s.new_scratch()).collect(),
             #[cfg(debug_assertions)]
-            before: ParticleTable::new(self.case.config.dimension),
+            before: Default::default(),
         }
     }
 
@@ -328,20 +335,18 @@ impl RunSetup {
             .zip(ws.scratch.iter_mut())
         {
             #[cfg(debug_assertions)]
-            let state_before = {
-                ws.before.clone_from(&to.table);
-                st.clone_state(ss)
-            };
+            let audited = crate::audit::audited(ctx.step);
+            #[cfg(debug_assertions)]
+            if audited {
+                ws.before.take(st.as_ref(), &to.table, ss, &ctx);
+            }
             st.apply(&mut to.table, ss, sc, &ctx)
                 .map_err(|e| failed(st.as_ref(), e.message, e.particles))?;
             #[cfg(debug_assertions)]
-            crate::audit::stage(
-                st.as_ref(),
-                (&ws.before, &state_before),
-                (&to.table, ss),
-                &ctx,
-            )
-            .map_err(|m| failed(st.as_ref(), m, vec![]))?;
+            if audited {
+                crate::audit::stage(st.as_ref(), &ws.before, (&to.table, ss), &ctx)
+                    .map_err(|m| failed(st.as_ref(), m, vec![]))?;
+            }
         }
         to.step = from.step + 1;
         to.time = from.time + dt;

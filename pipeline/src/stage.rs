@@ -443,10 +443,7 @@ where
     P: Probe,
     F: Fn(Q, &BuildContext) -> Result<P, ParamError> + Send + Sync + 'static,
 {
-    move |v, ctx| {
-        let q: Q = params(v)?;
-        Ok(Box::new(ProbeStage(make(q, ctx)?)) as Box<dyn DynStage>)
-    }
+    factory(move |q: Q, ctx: &BuildContext| Ok(ProbeStage(make(q, ctx)?)))
 }
 
 /// A convenience for factories: builds `S` from parameters `P` with `make`.

@@ -8,6 +8,13 @@
 
 use serde::{Deserialize, Serialize};
 
+/// V = r0^d, the volume (area in 2-D) of a particle of size `r0`: the lattice cell it
+/// stands for, and the weight by which the mixed-size operators pair it (eq. 14).
+#[inline]
+pub fn particle_volume(r0: f64, dim: usize) -> f64 {
+    r0.powi(dim as i32)
+}
+
 /// What a particle is for the solvers (design §1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
@@ -123,7 +130,7 @@ impl Particle {
         Particle {
             kind,
             material,
-            mass: rho * r0.powi(position.len() as i32),
+            mass: rho * particle_volume(r0, position.len()),
             position,
             velocity,
             enthalpy: h,
@@ -146,6 +153,14 @@ impl ParticleTable {
 
     pub fn len(&self) -> usize {
         self.id.len()
+    }
+
+    /// V_i = r0_i^d of every row.
+    pub fn volumes(&self) -> Vec<f64> {
+        self.r0
+            .iter()
+            .map(|&r| particle_volume(r, self.dim))
+            .collect()
     }
 
     pub fn is_empty(&self) -> bool {

@@ -104,29 +104,7 @@ enum Command {
     },
 }
 
-/// Every step allocates its neighbour lists and pair arrays afresh (megabytes in 3-D).
-/// glibc serves such blocks by mmap and hands them back to the kernel when freed, so
-/// each step page-faults and zeroes them again (an eighth of the 3-D Sn step). Raising
-/// the mmap threshold to its maximum and never trimming the heap keeps the freed
-/// blocks for the next step. Memory use stays the peak of one step.
-fn keep_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    {
-        extern "C" {
-            fn mallopt(param: i32, value: i32) -> i32;
-        }
-        const M_TRIM_THRESHOLD: i32 = -1;
-        const M_MMAP_THRESHOLD: i32 = -3;
-        // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
-        unsafe {
-            mallopt(M_MMAP_THRESHOLD, 32 << 20);
-            mallopt(M_TRIM_THRESHOLD, i32::MAX);
-        }
-    }
-}
-
 pub fn main() -> ExitCode {
-    keep_freed_memory();
     let cli = Cli::parse();
     progress::init_logging();
     // The command runs on a worker of its own pool rather than on the main thread: a

@@ -1,4 +1,4 @@
-//! Validation of `thermal_step` and `shrinkage_update` (issue 4, item 5).
+//! Validation of `thermal_step` and `shrinkage_update`.
 
 mod common;
 

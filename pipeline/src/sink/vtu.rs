@@ -1,4 +1,4 @@
-//! ParaView output (issue 6): one VTK XML UnstructuredGrid file per frame
+//! ParaView output: one VTK XML UnstructuredGrid file per frame
 //! (`vtu/frame_NNNNNN.vtu`: the live particles as vertex cells, every per-particle
 //! field as point data, inline base64 binary) and a `result.pvd` collection that
 //! lists each frame with its simulated time, so ParaView opens the run as a time

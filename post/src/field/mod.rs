@@ -8,6 +8,8 @@
 
 pub mod label;
 
+use mpscast_pipeline::table::particle_volume;
+
 /// s / r0 of the metaball kernel.
 pub const SMOOTHING: f64 = 1.2;
 
@@ -114,7 +116,7 @@ pub fn metaball<'a>(
     let mut phi = vec![0.0; grid.len()];
     let reach = 2.0 * s;
     for (x, r0j) in particles {
-        let v = r0j.powi(d as i32);
+        let v = particle_volume(r0j, d);
         let Some((lo, hi)) = grid.span(x, reach) else {
             continue;
         };
@@ -143,7 +145,7 @@ pub fn metaball_at<'a>(
 ) -> f64 {
     near.map(|(x, r0j)| {
         let r2: f64 = (0..dim).map(|a| (p[a] - x[a]).powi(2)).sum();
-        r0j.powi(dim as i32) * wendland(r2.sqrt(), s, dim)
+        particle_volume(r0j, dim) * wendland(r2.sqrt(), s, dim)
     })
     .sum()
 }

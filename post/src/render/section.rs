@@ -1,5 +1,6 @@
 //! Mid-plane sections and montages of them.
 
+use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::Kind;
 
 use super::{colour, font, Image};
@@ -182,7 +183,7 @@ pub fn section(
                 let dx = bins.xy[r][0] - p[0];
                 let dz = bins.xy[r][1] - p[1];
                 let dist = (dx * dx + dz * dz + off[r] * off[r]).sqrt();
-                let w = f.r0[r].powi(d as i32) * wendland(dist, s, d);
+                let w = particle_volume(f.r0[r], d) * wendland(dist, s, d);
                 if w == 0.0 {
                     return;
                 }

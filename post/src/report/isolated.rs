@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use mpscast_pipeline::material::Materials;
+use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::Kind;
 use mpscast_stages::neighbour::{components, CellList};
 
@@ -324,7 +325,7 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
         for &q in rows {
             let m = materials.get(l.material[q]);
             let ts = m.melting.map_or(0.0, |(ts, _)| ts);
-            let v = l.r0[q].powi(d as i32);
+            let v = particle_volume(l.r0[q], d);
             liquid_volume += v;
             shrinkage += v - mass[l.id[q]] / m.density(ts, 1.0);
             let x = l.pos(q);

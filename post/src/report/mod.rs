@@ -23,6 +23,7 @@
 use serde::Serialize;
 
 use mpscast_pipeline::material::Materials;
+use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::Kind;
 
 pub mod isolated;
@@ -189,7 +190,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         let vl = mass[frame.id[i]] / rl;
         liquid_volume += vl;
         expected += (1.0 - rl / rs) * vl;
-        metal_volume += frame.r0[i].powi(d as i32);
+        metal_volume += particle_volume(frame.r0[i], d);
     }
     let h = opt.voxel * r0;
     // the fill level, on the lattice of the metal's box up to the mold's top
@@ -252,7 +253,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         a.zmin = a.zmin.min(x[up] - 0.5 * h);
         a.zmax = a.zmax.max(x[up] + 0.5 * h);
     }
-    let min_vol = opt.min_cavity * r0.powi(d as i32);
+    let min_vol = opt.min_cavity * particle_volume(r0, d);
     let mut pipe = Pipe {
         volume: 0.0,
         depth: 0.0,
@@ -399,8 +400,8 @@ impl Voxels {
 /// the melt was placed): layer by layer from the bottom, the cells of the box
 /// `lo`..`hi` that hold no mold particle and are enclosed by mold cells within the
 /// layer, linear within a layer; the top of the box if it does not fit. (The ½ level
-/// of a smoothed mold field would round the cavity's corners in: at t = 0 it put the
-/// fill level 0.29 mm above the Sn cylinder's top, 45 % of its deficit.)
+/// of a smoothed mold field would round the cavity's corners in and put the fill
+/// level too high: at t = 0 by a good part of a casting's deficit.)
 fn fill_level<'a>(
     d: usize,
     r0: f64,
@@ -441,7 +442,7 @@ fn fill_level<'a>(
             is_mold[z][layer.index(k)] = true;
         }
     }
-    let cell_volume = r0.powi(d as i32);
+    let cell_volume = particle_volume(r0, d);
     let mut filled = 0.0;
     for (z, mold_cells) in is_mold.iter().enumerate() {
         // free cells of one component with a cell on the box's side lie outside the

@@ -29,6 +29,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError, SCENE_FIELDS};
+use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::table::Particle;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
@@ -82,7 +83,11 @@ fn d_nozzle() -> f64 {
     2.0
 }
 
-/// A point waits while a metal or mold particle is nearer than this × r0.
+/// A point waits while a metal or mold particle is nearer than this × r0. On the
+/// lattice the nearest neighbour is 1 r0 away, and the collision guard acts below
+/// 0.5–0.8 r0 (`collision_distance`): a particle emitted closer than 0.8 r0 would be
+/// inside the guard's reach from its first step, and its number density (w grows as
+/// 1/r) would set a pressure spike that the solve passes on to the whole pour.
 const CLEARANCE: f64 = 0.8;
 
 pub struct FillInflow {
@@ -267,9 +272,10 @@ impl FillInflow {
             points.extend_from_slice(&x);
         }
         let speed = p.velocity * area / (npts as f64 * r0.powi(d as i32 - 1));
-        let layers = (area * p.velocity * (p.end - p.start) / (npts as f64 * r0.powi(d as i32)))
-            .round()
-            .max(1.0) as u64;
+        let layers = (area * p.velocity * (p.end - p.start)
+            / (npts as f64 * particle_volume(r0, d)))
+        .round()
+        .max(1.0) as u64;
         Ok(FillInflow {
             material,
             normal_axis: axis,
@@ -294,7 +300,7 @@ impl FillInflow {
 
     /// Volume of `particles` emitted particles, m³ (m² in 2-D).
     pub fn volume(&self, particles: u64) -> f64 {
-        particles as f64 * self.r0.powi(self.dim as i32)
+        particles as f64 * particle_volume(self.r0, self.dim)
     }
 
     /// The volume the window asks for: area × v × duration.

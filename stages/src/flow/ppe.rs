@@ -280,7 +280,7 @@ mod tests {
                 };
                 let liquid = vec![true; n];
                 let (nl, wall) = search(&t, &t.position, &liquid, &liquid, &k, r0, true);
-                let vol: Vec<f64> = t.r0.iter().map(|r| r.powi(d as i32)).collect();
+                let vol = t.volumes();
                 let pv = pair_volumes(&t, &t.position, &nl, &k, &vol);
                 let n_star =
                     number_density(&t.position, d, &nl, &pv, &vol, |_| true, lat.n0, false);

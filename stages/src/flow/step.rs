@@ -102,7 +102,7 @@ impl Stage for FlowStep {
             t,
             ctx,
             k: kernels(ctx, d),
-            vol: t.r0.iter().map(|r| r.powi(d as i32)).collect(),
+            vol: t.volumes(),
             flow,
             liquid,
             max_r0,

@@ -1,4 +1,4 @@
-//! Cell-linked list with cell size ≥ the search radius (design §2, issue 3 item 2).
+//! Cell-linked list with cell size ≥ the search radius (design §2).
 
 use rayon::prelude::*;
 

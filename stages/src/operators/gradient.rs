@@ -20,7 +20,7 @@ use super::pair::separation;
 /// lattice number density of that weight. With `corrected`, multiplied by the inverse
 /// of the moment matrix C_i = d/n0 Σ_j r_ij ⊗ r_ij / |r_ij|² w_ij (the identity on a
 /// full lattice), summed in the same pass: exact for a linear field on a stencil cut
-/// by a free surface; a stencil too thin to invert (|det C| < 0.1) keeps the plain
+/// by a free surface; a stencil too thin to invert (|det C| < `MIN_MOMENT_DET`) keeps the plain
 /// gradient.
 #[allow(clippy::too_many_arguments)]
 pub fn gradient(
@@ -84,11 +84,20 @@ pub fn gradient_weighted(
     solve_moment(d, &c, g)
 }
 
-/// C⁻¹ g, or g itself where |det C| < 0.1.
+/// The least |det C| that the corrected gradient inverts. C is the identity on a full
+/// lattice (det 1) and about ½ I on a flat free surface, where half the neighbours
+/// are missing (det ¼ in 2-D, ⅛ in 3-D); a stencil whose neighbours lie nearly on one
+/// line (a particle on an edge or a corner of the liquid, or nearly alone) has
+/// det C → 0, and its inverse would multiply the gradient by up to 1/det in the
+/// direction it has no neighbours to measure. Below a tenth of the full lattice's
+/// value, under what a surface particle has, the plain gradient is kept.
+const MIN_MOMENT_DET: f64 = 0.1;
+
+/// C⁻¹ g, or g itself where |det C| < [`MIN_MOMENT_DET`].
 fn solve_moment(d: usize, c: &[[f64; 3]; 3], g: [f64; 3]) -> [f64; 3] {
     if d == 2 {
         let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
-        if det.abs() < 0.1 {
+        if det.abs() < MIN_MOMENT_DET {
             return g;
         }
         [
@@ -100,7 +109,7 @@ fn solve_moment(d: usize, c: &[[f64; 3]; 3], g: [f64; 3]) -> [f64; 3] {
         let det = c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
             - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
             + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0]);
-        if det.abs() < 0.1 {
+        if det.abs() < MIN_MOMENT_DET {
             return g;
         }
         // (C⁻¹)_ab = cofactor_ba / det, the cofactor in its cyclic form

@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::{Field, ParticleTable, Probe, StageError, StepContext};
 
 use super::{due, in_band, ProbeRecord};
@@ -73,7 +74,7 @@ impl Probe for ProbeStefan {
             let (mut frozen, mut total) = (0.0, 0.0);
             for i in 0..t.len() {
                 if t.material[i] == self.material && in_band(t, i, 0, self.p.lateral.as_deref()) {
-                    let v = t.r0[i].powi(t.dim as i32);
+                    let v = particle_volume(t.r0[i], t.dim);
                     frozen += t.solid_fraction[i] * v;
                     total += v;
                 }

@@ -1,8 +1,8 @@
 //! Aggregation multigrid, used as the preconditioner of the PPE's conjugate gradients
 //! (`preconditioner: multigrid`, design §3 step 4). IC(0) needs more iterations the
-//! finer the particles (37 → 209 per solve from 5k to 80k particles in the dam
-//! break); a multigrid cycle smooths the short waves on the particles and corrects
-//! the long ones on coarser levels, so its count barely grows (13 → 14).
+//! finer the particles; a multigrid cycle smooths the short waves on the particles
+//! and corrects the long ones on coarser levels, so its count barely grows with the
+//! number of particles (docs/notes.md has the counts).
 //!
 //! Coarse levels by plain aggregation: a particle and its strongly coupled neighbours
 //! (|a_ij| ≥ ½ of the row's largest coupling: the nearest ones) make one coarse
@@ -10,19 +10,17 @@
 //! the coarse correction (scaled by 2, see `OVER`), a backward sweep; the correction
 //! on each level above the coarsest is two cycles of that level, the second on the
 //! residual the first leaves (a W-cycle: still symmetric, as two steps of a symmetric
-//! iteration from zero are). The coarse levels cost little (the first has a sixth of
-//! the rows), and plain aggregation's V-cycle corrects the long waves poorly: with
-//! the W-cycle the dam break takes 12.9 CG iterations per solve instead of 17.6 at 5k
-//! particles and 13.9 instead of 28.4 at 80k (PPE solve 3.1 → 2.6 ms and 99 → 56 ms
-//! a step, 1 thread). Each level is
-//! kept split into its strictly lower and upper parts and its inverse diagonal: the
-//! forward sweep starts from zero, so it needs only the lower part, and the residual
-//! after it is −U x, so the pre-smoothing and residual cost one product, not two.
-//! The coarsest level (≤ 64 unknowns) is solved by dense Cholesky, or, if coarsening
-//! stalls above 200 unknowns, by four symmetric Gauss–Seidel sweeps. Forward before
-//! and backward after make the cycle symmetric, as CG needs. The sweeps run
-//! sequentially in row order and the W-cycle's coarse product row by row, so the bits
-//! do not depend on the thread count.
+//! iteration from zero are). Plain aggregation's V-cycle corrects the long waves
+//! poorly, and the coarse levels cost little (the first has about a sixth of the
+//! rows). Each level is kept split into its strictly lower and upper parts and its
+//! inverse diagonal: the forward sweep starts from zero, so it needs only the lower
+//! part, and the residual after it is −U x, so the pre-smoothing and residual cost one
+//! product, not two. The coarsest level (≤ 64 unknowns) is solved by dense Cholesky,
+//! or, if coarsening stalls above 200 unknowns, by four symmetric Gauss–Seidel
+//! sweeps. Forward before and backward after make the cycle symmetric, as CG needs.
+//! The sweeps run sequentially in row order and the W-cycle's coarse product row by
+//! row, so the bits do not depend on the thread count. The levels' buffers are kept
+//! from one setup to the next (the flow step keeps the solver in its scratch).
 
 use super::pcg::Csr;
 
@@ -32,10 +30,8 @@ const DENSE_MAX: usize = 200;
 const STRONG: f64 = 0.5;
 /// Over-correction of the coarse-level correction. A 0/1 prolongation makes the coarse
 /// operator too stiff for smooth errors (by about 2 for aggregates of a few
-/// particles), so the correction is scaled up; the cycle stays symmetric. Measured on
-/// the dam break at 80k particles with one coarse cycle a level (a V-cycle): 69 CG
-/// iterations with 1.0, 37 with 1.5, 28 with 2; with the W-cycle 1.5–2.3 give the same
-/// 13 at 5k.
+/// particles), so the correction is scaled up; the cycle stays symmetric. (The
+/// iteration counts for 1.0–2.3 are in docs/notes.md.)
 const OVER: f64 = 2.0;
 
 /// The levels below the caller's matrix, with scratch vectors (machinery only).
@@ -59,11 +55,13 @@ pub struct Multigrid {
     w: Vec<Vec<f64>>,
 }
 
-/// Fine row → aggregate, and the number of aggregates.
-fn aggregate(a: &Csr) -> (Vec<u32>, usize) {
+/// Fine row → aggregate into `agg` (its buffer reused); returns the number of
+/// aggregates.
+fn aggregate(a: &Csr, agg: &mut Vec<u32>) -> usize {
     let n = a.n;
     const NONE: u32 = u32::MAX;
-    let mut agg = vec![NONE; n];
+    agg.clear();
+    agg.resize(n, NONE);
     // each row's strength threshold, found once (the passes below test it thrice)
     let cut: Vec<f64> = (0..n)
         .map(|i| {
@@ -110,11 +108,12 @@ fn aggregate(a: &Csr) -> (Vec<u32>, usize) {
             }
         };
     }
-    (agg, nc as usize)
+    nc as usize
 }
 
-/// A_c = Pᵀ A P for the 0/1 prolongation of `agg`, diagonal first in each row.
-fn galerkin(a: &Csr, agg: &[u32], nc: usize) -> Csr {
+/// A_c = Pᵀ A P for the 0/1 prolongation of `agg`, diagonal first in each row, into
+/// `c` (its buffers reused).
+fn galerkin(a: &Csr, agg: &[u32], nc: usize, c: &mut Csr) {
     // members of each aggregate, in row order
     let mut start = vec![0usize; nc + 1];
     for &g in agg {
@@ -129,7 +128,6 @@ fn galerkin(a: &Csr, agg: &[u32], nc: usize) -> Csr {
         member[fill[g as usize]] = i as u32;
         fill[g as usize] += 1;
     }
-    let mut c = Csr::default();
     c.clear(nc);
     let mut slot = vec![usize::MAX; nc];
     for g in 0..nc {
@@ -155,7 +153,6 @@ fn galerkin(a: &Csr, agg: &[u32], nc: usize) -> Csr {
         }
         c.row_ptr.push(c.col.len());
     }
-    c
 }
 
 /// Strictly lower or upper part of a level, CSR without the diagonal. The values
@@ -263,9 +260,8 @@ impl Multigrid {
             self.split.push(Split::default());
         }
         let fine = &mut self.split[0];
-        let ((), (agg, coarse)) = rayon::join(|| fine.fill(a), || hierarchy(a));
-        self.agg = agg;
-        self.coarse = coarse;
+        let (agg, coarse) = (&mut self.agg, &mut self.coarse);
+        rayon::join(|| fine.fill(a), || hierarchy(a, agg, coarse));
         let sizes: Vec<usize> = std::iter::once(a.n)
             .chain(self.coarse.iter().map(|c| c.n))
             .collect();
@@ -274,7 +270,7 @@ impl Multigrid {
         // is smoothed instead of factored densely
         if last.n <= DENSE_MAX {
             self.chol_n = last.n;
-            self.chol = cholesky(last);
+            cholesky(last, &mut self.chol);
         } else {
             self.chol_n = usize::MAX;
             self.chol.clear();
@@ -283,37 +279,47 @@ impl Multigrid {
         for l in 1..sizes.len() {
             self.split[l].fill(&self.coarse[l - 1]);
         }
-        self.x = sizes.iter().map(|&n| vec![0.0; n]).collect();
-        self.b = self.x.clone();
-        self.r = self.x.clone();
-        self.w = self.x.clone();
+        for v in [&mut self.x, &mut self.b, &mut self.r, &mut self.w] {
+            v.resize_with(sizes.len(), Vec::new);
+            for (level, &n) in v.iter_mut().zip(&sizes) {
+                level.clear();
+                level.resize(n, 0.0);
+            }
+        }
     }
 }
 
-/// The aggregation maps and coarse matrices below `a`.
-fn hierarchy(a: &Csr) -> (Vec<Vec<u32>>, Vec<Csr>) {
-    let (mut agg, mut coarse) = (Vec::new(), Vec::<Csr>::new());
+/// The aggregation maps and coarse matrices below `a`, into `agg` and `coarse` (the
+/// buffers of the last setup reused level by level).
+fn hierarchy(a: &Csr, agg: &mut Vec<Vec<u32>>, coarse: &mut Vec<Csr>) {
+    let mut levels = 0;
     loop {
-        let cur = coarse.last().unwrap_or(a);
+        if agg.len() <= levels {
+            agg.push(Vec::new());
+            coarse.push(Csr::default());
+        }
+        let (done, next) = coarse.split_at_mut(levels);
+        let cur = done.last().unwrap_or(a);
         if cur.n <= COARSEST {
             break;
         }
-        let (g, nc) = aggregate(cur);
+        let nc = aggregate(cur, &mut agg[levels]);
         if nc * 10 > cur.n * 9 {
             break; // coarsening has stalled: this level is the coarsest
         }
-        let c = galerkin(cur, &g, nc);
-        agg.push(g);
-        coarse.push(c);
+        galerkin(cur, &agg[levels], nc, &mut next[0]);
+        levels += 1;
     }
-    (agg, coarse)
+    agg.truncate(levels);
+    coarse.truncate(levels);
 }
 
 /// Dense Cholesky factor (row-major, lower triangle) of a small matrix; a pivot that
 /// breaks down falls back to the diagonal entry (keeps the cycle positive definite).
-fn cholesky(c: &Csr) -> Vec<f64> {
+fn cholesky(c: &Csr, l: &mut Vec<f64>) {
     let n = c.n;
-    let mut l = vec![0.0; n * n];
+    l.clear();
+    l.resize(n * n, 0.0);
     for i in 0..n {
         for k in c.row_ptr[i]..c.row_ptr[i + 1] {
             l[i * n + c.col[k] as usize] = c.val[k];
@@ -339,7 +345,6 @@ fn cholesky(c: &Csr) -> Vec<f64> {
             l[i * n + j] = v / djj;
         }
     }
-    l
 }
 
 impl Multigrid {

@@ -35,9 +35,9 @@ impl Csr {
     }
 
     /// y = A x, in pieces of at least `MATVEC_PIECE` entries: splitting a product
-    /// smaller than that costs more than a second core gains (the 5k dam break's solve
-    /// on 2 threads, ≈ 12 entries a row: 4.3 ms a step split at 1024 rows, 3.6 ms on
-    /// one), while a 3-D row has three to four times the entries.
+    /// smaller than that costs more than a second core gains (docs/notes.md), and the
+    /// piece is counted in entries because a 3-D row has three to four times the
+    /// entries of a 2-D one.
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
         let per_row = (self.col.len() / self.n.max(1)).max(1);
         y.par_iter_mut()

@@ -288,7 +288,7 @@ fn geometry(
 ) -> Pairs {
     let d = t.dim;
     let c = 2.0 * d as f64 / kernel.lattice(ctx.r0).n0;
-    let vol: Vec<f64> = t.r0.iter().map(|r| r.powi(d as i32)).collect();
+    let vol = t.volumes();
     // Filled in place, block of rows by block of rows: no per-step collect of a
     // million tuples (allocation and page faults were a third of the stage's time).
     let total = nl.index.len();

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
 use crate::neighbour::CellList;
@@ -28,6 +29,13 @@ pub struct ShrinkageParams {
 fn default_threshold() -> f64 {
     1.0
 }
+
+/// The solid fraction at which a particle freezes is taken `threshold − this`: f_s
+/// comes from the enthalpy as 1 − (h − c_s T_m)/L, which at the end of the plateau
+/// rounds to a few ulps below 1 (1 − 1e-16), and a particle held there would never
+/// freeze at the default threshold 1. The margin is far above the rounding and far
+/// below any change of f_s in a step.
+const THRESHOLD_ROUNDING: f64 = 1e-12;
 
 pub struct ShrinkageUpdate {
     threshold: f64,
@@ -77,9 +85,10 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
                     same.push(j);
                 }
             });
-            let vi = t.r0[i].powi(d as i32);
-            let w =
-                |j: usize, r: f64| kernel.weight(r, t.r0[i], t.r0[j], vi, t.r0[j].powi(d as i32));
+            let vi = particle_volume(t.r0[i], d);
+            let w = |j: usize, r: f64| {
+                kernel.weight(r, t.r0[i], t.r0[j], vi, particle_volume(t.r0[j], d))
+            };
             let g = gradient(
                 &t.position,
                 d,
@@ -165,7 +174,10 @@ impl Stage for ShrinkageUpdate {
                 });
         }
         let freezing: Vec<usize> = (0..t.len())
-            .filter(|&i| t.kind[i] == Kind::Liquid && t.solid_fraction[i] >= self.threshold - 1e-12)
+            .filter(|&i| {
+                t.kind[i] == Kind::Liquid
+                    && t.solid_fraction[i] >= self.threshold - THRESHOLD_ROUNDING
+            })
             .collect();
         if !freezing.is_empty() {
             let g = gradient_magnitude(t, ctx, &freezing);

@@ -15,6 +15,7 @@
 
 use super::pair::{pair_conductance, pair_geometry};
 use crate::operators::MixedKernel;
+use mpscast_pipeline::table::particle_volume;
 
 /// h of a flat face, W/m²K (in 2-D per unit depth of the section, the same number),
 /// between conductivities `ka` and `kb` with interface resistance `resistance`
@@ -28,7 +29,7 @@ pub fn flat_face_coefficient(
 ) -> f64 {
     let d = kernel.dim;
     let c = 2.0 * d as f64 / kernel.lattice(r0).n0;
-    let v = r0.powi(d as i32);
+    let v = particle_volume(r0, d);
     let reach = kernel.search_radius(r0);
     let m = (reach / r0).ceil() as i64 + 1;
     let lateral: Vec<[i64; 2]> = if d == 3 {
