@@ -162,7 +162,7 @@ fn audit_reads_at(step: u64) -> bool {
 /// code path for a kind of event: freezing, emitting, venting), so a sample of the
 /// steps finds it; the audit then costs the tests a few per cent, not a tenth.
 pub(crate) fn audited(step: u64) -> bool {
-    step <= 64 || step % 16 == 0 || audit_reads_at(step)
+    step <= 64 || step.is_multiple_of(16) || audit_reads_at(step)
 }
 
 /// A digest of a column: the wrapping sum of its words, each XORed with a multiple

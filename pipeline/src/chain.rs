@@ -354,6 +354,23 @@ impl RunSetup {
         Ok(dt)
     }
 
+    /// `steps` steps from `s`, in memory, with a fresh workspace (a resumed
+    /// checkpoint's continuation, without an output folder).
+    pub fn advance(&self, mut s: RunState, steps: u64) -> Result<RunState, StepError> {
+        let mut ws = self.workspace();
+        let mut next = RunState {
+            step: 0,
+            time: 0.0,
+            table: ParticleTable::new(s.table.dim),
+            stage_states: vec![],
+        };
+        for _ in 0..steps {
+            self.step(&s, &mut next, &mut ws)?;
+            std::mem::swap(&mut s, &mut next);
+        }
+        Ok(s)
+    }
+
     /// Non-finite values and particles outside the domain stop the run.
     fn check_state(&self, s: &RunState) -> Result<(), StepError> {
         let t = &s.table;

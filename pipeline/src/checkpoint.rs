@@ -1,9 +1,17 @@
 //! Checkpoint files: everything a run needs to continue bit for bit.
 //!
-//! Layout: magic `MPSCKPT\0` (8 bytes), format version (u32 LE), payload length
+//! Layout (format 2): magic `MPSCKPT\0` (8 bytes), format version (u32 LE), the
+//! layout fingerprint of [`Snapshot`] (u64 LE, [`crate::layout`]), payload length
 //! (u64 LE), CRC-32 of the payload (u32 LE), then the payload: a [`Snapshot`] encoded
-//! by bincode 2 (serde, standard configuration). Files are written atomically:
-//! temporary file in the same folder, fsync, rename, fsync of the folder.
+//! by bincode 2 (serde, standard configuration), which carries each stage's state
+//! with the fingerprint of its layout. Files are written atomically: temporary file
+//! in the same folder, fsync, rename, fsync of the folder.
+//!
+//! Format policy: a checkpoint resumes only into the layouts it was written with. A
+//! reader refuses another snapshot fingerprint, and the driver refuses a stage whose
+//! state's fingerprint differs, naming the stage, unless a migration for that format
+//! exists. Format 1 (before fingerprints) is read by [`v1`]'s migration: the snapshot
+//! as it was, and each stage's state through `Stage::migrate_state`.
 
 use std::fs;
 use std::io::Write;
@@ -15,8 +23,8 @@ use crate::config::Override;
 use crate::table::ParticleTable;
 
 pub const MAGIC: &[u8; 8] = b"MPSCKPT\0";
-pub const FORMAT_VERSION: u32 = 1;
-const HEADER: usize = 8 + 4 + 8 + 4;
+pub const FORMAT_VERSION: u32 = 2;
+const HEADER: usize = 8 + 4 + 8 + 8 + 4;
 
 /// The serialised state of a run.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -42,6 +50,16 @@ pub struct Snapshot {
     pub wall_seconds: f64,
     /// Δt statistics so far: (smallest, largest, last).
     pub dt_stats: (f64, f64, f64),
+    /// Each stage's name and the layout fingerprint of its state, in chain order.
+    pub stage_layouts: Vec<(String, u64)>,
+    /// The format the file was written in (not stored: set by the reader).
+    #[serde(skip)]
+    pub format_version: u32,
+}
+
+/// The layout fingerprint of [`Snapshot`] (with the table), in every format-2 header.
+pub fn snapshot_layout() -> u64 {
+    crate::layout::fingerprint::<Snapshot>()
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -58,11 +76,19 @@ pub enum CheckpointError {
     },
     #[error("{path}: not an mpscast checkpoint (wrong magic bytes)")]
     NotACheckpoint { path: PathBuf },
-    #[error("{path}: checkpoint format version {found}, this mpscast reads version {expected}")]
+    #[error(
+        "{path}: checkpoint format version {found}, this mpscast reads versions 1 and {expected}"
+    )]
     Version {
         path: PathBuf,
         found: u32,
         expected: u32,
+    },
+    #[error("{path}: the checkpoint's run layout (table and counters) is {found:016x}, this mpscast's is {expected:016x}: it was written by another version, with no migration between them")]
+    Layout {
+        path: PathBuf,
+        found: u64,
+        expected: u64,
     },
     #[error("{path}: truncated checkpoint: the header announces {expected} payload bytes, the file has {found}")]
     Truncated {
@@ -87,6 +113,7 @@ pub fn encode(s: &Snapshot) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + payload.len());
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&snapshot_layout().to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
     out.extend_from_slice(&payload);
@@ -99,7 +126,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     if bytes.len() < 8 || &bytes[..8] != MAGIC {
         return Err(CheckpointError::NotACheckpoint { path: p() });
     }
-    if bytes.len() < HEADER {
+    if bytes.len() < 12 {
         return Err(CheckpointError::Truncated {
             path: p(),
             expected: 0,
@@ -107,16 +134,39 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
         });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
-    if version != FORMAT_VERSION {
-        return Err(CheckpointError::Version {
+    let header = match version {
+        1 => v1::HEADER,
+        FORMAT_VERSION => HEADER,
+        _ => {
+            return Err(CheckpointError::Version {
+                path: p(),
+                found: version,
+                expected: FORMAT_VERSION,
+            })
+        }
+    };
+    if bytes.len() < header {
+        return Err(CheckpointError::Truncated {
             path: p(),
-            found: version,
-            expected: FORMAT_VERSION,
+            expected: 0,
+            found: 0,
         });
     }
-    let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
-    let crc = u32::from_le_bytes(bytes[20..24].try_into().unwrap());
-    let payload = &bytes[HEADER..];
+    let at = header - 12;
+    if version == FORMAT_VERSION {
+        let found = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
+        let expected = snapshot_layout();
+        if found != expected {
+            return Err(CheckpointError::Layout {
+                path: p(),
+                found,
+                expected,
+            });
+        }
+    }
+    let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
+    let crc = u32::from_le_bytes(bytes[at + 8..at + 12].try_into().unwrap());
+    let payload = &bytes[header..];
     if payload.len() as u64 != len {
         return Err(CheckpointError::Truncated {
             path: p(),
@@ -132,13 +182,16 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
             found,
         });
     }
-    let (s, used): (Snapshot, usize) =
-        bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| {
-            CheckpointError::Decode {
-                path: p(),
-                message: e.to_string(),
-            }
-        })?;
+    let decoded = if version == 1 {
+        v1::decode(payload).map(|(s, used)| (s.into(), used))
+    } else {
+        bincode::serde::decode_from_slice::<Snapshot, _>(payload, bincode::config::standard())
+    };
+    let (mut s, used) = decoded.map_err(|e| CheckpointError::Decode {
+        path: p(),
+        message: e.to_string(),
+    })?;
+    s.format_version = version;
     if used != payload.len() {
         return Err(CheckpointError::Decode {
             path: p(),
@@ -221,6 +274,63 @@ pub fn list(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// Format 1, as 84cd33e and before wrote it: a 24-byte header without the layout
+/// fingerprint, and a snapshot without the stages' layouts.
+pub mod v1 {
+    use serde::Deserialize;
+
+    use crate::config::Override;
+    use crate::table::ParticleTable;
+
+    pub const HEADER: usize = 8 + 4 + 8 + 4;
+
+    /// The snapshot of format 1, field for field.
+    #[derive(Deserialize)]
+    pub struct Snapshot {
+        pub config_text: String,
+        pub config_file: String,
+        pub overrides: Vec<Override>,
+        pub run_id: String,
+        pub step: u64,
+        pub time: f64,
+        pub table: ParticleTable,
+        pub stage_states: Vec<Vec<u8>>,
+        pub frames_on_grid: u64,
+        pub next_checkpoint_time: f64,
+        pub capacity: usize,
+        pub wall_seconds: f64,
+        pub dt_stats: (f64, f64, f64),
+    }
+
+    pub fn decode(payload: &[u8]) -> Result<(Snapshot, usize), bincode::error::DecodeError> {
+        bincode::serde::decode_from_slice(payload, bincode::config::standard())
+    }
+
+    /// The stages' layouts are not known for format 1: each stage's state goes
+    /// through its own migration when the run is restored.
+    impl From<Snapshot> for super::Snapshot {
+        fn from(s: Snapshot) -> Self {
+            super::Snapshot {
+                config_text: s.config_text,
+                config_file: s.config_file,
+                overrides: s.overrides,
+                run_id: s.run_id,
+                step: s.step,
+                time: s.time,
+                table: s.table,
+                stage_states: s.stage_states,
+                frames_on_grid: s.frames_on_grid,
+                next_checkpoint_time: s.next_checkpoint_time,
+                capacity: s.capacity,
+                wall_seconds: s.wall_seconds,
+                dt_stats: s.dt_stats,
+                stage_layouts: vec![],
+                format_version: 1,
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -253,6 +363,8 @@ mod tests {
             capacity: 1,
             wall_seconds: 0.5,
             dt_stats: (0.1, 0.2, 0.15),
+            stage_layouts: vec![("s".into(), 1)],
+            format_version: FORMAT_VERSION,
         }
     }
 

@@ -299,15 +299,7 @@ impl Runner {
                 "the checkpoint's stage count differs from its case".into(),
             ));
         }
-        let mut stage_states = Vec::new();
-        for (st, bytes) in setup.stages.iter().zip(&snap.stage_states) {
-            stage_states.push(st.decode_state(bytes).map_err(|e| {
-                RunError::Checkpoint(CheckpointError::Decode {
-                    path: path.to_path_buf(),
-                    message: format!("state of stage `{}`: {e}", st.name()),
-                })
-            })?);
-        }
+        let stage_states = restore_states(&setup, &snap, path)?;
         let sink = NetcdfSink::reopen(
             &result_path(&dir),
             &snap.run_id,
@@ -383,6 +375,13 @@ impl Runner {
             capacity: self.capacity,
             wall_seconds: wall,
             dt_stats: self.dt_stats,
+            stage_layouts: self
+                .setup
+                .stages
+                .iter()
+                .map(|s| (s.name().to_string(), s.layout()))
+                .collect(),
+            format_version: checkpoint::FORMAT_VERSION,
         }
     }
 
@@ -572,4 +571,82 @@ impl Runner {
             error,
         }
     }
+}
+
+/// Each stage's state from a checkpoint, by the format policy (checkpoint.rs): a
+/// format-2 state resumes only into a stage of the same name whose state has the
+/// layout it was written with; a format-1 state goes through the stage's migration.
+/// Any other is refused, naming the stage.
+pub fn restore_states(
+    setup: &RunSetup,
+    snap: &Snapshot,
+    path: &Path,
+) -> Result<Vec<crate::stage::StageState>, RunError> {
+    let refuse = |name: &str, message: String| {
+        RunError::Checkpoint(CheckpointError::Decode {
+            path: path.to_path_buf(),
+            message: format!("state of stage `{name}`: {message}"),
+        })
+    };
+    let mut out = Vec::new();
+    for (i, (st, bytes)) in setup.stages.iter().zip(&snap.stage_states).enumerate() {
+        let bytes = if snap.format_version == 1 {
+            st.migrate_state(1, bytes)
+                .map_err(|m| refuse(st.name(), m))?
+        } else {
+            match snap.stage_layouts.get(i) {
+                Some((name, layout)) if name == st.name() && *layout == st.layout() => {
+                    bytes.clone()
+                }
+                Some((name, layout)) if name == st.name() => {
+                    return Err(refuse(
+                        st.name(),
+                        format!(
+                            "written with state layout {layout:016x}, this build's is {:016x}: the stage's state changed and no migration reads the old one (regenerate the checkpoint, or resume it with the version that wrote it)",
+                            st.layout()
+                        ),
+                    ))
+                }
+                other => {
+                    return Err(refuse(
+                        st.name(),
+                        format!(
+                            "the checkpoint has stage {:?} at position {i}",
+                            other.map(|o| &o.0)
+                        ),
+                    ))
+                }
+            }
+        };
+        out.push(st.decode_state(&bytes).map_err(|m| refuse(st.name(), m))?);
+    }
+    Ok(out)
+}
+
+/// The run saved in a checkpoint, rebuilt without its output folder: the chain and
+/// its state (for resuming it in memory: the golden-checkpoint test, `checkpoint
+/// info`). `overrides` as for [`Runner::resume`].
+pub fn restore(
+    path: &Path,
+    overrides: &[Override],
+    registry: &StageRegistry,
+) -> Result<(RunSetup, RunState, Snapshot), RunError> {
+    let snap = checkpoint::read(path)?;
+    let mut all = snap.overrides.clone();
+    all.extend_from_slice(overrides);
+    let case = load_str(&snap.config_text, &snap.config_file, &all)?;
+    let (setup, _) = RunSetup::prepare(case, registry)?;
+    if setup.stages.len() != snap.stage_states.len() {
+        return Err(RunError::Resume(
+            "the checkpoint's stage count differs from its case".into(),
+        ));
+    }
+    let stage_states = restore_states(&setup, &snap, path)?;
+    let state = RunState {
+        step: snap.step,
+        time: snap.time,
+        table: snap.table.clone(),
+        stage_states,
+    };
+    Ok((setup, state, snap))
 }

@@ -11,6 +11,7 @@ pub mod chain;
 pub mod checkpoint;
 pub mod config;
 pub mod driver;
+pub mod layout;
 pub mod material;
 pub mod scene;
 pub mod sink;

@@ -192,6 +192,20 @@ pub trait Stage: Send + Sync + 'static {
     fn figures(&self, _state: &Self::State, _scratch: &Self::Scratch) -> Figures {
         Figures::new()
     }
+
+    /// This build's encoding of a state that a checkpoint of format `from` holds as
+    /// `bytes` (checkpoint.rs, format policy). Format 1 recorded no layouts; a stage
+    /// whose state's layout is the same as then keeps its bytes (the default), one
+    /// that changed converts them. Any other format: no migration.
+    fn migrate_state(&self, from: u32, bytes: &[u8]) -> Result<Vec<u8>, String> {
+        if from == 1 {
+            Ok(bytes.to_vec())
+        } else {
+            Err(format!(
+                "no migration of its state from checkpoint format {from}"
+            ))
+        }
+    }
 }
 
 /// A read-only stage: it observes the table after the stages before it and keeps
@@ -297,7 +311,11 @@ pub trait DynStage: Send + Sync {
     fn pending(&self, state: &StageState) -> bool;
     fn clone_state(&self, state: &StageState) -> StageState;
     fn encode_state(&self, state: &StageState) -> Vec<u8>;
+    /// Decodes a state, refusing bytes left over.
     fn decode_state(&self, bytes: &[u8]) -> Result<StageState, String>;
+    /// The layout fingerprint of the stage's state ([`crate::layout`]).
+    fn layout(&self) -> u64;
+    fn migrate_state(&self, from: u32, bytes: &[u8]) -> Result<Vec<u8>, String>;
 }
 
 fn typed<S: Stage>(s: &StageState) -> &S::State {
@@ -364,10 +382,23 @@ impl<S: Stage> DynStage for S {
             .expect("stage state encodes")
     }
     fn decode_state(&self, bytes: &[u8]) -> Result<StageState, String> {
-        let (v, _): (S::State, usize) =
+        let (v, used): (S::State, usize) =
             bincode::serde::decode_from_slice(bytes, bincode::config::standard())
                 .map_err(|e| e.to_string())?;
+        if used != bytes.len() {
+            return Err(format!(
+                "{} of its {} bytes left over: the state's layout is not this build's",
+                bytes.len() - used,
+                bytes.len()
+            ));
+        }
         Ok(StageState(Box::new(v)))
+    }
+    fn layout(&self) -> u64 {
+        crate::layout::fingerprint::<S::State>()
+    }
+    fn migrate_state(&self, from: u32, bytes: &[u8]) -> Result<Vec<u8>, String> {
+        Stage::migrate_state(self, from, bytes)
     }
 }
 

@@ -3,6 +3,7 @@
 
 mod bench;
 mod check;
+mod checkpoint;
 mod progress;
 mod render;
 mod report;
@@ -96,11 +97,30 @@ enum Command {
         #[arg(long)]
         no_mesh: bool,
     },
+    /// Inspect a checkpoint, or write the golden checkpoints anew.
+    Checkpoint {
+        #[command(subcommand)]
+        action: CheckpointAction,
+    },
     /// Validate a case and print what it would run.
     Check {
         config: PathBuf,
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+    },
+}
+
+#[derive(Subcommand)]
+enum CheckpointAction {
+    /// Format, layouts, case, step, time, particles, stages and their state sizes,
+    /// and whether this build can resume it.
+    Info { checkpoint: PathBuf },
+    /// Write the golden checkpoints listed in DIR/golden.json anew from their cases
+    /// and record the digests their resumption reaches (after a deliberate change of
+    /// a state's layout or of the physics; say why in the commit).
+    Regenerate {
+        #[arg(long, default_value = "checkpoints")]
+        dir: PathBuf,
     },
 }
 
@@ -131,6 +151,10 @@ pub fn main() -> ExitCode {
         } => run::run(config, out, &set, force),
         Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set),
         Command::Check { config, set } => check::check(&config, &set),
+        Command::Checkpoint { action } => match action {
+            CheckpointAction::Info { checkpoint } => checkpoint::info(&checkpoint),
+            CheckpointAction::Regenerate { dir } => checkpoint::regenerate(&dir),
+        },
         Command::Bench { config, set, steps } => bench::bench(&config, &set, steps),
         Command::Report {
             result,

@@ -25,6 +25,52 @@ pub struct FlowState {
     pub collisions: u64,
 }
 
+/// [`FlowState`] as checkpoint format 1 held it: the same counters, then the wall
+/// seconds by part, which are timings (scratch) now.
+#[derive(Deserialize)]
+struct FlowStateV1 {
+    steps: u64,
+    solves: u64,
+    iterations: u64,
+    max_iterations: u64,
+    last_iterations: u64,
+    last_residual: f64,
+    last_unknowns: u64,
+    last_surface: u64,
+    last_walls: u64,
+    sealed: u64,
+    collisions: u64,
+    #[allow(dead_code)]
+    seconds: [f64; 4],
+}
+
+/// A format-1 state in this build's encoding: the counters kept, the timings dropped.
+pub(super) fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
+    let cfg = bincode::config::standard();
+    let (v, used): (FlowStateV1, usize) =
+        bincode::serde::decode_from_slice(bytes, cfg).map_err(|e| e.to_string())?;
+    if used != bytes.len() {
+        return Err(format!(
+            "{} bytes left over in a format-1 state",
+            bytes.len() - used
+        ));
+    }
+    let s = FlowState {
+        steps: v.steps,
+        solves: v.solves,
+        iterations: v.iterations,
+        max_iterations: v.max_iterations,
+        last_iterations: v.last_iterations,
+        last_residual: v.last_residual,
+        last_unknowns: v.last_unknowns,
+        last_surface: v.last_surface,
+        last_walls: v.last_walls,
+        sealed: v.sealed,
+        collisions: v.collisions,
+    };
+    bincode::serde::encode_to_vec(&s, cfg).map_err(|e| e.to_string())
+}
+
 /// The flow step's machinery, kept from step to step and never checkpointed: the PCG
 /// with its preconditioner's buffers (the multigrid levels among them) and the PPE's
 /// matrix, whose allocations the next step reuses, and the wall-clock timings.

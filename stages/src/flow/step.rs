@@ -159,6 +159,16 @@ impl Stage for FlowStep {
     fn figures(&self, s: &FlowState, sc: &FlowScratch) -> Figures {
         figures(s, sc)
     }
+
+    fn migrate_state(&self, from: u32, bytes: &[u8]) -> Result<Vec<u8>, String> {
+        // format 1 kept the wall seconds in the state
+        match from {
+            1 => super::state::migrate_v1(bytes),
+            _ => Err(format!(
+                "no migration of its state from checkpoint format {from}"
+            )),
+        }
+    }
 }
 
 /// The kernels of the step on the scene's lattice.

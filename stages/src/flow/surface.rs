@@ -132,6 +132,7 @@ pub fn pair_volumes(
 /// n*_i = Σ_j w_ij of eq. (14) of every row of the pressure equation (liquid and
 /// walls; 0 for the others), with, for the neighbour-distribution test, the asymmetry
 /// |Σ_j r_ij w_ij| / n0 of its stencil.
+#[allow(clippy::too_many_arguments)]
 pub fn number_density(
     pos: &[f64],
     d: usize,

@@ -1,0 +1,228 @@
+//! The golden checkpoints of `checkpoints/` hold the checkpoint format to its promise:
+//! a checkpoint written by this version resumes to the same bits, one written by an
+//! earlier format resumes through its migration, and one whose stage state has
+//! another layout is refused, naming the stage.
+
+use std::path::Path;
+
+use mpscast_pipeline::config::load_str;
+use mpscast_pipeline::driver::restore;
+use mpscast_pipeline::stage::{factory, Figures};
+use mpscast_pipeline::{
+    Field, ParticleTable, RunSetup, Runner, Stage, StageError, StageRegistry, StepContext,
+};
+
+mod common;
+
+fn golden() -> serde_json::Value {
+    let p = common::repo().join("checkpoints/golden.json");
+    serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap()
+}
+
+/// The digest (hex) of a checkpoint's state after `steps` more steps, in memory.
+fn resumed(path: &Path, steps: u64) -> String {
+    let (setup, state, _) = restore(path, &[], &mpscast_stages::registry()).unwrap_or_else(|e| {
+        panic!(
+            "{e}\n(if the change was deliberate, write the golden checkpoints anew with `cargo run --release -- checkpoint regenerate` and say why in the commit)"
+        )
+    });
+    let end = setup
+        .advance(state, steps)
+        .unwrap_or_else(|e| panic!("{e}"));
+    format!("{:016x}", end.table.digest())
+}
+
+/// Reference: the digest `mpscast checkpoint regenerate` recorded for each golden
+/// checkpoint (default case at step 200, the Sn section mid-freeze at step 8000, the
+/// fast Al section mid-pour at step 6000), resumed for its `resume_steps`: equal to
+/// the bit. It fails on any change of a stage's state layout (refused, naming the
+/// stage) or of the physics (another digest) until the files are regenerated.
+#[test]
+fn golden_checkpoints_resume_to_their_digests() {
+    for e in golden()["golden"].as_array().unwrap() {
+        let name = e["name"].as_str().unwrap();
+        let path = common::repo().join(format!("checkpoints/{name}.ckpt"));
+        let size = std::fs::metadata(&path).unwrap().len();
+        assert!(
+            size < 400_000,
+            "{name}: {size} bytes, more than a few hundred kB"
+        );
+        let got = resumed(&path, e["resume_steps"].as_u64().unwrap());
+        assert_eq!(
+            got,
+            e["digest"].as_str().unwrap(),
+            "{name}: resuming the golden checkpoint gives another state (regenerate on purpose: `cargo run --release -- checkpoint regenerate`)"
+        );
+    }
+}
+
+/// A checkpoint of format 1, written by 84cd33e before the layouts were recorded and
+/// while the flow step's state still held its wall seconds, is migrated (the flow
+/// state's timings dropped, the other stages' states as they were) and resumes to
+/// the digest of the format-2 checkpoint of the same step: the two versions computed
+/// the same bits.
+#[test]
+fn a_format_1_checkpoint_resumes_through_its_migration() {
+    let g = golden();
+    for m in g["migrations"].as_array().unwrap() {
+        let same = m["same_as"].as_str().unwrap();
+        let e = g["golden"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == same)
+            .unwrap();
+        let path = common::repo()
+            .join("checkpoints")
+            .join(m["file"].as_str().unwrap());
+        let snap = mpscast_pipeline::checkpoint::read(&path).unwrap();
+        assert_eq!(snap.format_version, 1);
+        let got = resumed(&path, e["resume_steps"].as_u64().unwrap());
+        assert_eq!(got, e["digest"].as_str().unwrap(), "{}", m["file"]);
+    }
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+struct CountA {
+    steps: u64,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+struct CountB {
+    steps: u64,
+    extra: u64,
+}
+
+/// A stage that counts its steps, with its state `S`.
+struct Counter<S>(std::marker::PhantomData<S>);
+
+trait Count {
+    fn bump(&mut self);
+}
+impl Count for CountA {
+    fn bump(&mut self) {
+        self.steps += 1;
+    }
+}
+impl Count for CountB {
+    fn bump(&mut self) {
+        self.steps += 1;
+    }
+}
+
+impl<S> Stage for Counter<S>
+where
+    S: Count
+        + Clone
+        + std::fmt::Debug
+        + Default
+        + serde::Serialize
+        + serde::de::DeserializeOwned
+        + Send
+        + Sync
+        + 'static,
+{
+    type State = S;
+    type Scratch = ();
+    fn name(&self) -> &'static str {
+        "counter"
+    }
+    fn reads(&self) -> &'static [Field] {
+        &[]
+    }
+    fn writes(&self) -> &'static [Field] {
+        &[]
+    }
+    fn apply(
+        &self,
+        _t: &mut ParticleTable,
+        s: &mut S,
+        _sc: &mut (),
+        _c: &StepContext,
+    ) -> Result<(), StageError> {
+        s.bump();
+        Ok(())
+    }
+    fn figures(&self, _s: &S, _sc: &()) -> Figures {
+        Figures::new()
+    }
+}
+
+fn registry<S>() -> StageRegistry
+where
+    S: Count
+        + Clone
+        + std::fmt::Debug
+        + Default
+        + serde::Serialize
+        + serde::de::DeserializeOwned
+        + Send
+        + Sync
+        + 'static,
+{
+    let mut r = StageRegistry::new();
+    r.register(
+        "counter",
+        factory(|_: serde_json::Value, _| Ok(Counter::<S>(Default::default()))),
+    );
+    r
+}
+
+/// Reference: a checkpoint written while a stage's state had one layout (one field),
+/// read by a build whose state has another (a field added): refused before anything
+/// runs, with the stage's name and both layouts in the message.
+#[test]
+fn a_changed_state_layout_is_refused_naming_the_stage() {
+    let yaml = r#"
+dimension: 2
+r0: 0.01
+materials:
+  m: {density: 1000, conductivity: 1, specific_heat: 1000}
+regions:
+  - {material: m, kind: mold, temperature: 300, shape: {box: {min: [0, 0], max: [0.02, 0.02]}}}
+time: {end: 1, dt_max: 0.1, max_steps: 3}
+output: {every: 1}
+stages:
+  - counter: {}
+"#;
+    let tmp = tempfile::tempdir().unwrap();
+    let case = load_str(yaml, "counter.yaml", &[]).unwrap();
+    let (setup, table) = RunSetup::prepare(case, &registry::<CountA>()).unwrap();
+    let mut runner = Runner::start(setup, table, tmp.path(), true).unwrap();
+    let s = runner
+        .run(&std::sync::atomic::AtomicBool::new(false), &mut |_| {})
+        .unwrap();
+    let ckpt = s.last_checkpoint.unwrap();
+    assert!(restore(&ckpt, &[], &registry::<CountA>()).is_ok());
+    let e = restore(&ckpt, &[], &registry::<CountB>())
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("state of stage `counter`"), "{e}");
+    assert!(e.contains("written with state layout"), "{e}");
+}
+
+/// `mpscast checkpoint info` on the format-1 and a format-2 golden checkpoint: its
+/// format, step, time, particle count, stages with their state sizes and layouts, and
+/// that this build can resume it.
+#[test]
+fn checkpoint_info_says_what_a_checkpoint_holds() {
+    let v1 = common::repo().join("checkpoints/v1/sn_bridging_2d.ckpt");
+    let o = common::run_ok(&["checkpoint", "info", v1.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    for s in [
+        "format 1 (this build writes 2)",
+        "case Sn cylinder in sand, bridging (2-D section)",
+        "step 8000, t = 160.00000000000804 s, 1234 particles (capacity 2044)",
+        "flow_step                  62 B  (format 1)",
+        "this build can resume it",
+    ] {
+        assert!(out.contains(s), "`{s}` missing in\n{out}");
+    }
+    let v2 = common::repo().join("checkpoints/al_pour_fast_2d.ckpt");
+    let o = common::run_ok(&["checkpoint", "info", v2.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("format 2 (this build writes 2)"), "{out}");
+    assert!(out.contains("fill_inflow"), "{out}");
+    assert!(out.contains("this build can resume it"), "{out}");
+}
