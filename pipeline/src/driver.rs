@@ -287,19 +287,9 @@ impl Runner {
                 )));
             }
         }
-        let snap = checkpoint::read(path)?;
+        let (setup, state, snap) = restore(path, overrides, registry)?;
         let ckdir = path.parent().unwrap_or(Path::new("."));
         let dir = ckdir.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let mut all = snap.overrides.clone();
-        all.extend_from_slice(overrides);
-        let case = load_str(&snap.config_text, &snap.config_file, &all)?;
-        let (setup, _) = RunSetup::prepare(case, registry)?;
-        if setup.stages.len() != snap.stage_states.len() {
-            return Err(RunError::Resume(
-                "the checkpoint's stage count differs from its case".into(),
-            ));
-        }
-        let stage_states = restore_states(&setup, &snap, path)?;
         let sink = NetcdfSink::reopen(
             &result_path(&dir),
             &snap.run_id,
@@ -307,12 +297,6 @@ impl Runner {
             snap.table.dim,
         )?;
         let vtu = vtu_sink(&setup, &dir)?;
-        let state = RunState {
-            step: snap.step,
-            time: snap.time,
-            table: snap.table,
-            stage_states,
-        };
         let next_checkpoint_time = match setup.case.config.checkpoint.every_time {
             Some(_) => snap.next_checkpoint_time,
             None => f64::INFINITY,
@@ -623,9 +607,10 @@ pub fn restore_states(
     Ok(out)
 }
 
-/// The run saved in a checkpoint, rebuilt without its output folder: the chain and
-/// its state (for resuming it in memory: the golden-checkpoint test, `checkpoint
-/// info`). `overrides` as for [`Runner::resume`].
+/// The run saved in a checkpoint, rebuilt without its output folder: the chain, its
+/// state and the rest of the snapshot (whose table is moved into the state). For
+/// resuming it in a folder ([`Runner::resume`]) or in memory (the golden-checkpoint
+/// test, `checkpoint info`). `overrides` as for [`Runner::resume`].
 pub fn restore(
     path: &Path,
     overrides: &[Override],
@@ -642,11 +627,14 @@ pub fn restore(
         ));
     }
     let stage_states = restore_states(&setup, &snap, path)?;
+    let mut snap = snap;
+    let dim = snap.table.dim;
     let state = RunState {
         step: snap.step,
         time: snap.time,
-        table: snap.table.clone(),
+        table: std::mem::replace(&mut snap.table, crate::table::ParticleTable::new(dim)),
         stage_states,
     };
+    // `snap` keeps everything but the table, which is the state's now
     Ok((setup, state, snap))
 }

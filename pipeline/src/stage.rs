@@ -1,7 +1,7 @@
 //! The stage interface (design §1): a stage is a function of the particle table, its
 //! own checkpointed state, its scratch and a step context. It declares the fields it
 //! reads and writes so that the chain can be checked before it runs (and, in debug
-//! builds, checked as it runs: `chain::audit`). It holds no hidden state: everything
+//! builds, checked as it runs: `pipeline/src/audit.rs`). It holds no hidden state: everything
 //! it carries from one step to the next that the results depend on is its `State`,
 //! which the checkpoint stores; its `Scratch` (caches, solver workspaces, timings) is
 //! machinery the chain owns and never checkpoints, and the results do not depend on it.
