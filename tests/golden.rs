@@ -96,7 +96,16 @@ struct CountB {
 /// A stage that counts its steps, with its state `S`.
 struct Counter<S>(std::marker::PhantomData<S>);
 
-trait Count {
+trait Count:
+    Clone
+    + std::fmt::Debug
+    + Default
+    + serde::Serialize
+    + serde::de::DeserializeOwned
+    + Send
+    + Sync
+    + 'static
+{
     fn bump(&mut self);
 }
 impl Count for CountA {
@@ -112,15 +121,7 @@ impl Count for CountB {
 
 impl<S> Stage for Counter<S>
 where
-    S: Count
-        + Clone
-        + std::fmt::Debug
-        + Default
-        + serde::Serialize
-        + serde::de::DeserializeOwned
-        + Send
-        + Sync
-        + 'static,
+    S: Count,
 {
     type State = S;
     type Scratch = ();
@@ -150,15 +151,7 @@ where
 
 fn registry<S>() -> StageRegistry
 where
-    S: Count
-        + Clone
-        + std::fmt::Debug
-        + Default
-        + serde::Serialize
-        + serde::de::DeserializeOwned
-        + Send
-        + Sync
-        + 'static,
+    S: Count,
 {
     let mut r = StageRegistry::new();
     r.register(
