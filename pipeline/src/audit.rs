@@ -167,8 +167,8 @@ pub(crate) fn audited(step: u64) -> bool {
 
 /// A digest of a column: the wrapping sum of its words, each XORed with a multiple
 /// of its index by an odd constant, so that a changed value, or two values swapped,
-/// change it (short of a change made to cancel). It vectorises: the audit of every
-/// stage on every step costs a few passes over the table.
+/// change it (short of a change made to cancel). It vectorises: an audited stage
+/// costs a few passes over the table.
 fn digest(col: impl Iterator<Item = u64>) -> u64 {
     const ODD: u64 = 0x9e37_79b9_7f4a_7c15;
     col.enumerate().fold(0u64, |acc, (k, x)| {
