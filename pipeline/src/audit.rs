@@ -19,26 +19,8 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::stage::{DynStage, Field, StageState, StepContext};
+use crate::stage::{DynStage, Field, StageState, StepContext, COLUMN_FIELDS};
 use crate::table::{Kind, ParticleTable};
-
-/// Every field that is a column of the table (`id` is the rows' identity, not a
-/// field; `air_sites` is a property of positions and kinds).
-const COLUMN_FIELDS: &[Field] = &[
-    Field::Kind,
-    Field::Material,
-    Field::Position,
-    Field::Velocity,
-    Field::Pressure,
-    Field::Mass,
-    Field::Enthalpy,
-    Field::Temperature,
-    Field::SolidFraction,
-    Field::Density,
-    Field::R0,
-    Field::FreezeRecord,
-    Field::EnthalpyRate,
-];
 
 /// The float columns of a field (none for `kind`, `material` and `air_sites`), with
 /// their stride per row.

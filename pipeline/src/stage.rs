@@ -68,6 +68,24 @@ impl Field {
     }
 }
 
+/// Every field that is a column of the table (`id` is the rows' identity, not a
+/// field; `air_sites` is a property of positions and kinds).
+pub const COLUMN_FIELDS: &[Field] = &[
+    Field::Kind,
+    Field::Material,
+    Field::Position,
+    Field::Velocity,
+    Field::Pressure,
+    Field::Mass,
+    Field::Enthalpy,
+    Field::Temperature,
+    Field::SolidFraction,
+    Field::Density,
+    Field::R0,
+    Field::FreezeRecord,
+    Field::EnthalpyRate,
+];
+
 /// What a stage that creates and moves air writes: every field the scene sets, and
 /// the air put back on sites clear of the metal ([`Field::AirSites`], last).
 pub const AIR_FIELDS: &[Field] = &[
