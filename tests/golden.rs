@@ -9,7 +9,7 @@ use mpscast_pipeline::config::load_str;
 use mpscast_pipeline::driver::restore;
 use mpscast_pipeline::stage::{factory, Figures};
 use mpscast_pipeline::{
-    Field, ParticleTable, RunSetup, Runner, Stage, StageError, StageRegistry, StepContext,
+    Field, Kind, ParticleTable, RunSetup, Runner, Stage, StageError, StageRegistry, StepContext,
 };
 
 mod common;
@@ -218,4 +218,58 @@ fn checkpoint_info_says_what_a_checkpoint_holds() {
     assert!(out.contains("format 2 (this build writes 2)"), "{out}");
     assert!(out.contains("fill_inflow"), "{out}");
     assert!(out.contains("this build can resume it"), "{out}");
+}
+
+/// The thermal step and the shrinkage stage of a step use one neighbour grid, binned
+/// once (the air stage, whose cells are smaller, and the flow step, before the
+/// particles move, bin their own). Reference: the same bits as each stage binning
+/// its own grid, over 500 steps of the Sn section mid-freeze (the golden checkpoint
+/// of step 8000) in which particles freeze, so the shrinkage stage's gradient reads
+/// the shared grid; and exactly one shared grid per step.
+#[test]
+fn the_shared_neighbour_grid_changes_no_bits() {
+    let path = common::repo().join("checkpoints/sn_bridging_2d.ckpt");
+    // a Laplacian radius above the number-density one, so the shared grid's cells
+    // (binned by the thermal step) are wider than the shrinkage stage's own would be
+    let wider = mpscast_pipeline::config::parse_override("kernel.re_laplacian=3.1").unwrap();
+    let (setup, start, _) = restore(&path, &[wider], &mpscast_stages::registry()).unwrap();
+    let steps = 500;
+    let run = |share: bool| {
+        let mut ws = setup.workspace();
+        ws.share_neighbours(share);
+        let mut s = mpscast_pipeline::RunState {
+            step: start.step,
+            time: start.time,
+            table: start.table.clone(),
+            stage_states: setup
+                .stages
+                .iter()
+                .zip(&start.stage_states)
+                .map(|(st, ss)| st.clone_state(ss))
+                .collect(),
+        };
+        let mut next = mpscast_pipeline::RunState {
+            step: 0,
+            time: 0.0,
+            table: ParticleTable::new(s.table.dim),
+            stage_states: vec![],
+        };
+        for _ in 0..steps {
+            setup.step(&s, &mut next, &mut ws).unwrap();
+            std::mem::swap(&mut s, &mut next);
+        }
+        (s.table, ws.shared_builds())
+    };
+    let (shared, builds) = run(true);
+    let (own, none) = run(false);
+    let solid = |t: &ParticleTable| t.kind.iter().filter(|k| **k == Kind::Solid).count();
+    assert!(
+        solid(&shared) > solid(&start.table),
+        "no particle froze in the steps compared"
+    );
+    assert_eq!(shared.digest(), own.digest());
+    let bits =
+        |t: &ParticleTable| -> Vec<u64> { t.freeze_gradient.iter().map(|g| g.to_bits()).collect() };
+    assert_eq!(bits(&shared), bits(&own), "the freezing gradients differ");
+    assert_eq!((builds, none), (steps, 0));
 }

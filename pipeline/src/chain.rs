@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use crate::config::{BoxSpec, Case, ConfigErrors};
 use crate::material::Materials;
 use crate::scene;
+use crate::shared::Shared;
 use crate::stage::{
     BuildContext, DynStage, Field, StageRegistry, StageScratch, StageState, StepContext,
     SCENE_FIELDS,
@@ -48,6 +49,11 @@ pub struct RunState {
 /// workspaces, timings). Not checkpointed; a fresh one gives the same results.
 pub struct Workspace {
     scratch: Vec<StageScratch>,
+    /// What the stages of a step share; emptied when positions change.
+    shared: Shared,
+    /// Whether stages see `shared` (false: each derives its own, for showing that
+    /// sharing changes no bits).
+    share: bool,
     /// What the audit keeps of the input of the stage it audits (debug builds).
     #[cfg(debug_assertions)]
     before: crate::audit::Before,
@@ -57,6 +63,17 @@ impl Workspace {
     /// Stage `i`'s scratch.
     pub fn scratch(&self, i: usize) -> &StageScratch {
         &self.scratch[i]
+    }
+
+    /// Whether the stages of a step share what they derive from the positions
+    /// (default true); results are the same bits either way.
+    pub fn share_neighbours(&mut self, share: bool) {
+        self.share = share;
+    }
+
+    /// How many shared entries (neighbour grids) the steps so far have built.
+    pub fn shared_builds(&self) -> u64 {
+        self.shared.builds()
     }
 }
 
@@ -243,6 +260,7 @@ impl RunSetup {
             kernel: &c.kernel,
             materials: &self.materials,
             domain: &self.domain,
+            shared: None,
         }
     }
 
@@ -250,6 +268,8 @@ impl RunSetup {
     pub fn workspace(&self) -> Workspace {
         Workspace {
             scratch: self.stages.iter().map(|s| s.new_scratch()).collect(),
+            shared: Shared::default(),
+            share: true,
             #[cfg(debug_assertions)]
             before: Default::default(),
         }
@@ -328,12 +348,19 @@ impl RunSetup {
             message,
             particles,
         };
+        // what the last step derived from its positions is stale
+        ws.shared.clear();
         for ((st, ss), sc) in self
             .stages
             .iter()
             .zip(to.stage_states.iter_mut())
             .zip(ws.scratch.iter_mut())
         {
+            let rows = to.table.len();
+            let ctx = StepContext {
+                shared: ws.share.then_some(&ws.shared),
+                ..ctx
+            };
             #[cfg(debug_assertions)]
             let audited = crate::audit::audited(ctx.step);
             #[cfg(debug_assertions)]
@@ -346,6 +373,9 @@ impl RunSetup {
             if audited {
                 crate::audit::stage(st.as_ref(), &ws.before, (&to.table, ss), &ctx)
                     .map_err(|m| failed(st.as_ref(), m, vec![]))?;
+            }
+            if st.writes().contains(&Field::Position) || to.table.len() != rows {
+                ws.shared.clear();
             }
         }
         to.step = from.step + 1;

@@ -14,6 +14,7 @@ pub mod driver;
 pub mod layout;
 pub mod material;
 pub mod scene;
+pub mod shared;
 pub mod sink;
 pub mod stage;
 pub mod table;

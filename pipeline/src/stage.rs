@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{BoxSpec, KernelConfig};
 use crate::material::Materials;
+use crate::shared::Shared;
 use crate::table::ParticleTable;
 
 /// Columns of the particle table, for read/write declarations.
@@ -125,6 +126,9 @@ pub struct StepContext<'a> {
     pub kernel: &'a KernelConfig,
     pub materials: &'a Materials,
     pub domain: &'a BoxSpec,
+    /// What the stages of this step share (the neighbour grid), when the chain runs
+    /// the stage; None outside a chain step (a stage then derives it itself).
+    pub shared: Option<&'a Shared>,
 }
 
 /// A stage's failure. `particles` names the ids involved, when there are any.

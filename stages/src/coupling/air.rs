@@ -244,6 +244,10 @@ impl Stage for AirCoupling {
         // 1. blocked sites
         let solid: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
         let reach = self.clearance * self.r0;
+        // Its own grid, not the step's shared one: the test needs cells of
+        // `clearance` · r0, and the shared grid's cells are the Laplacian radius
+        // (4 r0 by default), which would give each site (4 / 0.8)^d times as many
+        // candidates to look at.
         let cl = CellList::build(&t.position, d, reach, Some(&solid));
         let mut x = vec![0.0; d];
         let blocked: Vec<bool> = (0..ns)

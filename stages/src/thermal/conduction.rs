@@ -17,7 +17,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::pair::{conduction_kernel, heat_flow, pair_geometry, series};
 use super::surface::flat_face_coefficient;
-use crate::neighbour::{CellList, Grid, NeighbourList};
+use crate::neighbour::{step_grid, Grid, NeighbourList};
 use crate::operators::{separation, MixedKernel};
 
 /// Rows per parallel task: small tables run on one thread (no scheduling cost per
@@ -228,7 +228,8 @@ fn pairs<'c>(
     let kernel = conduction_kernel(ctx.kernel, d);
     let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
     let radius = kernel.search_radius(max_r0);
-    let cl = CellList::build(&t.position, d, radius, None);
+    // the step's shared grid: the shrinkage stage after this one reuses it
+    let cl = step_grid(t, ctx, radius);
     let grid = (cl.grid(), radius);
     let mold: Vec<bool> = t.kind.iter().map(|k| *k == Kind::Mold).collect();
     let digest = mold_digest(t, &mold);

@@ -15,7 +15,7 @@ use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
-use crate::neighbour::CellList;
+use crate::neighbour::step_grid;
 use crate::operators::{gradient, MixedKernel};
 
 #[derive(Clone, Debug, Deserialize)]
@@ -75,8 +75,8 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
     let n0 = kernel.lattice(ctx.r0).n0;
     let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
     let radius = kernel.search_radius(max_r0);
-    let metal: Vec<bool> = t.kind.iter().map(|k| k.is_metal()).collect();
-    let cl = CellList::build(&t.position, d, radius, Some(&metal));
+    // the thermal step's grid of this step; the material test keeps metal only
+    let cl = step_grid(t, ctx, radius);
     rows.par_iter()
         .map(|&i| {
             let mut same = Vec::new();
@@ -85,6 +85,8 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
                     same.push(j);
                 }
             });
+            // row order: the sum then does not depend on which stage binned the grid
+            same.sort_unstable();
             let vi = particle_volume(t.r0[i], d);
             let w = |j: usize, r: f64| {
                 kernel.weight(r, t.r0[i], t.r0[j], vi, particle_volume(t.r0[j], d))
