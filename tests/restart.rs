@@ -162,6 +162,17 @@ fn unwritable_output_folder_is_a_clear_error() {
 
 #[test]
 fn ctrl_c_writes_a_checkpoint_and_the_run_resumes() {
+    interrupted_by("INT");
+}
+
+/// What `timeout`, batch schedulers and a closed terminal send: handled as Ctrl-C.
+#[test]
+fn sigterm_and_sighup_write_a_checkpoint_and_the_run_resumes() {
+    interrupted_by("TERM");
+    interrupted_by("HUP");
+}
+
+fn interrupted_by(signal: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
     // long enough to be interrupted: a million tiny steps
@@ -187,7 +198,7 @@ fn ctrl_c_writes_a_checkpoint_and_the_run_resumes() {
         std::thread::sleep(Duration::from_millis(25));
     }
     let st = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(st.success());
@@ -212,4 +223,96 @@ fn ctrl_c_writes_a_checkpoint_and_the_run_resumes() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// The summary's status, frame count and end time, checked against the result file:
+/// as many frames as the summary says, the last at the summary's time when the run
+/// reached its end, at or before it when it stopped early.
+fn summary_agrees(out: &Path, status: &str) {
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], status, "{s}");
+    let t = times(&out.join("result.nc"));
+    assert_eq!(t.len() as u64, s["frames"].as_u64().unwrap(), "{s}");
+    let end = s["simulated_time"].as_f64().unwrap();
+    let last = *t.last().unwrap();
+    if matches!(status, "finished" | "solidified" | "max_steps") {
+        assert_eq!(last, end, "{status}: last frame at {last}, summary {end}");
+    } else {
+        assert!(last <= end, "{status}: last frame at {last}, summary {end}");
+    }
+    assert!(t.windows(2).all(|w| w[0] < w[1]), "{t:?}");
+}
+
+/// Each way a run ends leaves a summary that tells what the result file holds:
+/// finished at time.end, stopped all solid, stopped at max_steps, failed (Δt below
+/// dt_min at the first step), interrupted (tested above with the signals), and a
+/// resume from an earlier checkpoint that ends earlier than the first run did (the
+/// later frames and checkpoints go).
+#[test]
+fn summary_and_result_agree_however_the_run_ends() {
+    let tmp = tempfile::tempdir().unwrap();
+    let go = |name: &str, args: &[&str]| {
+        let out = tmp.path().join(name);
+        let mut cmd = bin();
+        cmd.args(["run", "--out", out.to_str().unwrap()]);
+        for a in args {
+            cmd.args(["--set", a]);
+        }
+        let o = cmd.output().unwrap();
+        (out, o)
+    };
+    let (out, o) = go("finished", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    summary_agrees(&out, "finished");
+    let (out, o) = go("solid", &["time.until_solid=true"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    summary_agrees(&out, "solidified");
+    let (out, o) = go("steps", &["time.max_steps=25"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    summary_agrees(&out, "max_steps");
+    let (out, o) = go(
+        "failed",
+        &["regions[1].velocity=[0.0, -1000.0]", "time.dt_min=1e-3"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    summary_agrees(&out, "failed");
+
+    // resumed from step 600 (t = 300 s) to an end at 320 s, before the first run's
+    // 400 s: its frames after 300 s and its checkpoints of steps 700 and 800 go
+    let first = tmp.path().join("finished");
+    let ck = first.join("checkpoints/step_0000000600.ckpt");
+    assert!(ck.exists(), "{:?}", common::checkpoints(&first));
+    let o = bin()
+        .args(["resume", ck.to_str().unwrap(), "--set", "time.end=320"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    summary_agrees(&first, "finished");
+    let t = times(&first.join("result.nc"));
+    assert_eq!(*t.last().unwrap(), 320.0, "{t:?}");
+    for c in common::checkpoints(&first) {
+        let step: u64 = c
+            .file_name()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .trim_start_matches("step_")
+            .trim_end_matches(".ckpt")
+            .parse()
+            .unwrap();
+        assert!(step <= 640, "a later checkpoint is left: {c:?}");
+    }
+    // and `report` reads the resumed run's end, not the first run's
+    let o = bin()
+        .args([
+            "report",
+            "--json",
+            first.join("result.nc").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["time"], 320.0, "{r}");
 }

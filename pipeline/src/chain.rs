@@ -9,7 +9,8 @@
 
 use rayon::prelude::*;
 
-use crate::config::{BoxSpec, Case, ConfigErrors};
+use crate::budget::{Estimate, Limits};
+use crate::config::{BoxSpec, Case, Config, ConfigErrors};
 use crate::material::Materials;
 use crate::scene;
 use crate::shared::Shared;
@@ -124,6 +125,16 @@ impl RunSetup {
         case: Case,
         registry: &StageRegistry,
     ) -> Result<(RunSetup, ParticleTable), ConfigErrors> {
+        Self::prepare_within(case, registry, &Limits::machine())
+    }
+
+    /// [`RunSetup::prepare`] with the case's size held to `limits`: a case over them
+    /// is refused, with the numbers, before its scene is built.
+    pub fn prepare_within(
+        case: Case,
+        registry: &StageRegistry,
+        limits: &Limits,
+    ) -> Result<(RunSetup, ParticleTable), ConfigErrors> {
         let c = &case.config;
         let materials = Materials::from_config(c);
         let bctx = BuildContext {
@@ -201,15 +212,20 @@ impl RunSetup {
                 }
             }
         }
-        let table = match scene::build(c, &materials) {
-            Ok(t) => Some(t),
-            Err(es) => {
-                errors.extend(es.into_iter().map(|(k, m)| case.error_at(&k, m)));
-                None
+        // a stage that models the whole run may appear once
+        for (i, s) in stages.iter().enumerate() {
+            if let Some(j) = stages[..i]
+                .iter()
+                .position(|t| t.name() == s.name() && !s.repeatable())
+            {
+                errors.push(case.error_at(
+                    &format!("stages[{i}].{}", s.name()),
+                    format!(
+                        "stage `{}` is already stages[{j}]; it may appear once",
+                        s.name()
+                    ),
+                ));
             }
-        };
-        if !errors.is_empty() {
-            return Err(ConfigErrors(errors));
         }
         let domain = c.domain.clone().unwrap_or_else(|| {
             let mut b = scene::regions_bounds(c);
@@ -219,6 +235,30 @@ impl RunSetup {
             }
             b
         });
+        errors.extend(
+            outside_domain(c, &domain, &stages)
+                .into_iter()
+                .map(|(k, m)| case.error_at(&k, m)),
+        );
+        let added = stages.iter().map(|s| s.capacity()).sum();
+        let too_big = Estimate::of(c, added).refusals(c, limits);
+        let sized = too_big.is_empty();
+        errors.extend(too_big.into_iter().map(|(k, m)| case.error_at(&k, m)));
+        // the scene is built only when its size is within the limits
+        let table = if sized {
+            match scene::build(c, &materials) {
+                Ok(t) => Some(t),
+                Err(es) => {
+                    errors.extend(es.into_iter().map(|(k, m)| case.error_at(&k, m)));
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        if !errors.is_empty() {
+            return Err(ConfigErrors(errors));
+        }
         let gravity = c.gravity();
         let setup = RunSetup {
             case,
@@ -470,4 +510,40 @@ fn fastest(t: &ParticleTable, umax: f64) -> Vec<u32> {
         .map(|i| t.id[i])
         .take(8)
         .collect()
+}
+
+/// Regions and the points stages put particles at that lie outside the domain, as
+/// (key, message): a particle there would stop the run at its first step.
+fn outside_domain(
+    c: &Config,
+    domain: &BoxSpec,
+    stages: &[Box<dyn DynStage>],
+) -> Vec<(String, String)> {
+    let d = c.dimension;
+    let mut out = Vec::new();
+    let inside = |p: &[f64]| (0..d).all(|a| p[a] >= domain.min[a] && p[a] <= domain.max[a]);
+    for (i, r) in c.regions.iter().enumerate() {
+        let (lo, hi) = scene::bounds(&r.shape, d);
+        if !(inside(&lo) && inside(&hi)) {
+            out.push((
+                format!("regions[{i}].shape"),
+                format!(
+                    "reaches outside the domain: its bounds are {lo:?} to {hi:?} m, the domain's {:?} to {:?} m",
+                    domain.min, domain.max
+                ),
+            ));
+        }
+    }
+    for (i, s) in stages.iter().enumerate() {
+        if let Some((key, p)) = s.places().into_iter().find(|(_, p)| !inside(p)) {
+            out.push((
+                format!("stages[{i}].{}.{key}", s.name()),
+                format!(
+                    "puts particles at {p:?} m, outside the domain {:?} to {:?} m",
+                    domain.min, domain.max
+                ),
+            ));
+        }
+    }
+    out
 }

@@ -95,6 +95,7 @@ pub struct Summary {
     /// Σ r0^d over metal, m³ (m² in 2-D).
     pub metal_volume: f64,
     pub dt: DtStats,
+    /// Frames in the result file.
     pub frames: u64,
     pub result: PathBuf,
     pub last_checkpoint: Option<PathBuf>,
@@ -141,6 +142,16 @@ fn io(path: &Path, message: &str) -> impl FnOnce(std::io::Error) -> RunError {
 
 fn result_path(dir: &Path) -> PathBuf {
     dir.join("result.nc")
+}
+
+/// The step in a checkpoint's file name (`step_NNNNNNNNNN.ckpt`).
+fn checkpoint_step(p: &Path) -> Option<u64> {
+    p.file_name()?
+        .to_str()?
+        .strip_prefix("step_")?
+        .strip_suffix(".ckpt")?
+        .parse()
+        .ok()
 }
 
 fn checkpoint_dir(dir: &Path) -> PathBuf {
@@ -296,7 +307,31 @@ impl Runner {
             snap.capacity,
             snap.table.dim,
         )?;
-        let vtu = vtu_sink(&setup, &dir)?;
+        // The frames and checkpoints after this checkpoint belong to the run this
+        // one replaces: they go, so that whenever the resumed run ends its result,
+        // checkpoints and summary tell of it alone.
+        let keep = snap.frames_on_grid as usize;
+        let frames = sink.frames();
+        sink.close()?;
+        if frames > keep {
+            NetcdfSink::keep_frames(&result_path(&dir), keep)?;
+        }
+        let sink = NetcdfSink::reopen(
+            &result_path(&dir),
+            &snap.run_id,
+            snap.capacity,
+            snap.table.dim,
+        )?;
+        for p in checkpoint::list(ckdir) {
+            if checkpoint_step(&p).is_some_and(|s| s > snap.step) {
+                fs::remove_file(&p).map_err(io(&p, "cannot remove a later checkpoint"))?;
+            }
+        }
+        let mut vtu = vtu_sink(&setup, &dir)?;
+        if let Some(v) = vtu.as_mut() {
+            v.keep_frames(keep)
+                .map_err(io(&dir, "cannot remove the later VTU frames"))?;
+        }
         let next_checkpoint_time = match setup.case.config.checkpoint.every_time {
             Some(_) => snap.next_checkpoint_time,
             None => f64::INFINITY,
@@ -480,7 +515,9 @@ impl Runner {
             }
             (e, _) => e.to_string(),
         });
-        let summary = self.summary(status, wall(self), error);
+        let mut summary = self.summary(status, wall(self), error);
+        // the end frame off the output grid is in the file too
+        summary.frames += extra_frame.is_some() as u64;
         let summary_write = serde_json::to_vec_pretty(&summary)
             .map_err(std::io::Error::other)
             .and_then(|b| checkpoint::write_atomic(&self.dir.join("summary.json"), &b));

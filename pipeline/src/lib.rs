@@ -7,6 +7,7 @@
 
 #[cfg(debug_assertions)]
 mod audit;
+pub mod budget;
 pub mod chain;
 pub mod checkpoint;
 pub mod config;

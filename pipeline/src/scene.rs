@@ -134,8 +134,9 @@ fn region_label(i: usize, r: &RegionSpec) -> String {
     }
 }
 
-/// Fills the regions on the lattice. Points in several regions of the same material
-/// and kind go to the first; points in regions that differ are an error.
+/// Fills the regions on the lattice. Points in several regions of the same material,
+/// kind, temperature and velocity go to the first; points in regions that differ are
+/// an error.
 pub fn build(c: &Config, materials: &Materials) -> Result<ParticleTable, Vec<SceneError>> {
     let d = c.dimension;
     let r0 = c.r0;
@@ -173,11 +174,20 @@ pub fn build(c: &Config, materials: &Materials) -> Result<ParticleTable, Vec<Sce
                 None => owner = Some(j),
                 Some(i) => {
                     let ri = &c.regions[i];
-                    if (ri.material != r.material || ri.kind != r.kind) && reported.insert((i, j)) {
+                    // the same material and kind may overlap (a melt built of two
+                    // boxes) only where the two agree on the initial state
+                    let differs = if ri.material != r.material || ri.kind != r.kind {
+                        Some("another material or kind")
+                    } else if ri.temperature != r.temperature || ri.velocity != r.velocity {
+                        Some("another temperature or velocity")
+                    } else {
+                        None
+                    };
+                    if let (Some(what), true) = (differs, reported.insert((i, j))) {
                         errors.push((
                             format!("regions[{j}]"),
                             format!(
-                                "overlaps {} of another material or kind at {:?}; regions must not overlap",
+                                "overlaps {} of {what} at {:?}; regions must not overlap",
                                 region_label(i, ri),
                                 p
                             ),

@@ -195,6 +195,19 @@ pub trait Stage: Send + Sync + 'static {
         0
     }
 
+    /// Points where the stage puts particles, each with the key of the parameter
+    /// that places it (an inlet's `centre`): the chain check refuses one outside
+    /// the domain before anything runs.
+    fn places(&self) -> Vec<(&'static str, Vec<f64>)> {
+        vec![]
+    }
+
+    /// Whether a chain may hold this stage more than once (two inlets); a stage
+    /// that models the whole run (the flow, the heat) may appear once.
+    fn repeatable(&self) -> bool {
+        false
+    }
+
     /// True while the stage still has work ahead that a run must wait for (an
     /// inflow that has not emitted all its layers); `time.until_solid` waits for it.
     fn pending(&self, _state: &Self::State) -> bool {
@@ -277,6 +290,9 @@ impl<P: Probe> Stage for ProbeStage<P> {
     fn writes(&self) -> &'static [Field] {
         &[]
     }
+    fn repeatable(&self) -> bool {
+        true
+    }
     fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> P::State {
         self.0.initial_state(table, ctx)
     }
@@ -319,6 +335,8 @@ pub trait DynStage: Send + Sync {
     fn writes(&self) -> &'static [Field];
     fn spoils(&self) -> &'static [Field];
     fn capacity(&self) -> usize;
+    fn places(&self) -> Vec<(&'static str, Vec<f64>)>;
+    fn repeatable(&self) -> bool;
     fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState;
     fn max_dt(&self, table: &ParticleTable, state: &StageState, ctx: &StepContext) -> Option<f64>;
     fn new_scratch(&self) -> StageScratch;
@@ -359,6 +377,12 @@ impl<S: Stage> DynStage for S {
     }
     fn capacity(&self) -> usize {
         Stage::capacity(self)
+    }
+    fn places(&self) -> Vec<(&'static str, Vec<f64>)> {
+        Stage::places(self)
+    }
+    fn repeatable(&self) -> bool {
+        Stage::repeatable(self)
     }
     fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState {
         StageState(Box::new(Stage::initial_state(self, table, ctx)))

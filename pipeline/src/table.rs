@@ -178,6 +178,12 @@ impl ParticleTable {
         h
     }
 
+    /// Bytes a row takes in memory (one copy of the table): id, kind, material,
+    /// position and velocity, the f64 columns.
+    pub fn bytes_per_row(d: usize) -> usize {
+        4 + 1 + 1 + 2 * d * 8 + 11 * 8
+    }
+
     /// V_i = r0_i^d of every row.
     pub fn volumes(&self) -> Vec<f64> {
         self.r0

@@ -5,24 +5,21 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::Result;
+use mpscast_pipeline::budget::Estimate;
 use mpscast_pipeline::config::Case;
 use mpscast_pipeline::{Kind, ParticleTable, RunSetup};
 use mpscast_stages::kernel::{lattice_constants, Weight};
 
-use super::run::load_case;
+use super::run::{default_dir, load_case};
+use super::Caps;
 
-pub fn check(config: &Path, set: &[String]) -> Result<ExitCode> {
+pub fn check(config: &Path, set: &[String], caps: &Caps) -> Result<ExitCode> {
     let case = load_case(Some(config), set)?;
     let registry = mpscast_stages::registry();
-    let (setup, table) = RunSetup::prepare(case, &registry)?;
+    let limits = caps.limits(&default_dir(Some(config)));
+    let (setup, table) = RunSetup::prepare_within(case, &registry, &limits)?;
     print!("{}", report(&setup, &table));
     Ok(ExitCode::SUCCESS)
-}
-
-/// Bytes per particle of the table (one copy).
-fn table_bytes_per_particle(d: usize) -> usize {
-    // id u32, kind u8, material u8, position and velocity d×f64, 11 f64 columns
-    4 + 1 + 1 + 2 * d * 8 + 11 * 8
 }
 
 /// The text `check` prints (also snapshot-tested).
@@ -102,15 +99,8 @@ pub fn report(setup: &RunSetup, table: &ParticleTable) -> String {
             .map(|m| format!(" (stops after {m})"))
             .unwrap_or_default()
     );
-    let frames = (c.time.end / c.output.every).floor() as u64 + 1;
-    let lap = lattice_constants(
-        &Weight::new(c.kernel.weight, c.kernel.re_laplacian * c.r0, c.dimension),
-        c.r0,
-    );
-    let per = table_bytes_per_particle(c.dimension);
-    // two table copies (state and step buffer), neighbour lists (index + distance)
-    // and one frame buffer of the result file
-    let mem = capacity * (2 * per + lap.neighbours * 12 + c.dimension * 8);
+    let e = Estimate::of(c, capacity - table.len());
+    let frames = e.frames;
     let formats: Vec<&str> = c
         .output
         .format
@@ -126,10 +116,15 @@ pub fn report(setup: &RunSetup, table: &ParticleTable) -> String {
         c.output.every,
         formats.join(", ")
     );
+    let mib = |b: f64| b / (1024.0 * 1024.0);
     let _ = writeln!(
         s,
-        "memory estimate: {:.1} MiB",
-        mem as f64 / (1024.0 * 1024.0)
+        "estimates: memory {:.1} MiB, output {:.1} MiB (results {:.1}, {} checkpoints {:.1})",
+        mib(e.memory),
+        mib(e.output_bytes()),
+        mib(e.result_bytes),
+        mpscast_pipeline::driver::KEEP_CHECKPOINTS,
+        mib(e.checkpoint_bytes),
     );
     s
 }

@@ -25,11 +25,42 @@ pub const DEFAULT_CASE_NAME: &str = "configs/default.yaml (embedded)";
     about = "Casting simulation (pouring, flow, freezing, shrinkage) by the MPS particle method"
 )]
 struct Cli {
-    /// Worker threads (default: RAYON_NUM_THREADS or all cores).
+    /// Worker threads (default: RAYON_NUM_THREADS or all cores; at most 4 × the cores).
     #[arg(long, global = true)]
     threads: Option<usize>,
+    #[command(flatten)]
+    caps: Caps,
     #[command(subcommand)]
     command: Command,
+}
+
+/// The limits a case is held to before it runs (`pipeline::budget`).
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct Caps {
+    /// Refuse a case of more particles than this.
+    #[arg(long, global = true, default_value_t = mpscast_pipeline::budget::DEFAULT_MAX_PARTICLES)]
+    max_particles: u64,
+    /// Refuse a case whose run needs more memory than this, MiB (default: the
+    /// machine's available memory).
+    #[arg(long, global = true, value_name = "MiB")]
+    max_memory: Option<f64>,
+    /// Refuse a case whose result files and checkpoints take more than this, MiB
+    /// (default: the free space of the output folder's disk).
+    #[arg(long, global = true, value_name = "MiB")]
+    max_output: Option<f64>,
+}
+
+impl Caps {
+    /// The limits for a run writing into `dir`.
+    pub fn limits(&self, dir: &std::path::Path) -> mpscast_pipeline::budget::Limits {
+        let machine = mpscast_pipeline::budget::Limits::machine_for(dir);
+        let bytes = |mib: f64| (mib * 1024.0 * 1024.0).min(u64::MAX as f64) as u64;
+        mpscast_pipeline::budget::Limits {
+            max_particles: self.max_particles,
+            max_memory: self.max_memory.map(bytes).unwrap_or(machine.max_memory),
+            max_output: self.max_output.map(bytes).unwrap_or(machine.max_output),
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -132,10 +163,24 @@ pub fn main() -> ExitCode {
     // until it is done, two thread wake-ups per loop. The pressure solve runs a few
     // loops per CG iteration, so on a 5k-particle case that hand-over cost more than
     // the loops themselves. Inside the pool a 1-thread run has no hand-over at all.
-    let pool = match rayon::ThreadPoolBuilder::new()
-        .num_threads(cli.threads.unwrap_or(0))
-        .build()
-    {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = match cli.threads {
+        Some(n) if n > 4 * cores => {
+            tracing::warn!(
+                "--threads {n} is more than 4 × the {cores} cores; running {} threads",
+                4 * cores
+            );
+            4 * cores
+        }
+        Some(0) => {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        Some(n) => n,
+        None => 0,
+    };
+    let caps = cli.caps;
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
         Ok(pool) => pool,
         Err(e) => {
             eprintln!("error: cannot start the worker threads: {e}");
@@ -148,9 +193,9 @@ pub fn main() -> ExitCode {
             out,
             set,
             force,
-        } => run::run(config, out, &set, force),
+        } => run::run(config, out, &set, force, &caps),
         Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set),
-        Command::Check { config, set } => check::check(&config, &set),
+        Command::Check { config, set } => check::check(&config, &set, &caps),
         Command::Checkpoint { action } => match action {
             CheckpointAction::Info { checkpoint } => checkpoint::info(&checkpoint),
             CheckpointAction::Regenerate { dir } => checkpoint::regenerate(&dir),

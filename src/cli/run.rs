@@ -1,5 +1,6 @@
 //! `mpscast run` and `mpscast resume`.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -10,7 +11,7 @@ use mpscast_pipeline::config::{load_str, parse_override, Case, Override};
 use mpscast_pipeline::{RunError, RunSetup, Runner};
 
 use super::progress::Reporter;
-use super::{DEFAULT_CASE, DEFAULT_CASE_NAME};
+use super::{Caps, DEFAULT_CASE, DEFAULT_CASE_NAME};
 
 /// Parses `--set` arguments.
 pub fn overrides(set: &[String]) -> Result<Vec<Override>> {
@@ -36,8 +37,10 @@ pub fn load_case(config: Option<&Path>, set: &[String]) -> Result<Case> {
 fn interrupt_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let f = flag.clone();
-    // A second Ctrl-C while the checkpoint is being written is ignored on purpose:
-    // stopping then could leave the result file half-closed.
+    // SIGINT, SIGTERM and SIGHUP (ctrlc's `termination`): what Ctrl-C, `timeout`,
+    // a batch scheduler and a closed terminal send. A second one while the
+    // checkpoint is being written is ignored on purpose: stopping then could leave
+    // the result file half-closed.
     let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
     flag
 }
@@ -65,7 +68,9 @@ fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Err(e @ RunError::Interrupted { .. }) => {
-            eprintln!("{e}");
+            // after a SIGHUP the terminal may be gone: the checkpoint and summary are
+            // written, so a failed message must not turn the exit into a panic
+            let _ = writeln!(std::io::stderr(), "{e}");
             Ok(ExitCode::from(130))
         }
         Err(e) => Err(e.into()),
@@ -77,18 +82,12 @@ pub fn run(
     out: Option<PathBuf>,
     set: &[String],
     force: bool,
+    caps: &Caps,
 ) -> Result<ExitCode> {
     let case = load_case(config.as_deref(), set)?;
     let registry = mpscast_stages::registry();
-    let (setup, table) = RunSetup::prepare(case, &registry)?;
-    let dir = out.unwrap_or_else(|| {
-        let stem = config
-            .as_deref()
-            .and_then(|p| p.file_stem())
-            .and_then(|s| s.to_str())
-            .unwrap_or("default");
-        PathBuf::from("runs").join(stem)
-    });
+    let dir = out.unwrap_or_else(|| default_dir(config.as_deref()));
+    let (setup, table) = RunSetup::prepare_within(case, &registry, &caps.limits(&dir))?;
     if config.is_none() {
         eprintln!(
             "no case given: running the embedded default case ({DEFAULT_CASE_NAME}) into {}",
@@ -97,6 +96,15 @@ pub fn run(
     }
     let mut runner = Runner::start(setup, table, &dir, force)?;
     finish(&mut runner, "finished")
+}
+
+/// `runs/<case file name>`, where `run` writes without `--out`.
+pub fn default_dir(config: Option<&Path>) -> PathBuf {
+    let stem = config
+        .and_then(|p| p.file_stem())
+        .and_then(|s| s.to_str())
+        .unwrap_or("default");
+    PathBuf::from("runs").join(stem)
 }
 
 pub fn resume(checkpoint: &Path, set: &[String]) -> Result<ExitCode> {

@@ -89,6 +89,17 @@ pub fn assert_last_frames_identical(a: &Path, b: &Path) {
     }
 }
 
+/// The checkpoints of a run folder, oldest first.
+pub fn checkpoints(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
+        .collect();
+    v.sort();
+    v
+}
+
 pub fn newest_checkpoint(dir: &Path) -> PathBuf {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
         .unwrap()

@@ -17,8 +17,20 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
     if let Some(g) = &c.gravity {
         vector(&mut bad, "gravity", g, d);
     }
-    positive(&mut bad, "kernel.re_pnd", c.kernel.re_pnd);
-    positive(&mut bad, "kernel.re_laplacian", c.kernel.re_laplacian);
+    // Below 1.5 r0 a particle on the lattice has only its 2d nearest neighbours at
+    // best (n0 = 0 below 1): too few for the gradient's moment matrix and the
+    // Laplacian. Above 8 r0 a step costs thousands of pairs a particle.
+    for (key, re) in [
+        ("kernel.re_pnd", c.kernel.re_pnd),
+        ("kernel.re_laplacian", c.kernel.re_laplacian),
+    ] {
+        if !(MIN_RE..=MAX_RE).contains(&re) {
+            bad(
+                key.into(),
+                format!("must lie in [{MIN_RE}, {MAX_RE}] (in units of r0), not {re}"),
+            );
+        }
+    }
 
     if c.materials.is_empty() {
         bad("materials".into(), "at least one material is needed".into());
@@ -99,6 +111,15 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
         }
     }
     for (i, itf) in c.interfaces.iter().enumerate() {
+        if itf.between[0] == itf.between[1] {
+            bad(
+                format!("interfaces[{i}].between"),
+                format!(
+                    "names `{}` twice: an interface lies between two materials",
+                    itf.between[0]
+                ),
+            );
+        }
         for (j, name) in itf.between.iter().enumerate() {
             if !c.materials.contains_key(name) {
                 bad(
@@ -119,6 +140,17 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
     }
     for (i, r) in c.regions.iter().enumerate() {
         let p = format!("regions[{i}]");
+        if let Some(name) = &r.name {
+            if let Some(j) = c.regions[..i]
+                .iter()
+                .position(|q| q.name.as_ref() == Some(name))
+            {
+                bad(
+                    format!("{p}.name"),
+                    format!("`{name}` is already the name of regions[{j}]"),
+                );
+            }
+        }
         if !c.materials.contains_key(&r.material) {
             bad(format!("{p}.material"), unknown_material(c, &r.material));
         } else if r.kind.is_metal() {
@@ -193,8 +225,34 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
             format!("must lie in (0, 1], not {}", c.time.courant),
         );
     }
+    let steps = c.time.end / c.time.dt_max;
+    if steps > MAX_STEPS {
+        bad(
+            "time.end".into(),
+            format!(
+                "{} s at time.dt_max {} s is {steps:.3e} steps, more than a run can take ({MAX_STEPS:.0e})",
+                c.time.end, c.time.dt_max
+            ),
+        );
+    }
+    let frames = c.time.end / c.output.every;
+    if frames > MAX_FRAMES {
+        bad(
+            "output.every".into(),
+            format!(
+                "{} s over time.end {} s is {frames:.3e} frames, more than a result file holds ({MAX_FRAMES:.0e})",
+                c.output.every, c.time.end
+            ),
+        );
+    }
     if c.time.max_steps == Some(0) {
         bad("time.max_steps".into(), "must be at least 1".into());
+    }
+    if c.stages.is_empty() {
+        bad(
+            "stages".into(),
+            "the chain is empty: name at least one stage".into(),
+        );
     }
     for (i, st) in c.stages.iter().enumerate() {
         if st.len() != 1 {
@@ -222,6 +280,15 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
     }
     out
 }
+
+/// Kernel radii allowed, in units of r0.
+const MIN_RE: f64 = 1.5;
+const MAX_RE: f64 = 8.0;
+/// Steps a run may take at dt_max: 10^12 steps at a microsecond each is ten days of
+/// wall time, and time sums in f64 still resolve Δt well below it.
+const MAX_STEPS: f64 = 1e12;
+/// Frames a result may hold (the NetCDF time dimension, the frame counter in u32).
+const MAX_FRAMES: f64 = 1e9;
 
 fn unknown_material(c: &Config, name: &str) -> String {
     format!(

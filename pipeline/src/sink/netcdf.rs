@@ -39,6 +39,9 @@ pub struct NetcdfSink {
     dim: usize,
 }
 
+/// How many f64 variables over (time, particle) a frame holds.
+pub const FRAME_FLOAT_VARIABLES: usize = FLOAT_VARS.len();
+
 const FLOAT_VARS: &[(&str, &str, &str, Option<&str>)] = &[
     ("pressure", "Pa", "pressure", None),
     // CF has no standard name for the temperature of a metal or mold particle
@@ -364,6 +367,91 @@ impl NetcdfSink {
         .map_err(err)?;
         self.file.sync().map_err(err)?;
         Ok(())
+    }
+
+    /// Keeps the first `frames` frames of the result at `path` and drops the later
+    /// ones (a run resumed from an earlier checkpoint; the frames after it belong to
+    /// the run it replaces). NetCDF cannot shorten a dimension, so the file is copied
+    /// with the time dimension cut to a file beside it, which then replaces it: an
+    /// interruption at any moment leaves the old file or the new one, whole.
+    pub fn keep_frames(path: &Path, frames: usize) -> Result<(), SinkError> {
+        let err = |source| SinkError::Netcdf {
+            path: path.to_path_buf(),
+            cause: source,
+        };
+        let old = netcdf::open(path).map_err(err)?;
+        if old.dimension_len("time").unwrap_or(0) <= frames {
+            return Ok(());
+        }
+        let tmp = path.with_extension("nc.cut");
+        let _ = std::fs::remove_file(&tmp);
+        let mut opts = netcdf::Options::NOCLOBBER;
+        opts.insert(netcdf::Options::NETCDF4);
+        let mut new = netcdf::create_with(&tmp, opts).map_err(err)?;
+        for d in old.dimensions() {
+            if d.is_unlimited() {
+                new.add_unlimited_dimension(&d.name()).map_err(err)?;
+            } else {
+                new.add_dimension(&d.name(), d.len()).map_err(err)?;
+            }
+        }
+        for a in old.attributes() {
+            new.add_attribute(a.name(), a.value().map_err(err)?)
+                .map_err(err)?;
+        }
+        for v in old.variables() {
+            let dims: Vec<String> = v.dimensions().iter().map(|d| d.name()).collect();
+            let names: Vec<&str> = dims.iter().map(String::as_str).collect();
+            let mut nv = new
+                .add_variable_with_type(&v.name(), &names, &v.vartype())
+                .map_err(err)?;
+            for a in v.attributes() {
+                nv.put_attribute(a.name(), a.value().map_err(err)?)
+                    .map_err(err)?;
+            }
+        }
+        for v in old.variables() {
+            let ext: Vec<netcdf::Extent> = v
+                .dimensions()
+                .iter()
+                .map(|d| {
+                    if d.is_unlimited() {
+                        (0..frames).into()
+                    } else {
+                        (0..d.len()).into()
+                    }
+                })
+                .collect();
+            let mut nv = new.variable_mut(&v.name()).expect("copied variable");
+            use netcdf::types::{FloatType, IntType, NcVariableType as T};
+            match v.vartype() {
+                T::Float(FloatType::F64) => {
+                    let x: Vec<f64> = v.get_values(ext.as_slice()).map_err(err)?;
+                    nv.put_values(&x, ext.as_slice()).map_err(err)?;
+                }
+                T::Int(IntType::I32) => {
+                    let x: Vec<i32> = v.get_values(ext.as_slice()).map_err(err)?;
+                    nv.put_values(&x, ext.as_slice()).map_err(err)?;
+                }
+                T::Int(IntType::I8) => {
+                    let x: Vec<i8> = v.get_values(ext.as_slice()).map_err(err)?;
+                    nv.put_values(&x, ext.as_slice()).map_err(err)?;
+                }
+                other => return Err(SinkError::Mismatch {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "variable `{}` has type {other:?}, which an mpscast result does not hold",
+                        v.name()
+                    ),
+                }),
+            }
+        }
+        new.close().map_err(err)?;
+        old.close().map_err(err)?;
+        std::fs::rename(&tmp, path).map_err(|e| SinkError::Mismatch {
+            path: path.to_path_buf(),
+            message: format!("cannot replace it with its first {frames} frames: {e}"),
+        })
     }
 
     /// Flushes and closes the file.

@@ -176,6 +176,26 @@ impl VtuSink {
 
         self.entries.retain(|(i, _)| *i < index);
         self.entries.push((index, time));
+        self.write_collection()
+    }
+
+    /// Keeps frames 0..frames and removes the later ones' files (a run resumed from
+    /// an earlier checkpoint).
+    pub fn keep_frames(&mut self, frames: usize) -> std::io::Result<()> {
+        if self.entries.iter().all(|(i, _)| *i < frames) {
+            return Ok(());
+        }
+        for (i, _) in self.entries.iter().filter(|(i, _)| *i >= frames) {
+            let p = self.frame_path(*i);
+            if p.exists() {
+                std::fs::remove_file(p)?;
+            }
+        }
+        self.entries.retain(|(i, _)| *i < frames);
+        self.write_collection()
+    }
+
+    fn write_collection(&self) -> std::io::Result<()> {
         let mut c = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
         for (i, tm) in &self.entries {
             let _ = writeln!(c, "    <DataSet timestep=\"{tm:e}\" group=\"\" part=\"0\" file=\"vtu/frame_{i:06}.vtu\"/>");

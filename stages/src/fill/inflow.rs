@@ -340,6 +340,18 @@ impl Stage for FillInflow {
         self.layers as usize * self.points.len() / self.dim
     }
 
+    fn places(&self) -> Vec<(&'static str, Vec<f64>)> {
+        // a layer is emitted on the patch's points and moves inward from there
+        self.points
+            .chunks_exact(self.dim)
+            .map(|p| ("centre", p.to_vec()))
+            .collect()
+    }
+
+    fn repeatable(&self) -> bool {
+        true
+    }
+
     fn pending(&self, s: &InflowState) -> bool {
         s.layers < self.layers || !s.waiting.is_empty()
     }
