@@ -227,14 +227,7 @@ impl RunSetup {
                 ));
             }
         }
-        let domain = c.domain.clone().unwrap_or_else(|| {
-            let mut b = scene::regions_bounds(c);
-            for a in 0..c.dimension {
-                b.min[a] -= DOMAIN_MARGIN * c.r0;
-                b.max[a] += DOMAIN_MARGIN * c.r0;
-            }
-            b
-        });
+        let domain = domain_of(c);
         errors.extend(
             outside_domain(c, &domain, &stages)
                 .into_iter()
@@ -510,6 +503,19 @@ fn fastest(t: &ParticleTable, umax: f64) -> Vec<u32> {
         .map(|i| t.id[i])
         .take(8)
         .collect()
+}
+
+/// The domain of a case: `domain`, or the regions' bounds widened by
+/// [`DOMAIN_MARGIN`] r0 on every side.
+pub fn domain_of(c: &Config) -> BoxSpec {
+    c.domain.clone().unwrap_or_else(|| {
+        let mut b = scene::regions_bounds(c);
+        for a in 0..c.dimension {
+            b.min[a] -= DOMAIN_MARGIN * c.r0;
+            b.max[a] += DOMAIN_MARGIN * c.r0;
+        }
+        b
+    })
 }
 
 /// Regions and the points stages put particles at that lie outside the domain, as

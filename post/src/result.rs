@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use mpscast_pipeline::config::{load_str, parse_override, Config};
+use mpscast_pipeline::config::{load_str, parse_override, BoxSpec, Config};
 use mpscast_pipeline::sink::netcdf::{FILL_F64, FILL_I8};
 use mpscast_pipeline::Kind;
 
@@ -37,13 +37,30 @@ impl Frame {
     }
 }
 
+/// The most voxels a field over a result may take (each takes an f64 of φ and a
+/// label: 2^27 of them about 1.5 GB).
+pub const MAX_VOXELS: usize = 1 << 27;
+
 /// An open result file.
 pub struct ResultFile {
     file: netcdf::File,
     pub path: String,
     pub dim: usize,
+    /// Length of the `particle` dimension.
+    pub capacity: usize,
     pub times: Vec<f64>,
+    /// The run's domain (its case's); every particle of a frame lies in it.
+    pub domain: BoxSpec,
     pub config: Config,
+}
+
+/// A text attribute, stored as NC_CHAR or as a single NC_STRING.
+fn text_attribute(file: &netcdf::File, name: &str) -> Option<String> {
+    match file.attribute(name)?.value().ok()? {
+        netcdf::AttributeValue::Str(s) => Some(s),
+        netcdf::AttributeValue::Strs(mut v) if v.len() == 1 => v.pop(),
+        _ => None,
+    }
 }
 
 fn read_err(path: &str, message: impl Into<String>) -> PostError {
@@ -58,19 +75,13 @@ impl ResultFile {
         let p = path.display().to_string();
         let file = netcdf::open(path)
             .map_err(|e| read_err(&p, format!("not a readable NetCDF file: {e}")))?;
-        let text = match file.attribute("config_yaml").map(|a| a.value()) {
-            Some(Ok(netcdf::AttributeValue::Str(s))) => s,
-            _ => {
-                return Err(read_err(
-                    &p,
-                    "no `config_yaml` attribute: not an mpscast result",
-                ))
-            }
-        };
-        let overrides = match file.attribute("config_overrides").map(|a| a.value()) {
-            Some(Ok(netcdf::AttributeValue::Str(s))) => s,
-            _ => String::new(),
-        };
+        let text = text_attribute(&file, "config_yaml").ok_or_else(|| {
+            read_err(
+                &p,
+                "no text attribute `config_yaml` (the case it was made from): not an mpscast result",
+            )
+        })?;
+        let overrides = text_attribute(&file, "config_overrides").unwrap_or_default();
         let overrides: Vec<_> = overrides
             .lines()
             .filter(|l| !l.is_empty())
@@ -86,13 +97,58 @@ impl ResultFile {
         if times.is_empty() {
             return Err(read_err(&p, "holds no frame"));
         }
+        if let Some(w) = times.windows(2).find(|w| !(w[1] > w[0])) {
+            return Err(read_err(
+                &p,
+                format!("its frame times do not increase ({} then {})", w[0], w[1]),
+            ));
+        }
+        if let Some(t) = times.iter().find(|t| !t.is_finite()) {
+            return Err(read_err(&p, format!("a frame time is {t}")));
+        }
+        let dim = case.config.dimension;
+        let spatial = file.dimension_len("spatial");
+        if spatial != Some(dim) {
+            return Err(read_err(
+                &p,
+                format!(
+                    "its `spatial` dimension has length {spatial:?}, its case is {dim}-D"
+                ),
+            ));
+        }
+        let capacity = file
+            .dimension_len("particle")
+            .ok_or_else(|| read_err(&p, "no `particle` dimension"))?;
+        let domain = mpscast_pipeline::chain::domain_of(&case.config);
         Ok(ResultFile {
             file,
             path: p,
-            dim: case.config.dimension,
+            dim,
+            capacity,
             times,
+            domain,
             config: case.config,
         })
+    }
+
+    /// Refuses a voxel side (a fraction of r0) that is not a positive number or whose
+    /// grid over the run's domain would exceed [`MAX_VOXELS`].
+    pub fn check_voxel(&self, voxel: f64) -> Result<(), PostError> {
+        if !(voxel.is_finite() && voxel > 0.0 && voxel <= 4.0) {
+            return Err(PostError::Invalid(format!(
+                "voxel size {voxel} (a fraction of r0) must lie in (0, 4]"
+            )));
+        }
+        let h = voxel * self.config.r0;
+        let count: f64 = (0..self.dim)
+            .map(|a| ((self.domain.max[a] - self.domain.min[a]) / h).ceil() + 1.0)
+            .product();
+        if count > MAX_VOXELS as f64 {
+            return Err(PostError::Invalid(format!(
+                "voxel size {voxel} r0 gives up to {count:.3e} voxels over the domain, more than {MAX_VOXELS:.3e}; take a larger one"
+            )));
+        }
+        Ok(())
     }
 
     /// Index of the frame nearest to time `t`.
@@ -159,6 +215,32 @@ impl ResultFile {
         let r0 = self.f64_frame("r0", frame, 1)?;
         let temp = self.f64_frame("temperature", frame, 1)?;
         let fs = self.f64_frame("solid_fraction", frame, 1)?;
+        let n = self.capacity;
+        for (name, len, want) in [
+            ("kind", kinds.len(), n),
+            ("material", mats.len(), n),
+            ("position", pos.len(), n * d),
+            ("r0", r0.len(), n),
+            ("temperature", temp.len(), n),
+            ("solid_fraction", fs.len(), n),
+        ] {
+            if len != want {
+                return Err(read_err(
+                    &self.path,
+                    format!("`{name}` holds {len} values a frame, the file's dimensions say {want}"),
+                ));
+            }
+        }
+        let materials = self.config.materials.len();
+        // a particle's r0 changes with its density by a few per cent; far beyond
+        // that the file is not a run's
+        let r0_range = 0.1 * self.config.r0..10.0 * self.config.r0;
+        let bad = |id: usize, what: String| {
+            read_err(
+                &self.path,
+                format!("frame {frame} (t = {}): particle {id} {what}", self.times[frame]),
+            )
+        };
         let mut f = Frame {
             time: self.times[frame],
             dim: d,
@@ -167,6 +249,38 @@ impl ResultFile {
         for (id, &k) in kinds.iter().enumerate() {
             if k == FILL_I8 {
                 continue;
+            }
+            let x = &pos[id * d..(id + 1) * d];
+            let dm = &self.domain;
+            if !(0..d).all(|a| x[a] >= dm.min[a] && x[a] <= dm.max[a]) {
+                return Err(bad(
+                    id,
+                    format!(
+                        "is at {x:?} m, outside the run's domain {:?} to {:?} m",
+                        dm.min, dm.max
+                    ),
+                ));
+            }
+            if !r0_range.contains(&r0[id]) {
+                return Err(bad(
+                    id,
+                    format!(
+                        "has r0 = {} m, not within 0.1 to 10 × the case's {} m",
+                        r0[id], self.config.r0
+                    ),
+                ));
+            }
+            if !(temp[id].is_finite() && temp[id] > 0.0 && (0.0..=1.0).contains(&fs[id])) {
+                return Err(bad(
+                    id,
+                    format!(
+                        "has T = {} K, f_s = {}: not a state a run writes",
+                        temp[id], fs[id]
+                    ),
+                ));
+            }
+            if mats[id] < 0 || mats[id] as usize >= materials {
+                return Err(bad(id, format!("has material {} of {materials}", mats[id])));
             }
             let kind = match k {
                 0 => Kind::Liquid,

@@ -8,6 +8,9 @@ use mpscast_post::render::mesh::casting_surface;
 use mpscast_post::render::{montage, Quantity, SectionOptions};
 use mpscast_post::result::ResultFile;
 
+/// Panels of one montage at most.
+const MAX_PANELS: usize = 64;
+
 pub struct RenderArgs {
     pub result: PathBuf,
     pub out: Option<PathBuf>,
@@ -42,6 +45,15 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
         f => bail!("--field `{f}`: expected solid_fraction, temperature or feeding"),
     };
     let (width, height) = parse_size(&a.size)?;
+    if let Some(t) = a.times.iter().find(|t| !t.is_finite()) {
+        bail!("--time {t}: not a time");
+    }
+    if a.times.len() > MAX_PANELS {
+        bail!(
+            "--time: {} times, more than the {MAX_PANELS} panels a montage holds",
+            a.times.len()
+        );
+    }
     let file = ResultFile::open(&a.result)?;
     let n = file.times.len();
     let frames: Vec<usize> = if a.times.is_empty() {

@@ -261,6 +261,7 @@ fn isolated_since(liquid: &[Vec<(usize, bool)>], capacity: usize) -> Vec<Option<
 
 /// The isolated liquid of a result, every frame examined.
 pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, PostError> {
+    file.check_voxel(voxel)?;
     let r0 = file.config.r0;
     let h = voxel * r0;
     let d = file.dim;

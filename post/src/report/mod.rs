@@ -148,6 +148,7 @@ fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
 
 /// The report of the last frame of `file`.
 pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostError> {
+    file.check_voxel(opt.voxel)?;
     let frame = file.frame(file.times.len() - 1)?;
     let cfg = &file.config;
     let d = file.dim;

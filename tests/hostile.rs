@@ -1,0 +1,245 @@
+//! Hostile and careless input (issue: refuse what cannot run before it takes the
+//! machine): each case here once ran, hung, panicked or was silently accepted. Each
+//! is refused before anything is written, with the key and the numbers.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::*;
+
+const GOOD: &str = include_str!("../configs/default.yaml");
+
+/// `mpscast run` of `yaml` with `args` (`--set`s and flags): refused, within
+/// `seconds`, with no output folder; the error text.
+fn refused_within(yaml: &str, args: &[&str], seconds: u64) -> String {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("case.yaml");
+    std::fs::write(&case, yaml).unwrap();
+    let out = tmp.path().join("out");
+    let mut cmd = bin();
+    cmd.args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    for a in args {
+        if a.starts_with("--") {
+            cmd.args(a.split(' '));
+        } else {
+            cmd.args(["--set", a]);
+        }
+    }
+    let t = Instant::now();
+    let o = cmd.output().unwrap();
+    let took = t.elapsed();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+    assert!(took < Duration::from_secs(seconds), "{args:?} took {took:?}");
+    assert!(!out.exists(), "{args:?}: the output folder was created");
+    err
+}
+
+fn refused(yaml: &str, args: &[&str]) -> String {
+    refused_within(yaml, args, 20)
+}
+
+fn edit(from: &str, to: &str) -> String {
+    assert!(GOOD.contains(from), "{from}");
+    GOOD.replacen(from, to, 1)
+}
+
+/// r0 = 1 nm gave 3.6e15 lattice points (the check grew 400 MB/s); r0 = 10 µm passed
+/// with 27 GB of memory on a 23 GB machine. Both are refused within seconds, with
+/// the estimate and the flag that raises the limit.
+#[test]
+fn absurd_sizes_are_refused_before_anything_is_allocated() {
+    let e = refused_within(GOOD, &["r0=1e-9"], 5);
+    assert!(
+        e.contains("key `r0`") && e.contains("3.6000e15 particles") && e.contains("--max-particles"),
+        "{e}"
+    );
+    let e = refused_within(GOOD, &["r0=1e-5", "--max-memory 20000"], 5);
+    assert!(
+        e.contains("3.6000e7 particles") && e.contains("--max-memory"),
+        "{e}"
+    );
+    // the same case fits when the limits allow it (the default case's 1 239 rows)
+    let e = refused(GOOD, &["--max-output 1"]);
+    assert!(e.contains("key `output.every`") && e.contains("--max-output"), "{e}");
+}
+
+/// `--threads 100000` spawned threads for over a minute; it is capped with a warning.
+#[test]
+fn an_absurd_thread_count_is_capped() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = bin()
+        .args(["--threads", "100000", "check", "configs/default.yaml"])
+        .current_dir(repo())
+        .env("TMPDIR", tmp.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("more than 4 × the"), "{}", stderr(&o));
+}
+
+/// A domain smaller than the regions passed `check`; the run wrote a result and a
+/// checkpoint of a state that failed at step 1.
+#[test]
+fn regions_and_inlets_outside_the_domain_are_refused() {
+    let e = refused(GOOD, &["domain={min: [0.0, 0.0], max: [0.03, 0.03]}"]);
+    assert!(
+        e.contains("key `regions[0].shape`: reaches outside the domain")
+            && e.contains("key `regions[1].shape`"),
+        "{e}"
+    );
+    let pour = include_str!("../configs/al_pour_fast_2d.yaml");
+    let out = mpscast_pipeline::config::load_str(pour, "al", &[]).unwrap();
+    let inlet = out.config.stage_list()[0].1["centre"].clone();
+    let x = inlet[0].as_f64().unwrap();
+    let e = refused(
+        pour,
+        &[&format!("stages[0].fill_inflow.centre=[{x}, 5.0]")],
+    );
+    assert!(
+        e.contains("key `stages[0].fill_inflow.centre`: puts particles at"),
+        "{e}"
+    );
+}
+
+/// re_pnd 0.5 gave n0 = 0 and a run that failed later with non-finite values;
+/// time.end 1e30 printed 18446744073709551615 steps.
+#[test]
+fn kernel_radii_and_counts_are_checked_for_sense() {
+    let e = refused(GOOD, &["kernel.re_pnd=0.5"]);
+    assert!(e.contains("key `kernel.re_pnd`: must lie in [1.5, 8]"), "{e}");
+    let e = refused(GOOD, &["kernel.re_laplacian=1000"]);
+    assert!(e.contains("key `kernel.re_laplacian`"), "{e}");
+    let e = refused(GOOD, &["time.end=1e30"]);
+    assert!(e.contains("key `time.end`") && e.contains("steps, more than a run can take"), "{e}");
+    let e = refused(GOOD, &["output.every=1e-9"]);
+    assert!(e.contains("key `output.every`") && e.contains("frames"), "{e}");
+}
+
+/// Each was accepted without a word.
+#[test]
+fn silently_accepted_chains_and_regions_are_refused() {
+    let e = refused(
+        &edit(
+            "  - thermal_step: {}",
+            "  - thermal_step: {}\n  - thermal_step: {}",
+        ),
+        &[],
+    );
+    assert!(
+        e.contains("key `stages[1].thermal_step`: stage `thermal_step` is already stages[0]"),
+        "{e}"
+    );
+    let e = refused(GOOD, &["stages=[]"]);
+    assert!(e.contains("key `stages`: the chain is empty"), "{e}");
+    let e = refused(&edit("  - name: melt", "  - name: mold"), &[]);
+    assert!(
+        e.contains("key `regions[1].name`: `mold` is already the name of regions[0]"),
+        "{e}"
+    );
+    let e = refused(&edit("between: [tin, sand]", "between: [tin, tin]"), &[]);
+    assert!(e.contains("key `interfaces[0].between`: names `tin` twice"), "{e}");
+    // a second melt region over the first at another temperature
+    let e = refused(
+        &edit(
+            "    shape: {box: {min: [0.0, 0.0], max: [0.036, 0.036]}}",
+            "    shape: {box: {min: [0.0, 0.0], max: [0.036, 0.036]}}\n  - material: tin\n    kind: liquid\n    temperature: 600.0\n    shape: {box: {min: [0.0, 0.0], max: [0.01, 0.01]}}",
+        ),
+        &[],
+    );
+    assert!(
+        e.contains("key `regions[2]`: overlaps regions[1] (`melt`) of another temperature or velocity"),
+        "{e}"
+    );
+}
+
+/// A short run of the default case (2-D, 1 239 particles): its folder.
+fn small_result(tmp: &std::path::Path) -> std::path::PathBuf {
+    let out = tmp.join("r");
+    let o = bin()
+        .args(["run", "--out", out.to_str().unwrap(), "--set", "time.max_steps=20"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    out
+}
+
+/// A copy of the result with `edit` applied to it.
+fn damaged(src: &std::path::Path, name: &str, edit: impl FnOnce(&mut netcdf::FileMut)) -> std::path::PathBuf {
+    let p = src.with_file_name(format!("{name}.nc"));
+    std::fs::copy(src, &p).unwrap();
+    let mut f = netcdf::append(&p).unwrap();
+    edit(&mut f);
+    f.close().unwrap();
+    p
+}
+
+/// `mpscast ARGS`: exit code 1 (not a panic's 101 or an abort's 134) and the error.
+fn fails(args: &[&str]) -> String {
+    let o = bin().args(args).output().unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+    e
+}
+
+/// `report` and `render` panicked (index out of bounds, slice out of range, capacity
+/// overflow), aborted on 11 GB to 270 GB allocations or printed NaN figures with rc
+/// 0. Each input is refused with exit code 1 and a reason.
+#[test]
+fn report_and_render_refuse_bad_results_and_options() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = small_result(tmp.path());
+    let good = out.join("result.nc");
+    let g = good.to_str().unwrap();
+    for v in ["0", "1e-4", "nan", "-1"] {
+        let e = fails(&["report", g, &format!("--voxel={v}")]);
+        assert!(e.contains("voxel size"), "--voxel {v}: {e}");
+    }
+    let e = fails(&["render", g, "--time", "nan"]);
+    assert!(e.contains("not a time"), "{e}");
+    let last = |f: &netcdf::FileMut| f.dimension_len("time").unwrap() - 1;
+    let cap = |f: &netcdf::FileMut| f.dimension_len("particle").unwrap();
+    let far = damaged(&good, "far", |f| {
+        let (t, n) = (last(f), cap(f));
+        let mut x = vec![1e6; n * 2];
+        x[0] = 0.01;
+        f.variable_mut("position").unwrap().put_values(&x, [t..t + 1, 0..n, 0..2]).unwrap();
+    });
+    let nan = damaged(&good, "nan", |f| {
+        let (t, n) = (last(f), cap(f));
+        let x = vec![f64::NAN; n * 2];
+        f.variable_mut("position").unwrap().put_values(&x, [t..t + 1, 0..n, 0..2]).unwrap();
+    });
+    let r0 = damaged(&good, "r0", |f| {
+        let (t, n) = (last(f), cap(f));
+        let x = vec![-0.002; n];
+        f.variable_mut("r0").unwrap().put_values(&x, [t..t + 1, 0..n]).unwrap();
+    });
+    // a 3-D case in a 2-D file
+    let dim = damaged(&good, "dim", |f| {
+        f.add_attribute("config_yaml", include_str!("../configs/sn_bridging_3d.yaml"))
+            .unwrap();
+    });
+    for (p, why) in [
+        (&far, "outside the run's domain"),
+        (&nan, "outside the run's domain"),
+        (&r0, "has r0 = -0.002 m"),
+        (&dim, "`spatial` dimension has length Some(2), its case is 3-D"),
+    ] {
+        let p = p.to_str().unwrap();
+        for args in [vec!["report", p], vec!["render", p, "-o", &format!("{p}.png")]] {
+            let e = fails(&args);
+            assert!(e.contains(why), "{args:?}: {e}");
+        }
+    }
+    // a case stored as an NC_STRING attribute is still the case
+    let strs = damaged(&good, "strs", |f| {
+        let text = include_str!("../configs/default.yaml").to_string();
+        f.add_attribute("config_yaml", netcdf::AttributeValue::Strs(vec![text]))
+            .unwrap();
+    });
+    let o = bin().args(["report", strs.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+}
