@@ -18,7 +18,12 @@ fn refused_within(yaml: &str, args: &[&str], seconds: u64) -> String {
     std::fs::write(&case, yaml).unwrap();
     let out = tmp.path().join("out");
     let mut cmd = bin();
-    cmd.args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    cmd.args([
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     for a in args {
         if a.starts_with("--") {
             cmd.args(a.split(' '));
@@ -31,7 +36,10 @@ fn refused_within(yaml: &str, args: &[&str], seconds: u64) -> String {
     let took = t.elapsed();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
-    assert!(took < Duration::from_secs(seconds), "{args:?} took {took:?}");
+    assert!(
+        took < Duration::from_secs(seconds),
+        "{args:?} took {took:?}"
+    );
     assert!(!out.exists(), "{args:?}: the output folder was created");
     err
 }
@@ -52,7 +60,9 @@ fn edit(from: &str, to: &str) -> String {
 fn absurd_sizes_are_refused_before_anything_is_allocated() {
     let e = refused_within(GOOD, &["r0=1e-9"], 5);
     assert!(
-        e.contains("key `r0`") && e.contains("3.6000e15 particles") && e.contains("--max-particles"),
+        e.contains("key `r0`")
+            && e.contains("3.6000e15 particles")
+            && e.contains("--max-particles"),
         "{e}"
     );
     let e = refused_within(GOOD, &["r0=1e-5", "--max-memory 20000"], 5);
@@ -62,7 +72,10 @@ fn absurd_sizes_are_refused_before_anything_is_allocated() {
     );
     // the same case fits when the limits allow it (the default case's 1 239 rows)
     let e = refused(GOOD, &["--max-output 1"]);
-    assert!(e.contains("key `output.every`") && e.contains("--max-output"), "{e}");
+    assert!(
+        e.contains("key `output.every`") && e.contains("--max-output"),
+        "{e}"
+    );
 }
 
 /// `--threads 100000` spawned threads for over a minute; it is capped with a warning.
@@ -93,10 +106,7 @@ fn regions_and_inlets_outside_the_domain_are_refused() {
     let out = mpscast_pipeline::config::load_str(pour, "al", &[]).unwrap();
     let inlet = out.config.stage_list()[0].1["centre"].clone();
     let x = inlet[0].as_f64().unwrap();
-    let e = refused(
-        pour,
-        &[&format!("stages[0].fill_inflow.centre=[{x}, 5.0]")],
-    );
+    let e = refused(pour, &[&format!("stages[0].fill_inflow.centre=[{x}, 5.0]")]);
     assert!(
         e.contains("key `stages[0].fill_inflow.centre`: puts particles at"),
         "{e}"
@@ -108,13 +118,19 @@ fn regions_and_inlets_outside_the_domain_are_refused() {
 #[test]
 fn kernel_radii_and_counts_are_checked_for_sense() {
     let e = refused(GOOD, &["kernel.re_pnd=0.5"]);
-    assert!(e.contains("key `kernel.re_pnd`: must lie in [1.5, 8]"), "{e}");
+    assert!(e.contains("key `kernel.re_pnd`: must lie in (1, 8]"), "{e}");
     let e = refused(GOOD, &["kernel.re_laplacian=1000"]);
     assert!(e.contains("key `kernel.re_laplacian`"), "{e}");
     let e = refused(GOOD, &["time.end=1e30"]);
-    assert!(e.contains("key `time.end`") && e.contains("steps, more than a run can take"), "{e}");
+    assert!(
+        e.contains("key `time.end`") && e.contains("steps, more than a run can take"),
+        "{e}"
+    );
     let e = refused(GOOD, &["output.every=1e-9"]);
-    assert!(e.contains("key `output.every`") && e.contains("frames"), "{e}");
+    assert!(
+        e.contains("key `output.every`") && e.contains("frames"),
+        "{e}"
+    );
 }
 
 /// Each was accepted without a word.
@@ -139,7 +155,10 @@ fn silently_accepted_chains_and_regions_are_refused() {
         "{e}"
     );
     let e = refused(&edit("between: [tin, sand]", "between: [tin, tin]"), &[]);
-    assert!(e.contains("key `interfaces[0].between`: names `tin` twice"), "{e}");
+    assert!(
+        e.contains("key `interfaces[0].between`: names `tin` twice"),
+        "{e}"
+    );
     // a second melt region over the first at another temperature
     let e = refused(
         &edit(
@@ -149,7 +168,9 @@ fn silently_accepted_chains_and_regions_are_refused() {
         &[],
     );
     assert!(
-        e.contains("key `regions[2]`: overlaps regions[1] (`melt`) of another temperature or velocity"),
+        e.contains(
+            "key `regions[2]`: overlaps regions[1] (`melt`) of another temperature or velocity"
+        ),
         "{e}"
     );
 }
@@ -158,7 +179,13 @@ fn silently_accepted_chains_and_regions_are_refused() {
 fn small_result(tmp: &std::path::Path) -> std::path::PathBuf {
     let out = tmp.join("r");
     let o = bin()
-        .args(["run", "--out", out.to_str().unwrap(), "--set", "time.max_steps=20"])
+        .args([
+            "run",
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "time.max_steps=20",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
@@ -166,7 +193,11 @@ fn small_result(tmp: &std::path::Path) -> std::path::PathBuf {
 }
 
 /// A copy of the result with `edit` applied to it.
-fn damaged(src: &std::path::Path, name: &str, edit: impl FnOnce(&mut netcdf::FileMut)) -> std::path::PathBuf {
+fn damaged(
+    src: &std::path::Path,
+    name: &str,
+    edit: impl FnOnce(&mut netcdf::FileMut),
+) -> std::path::PathBuf {
     let p = src.with_file_name(format!("{name}.nc"));
     std::fs::copy(src, &p).unwrap();
     let mut f = netcdf::append(&p).unwrap();
@@ -205,31 +236,49 @@ fn report_and_render_refuse_bad_results_and_options() {
         let (t, n) = (last(f), cap(f));
         let mut x = vec![1e6; n * 2];
         x[0] = 0.01;
-        f.variable_mut("position").unwrap().put_values(&x, [t..t + 1, 0..n, 0..2]).unwrap();
+        f.variable_mut("position")
+            .unwrap()
+            .put_values(&x, [t..t + 1, 0..n, 0..2])
+            .unwrap();
     });
     let nan = damaged(&good, "nan", |f| {
         let (t, n) = (last(f), cap(f));
         let x = vec![f64::NAN; n * 2];
-        f.variable_mut("position").unwrap().put_values(&x, [t..t + 1, 0..n, 0..2]).unwrap();
+        f.variable_mut("position")
+            .unwrap()
+            .put_values(&x, [t..t + 1, 0..n, 0..2])
+            .unwrap();
     });
     let r0 = damaged(&good, "r0", |f| {
         let (t, n) = (last(f), cap(f));
         let x = vec![-0.002; n];
-        f.variable_mut("r0").unwrap().put_values(&x, [t..t + 1, 0..n]).unwrap();
+        f.variable_mut("r0")
+            .unwrap()
+            .put_values(&x, [t..t + 1, 0..n])
+            .unwrap();
     });
     // a 3-D case in a 2-D file
     let dim = damaged(&good, "dim", |f| {
-        f.add_attribute("config_yaml", include_str!("../configs/sn_bridging_3d.yaml"))
-            .unwrap();
+        f.add_attribute(
+            "config_yaml",
+            include_str!("../configs/sn_bridging_3d.yaml"),
+        )
+        .unwrap();
     });
     for (p, why) in [
         (&far, "outside the run's domain"),
         (&nan, "outside the run's domain"),
         (&r0, "has r0 = -0.002 m"),
-        (&dim, "`spatial` dimension has length Some(2), its case is 3-D"),
+        (
+            &dim,
+            "`spatial` dimension has length Some(2), its case is 3-D",
+        ),
     ] {
         let p = p.to_str().unwrap();
-        for args in [vec!["report", p], vec!["render", p, "-o", &format!("{p}.png")]] {
+        for args in [
+            vec!["report", p],
+            vec!["render", p, "-o", &format!("{p}.png")],
+        ] {
             let e = fails(&args);
             assert!(e.contains(why), "{args:?}: {e}");
         }
@@ -240,6 +289,9 @@ fn report_and_render_refuse_bad_results_and_options() {
         f.add_attribute("config_yaml", netcdf::AttributeValue::Strs(vec![text]))
             .unwrap();
     });
-    let o = bin().args(["report", strs.to_str().unwrap()]).output().unwrap();
+    let o = bin()
+        .args(["report", strs.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
 }

@@ -95,7 +95,7 @@ fn damaged_checkpoints_are_refused_with_the_reason() {
             .args(["resume", p.to_str().unwrap()])
             .output()
             .unwrap();
-        assert!(!o.status.success());
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
         std::fs::remove_file(&p).unwrap();
         redact(&stderr(&o), tmp.path()).trim().to_string()
     };
@@ -112,6 +112,31 @@ fn damaged_checkpoints_are_refused_with_the_reason() {
     assert!(version.contains("format version 99"), "{version}");
     let foreign = try_resume(b"P6 not a checkpoint at all", "x.ckpt");
     assert!(foreign.contains("not an mpscast checkpoint"), "{foreign}");
+    // a cut header was said to "announce 0 payload bytes"
+    let header = try_resume(&bytes[..20], "head.ckpt");
+    assert!(
+        header.contains("its header is cut off (20 of 32 bytes)"),
+        "{header}"
+    );
+    // bytes after the payload were called "truncated"
+    let mut longer = bytes.clone();
+    longer.extend_from_slice(b"appended");
+    let trailing = try_resume(&longer, "long.ckpt");
+    assert!(trailing.contains("has 8 bytes after the"), "{trailing}");
+    // a payload whose first string (the case text) claims 2^62 bytes, under a valid
+    // checksum, aborted on the allocation; it is a decode error now
+    let mut payload = vec![0xfd];
+    payload.extend_from_slice(&(1u64 << 62).to_le_bytes());
+    payload.extend_from_slice(&bytes[32..]);
+    let mut forged = bytes[..20].to_vec();
+    forged.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    forged.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    forged.extend_from_slice(&payload);
+    let huge = try_resume(&forged, "huge.ckpt");
+    assert!(
+        huge.contains("payload does not decode") && huge.contains("claims more memory"),
+        "{huge}"
+    );
     // nothing already written was touched
     assert_eq!(before, std::fs::read(out.join("result.nc")).unwrap());
 }
@@ -217,9 +242,16 @@ fn interrupted_by(signal: &str) {
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "interrupted");
-    // and it continues
+    // and it continues, for 100 more steps (however far the run got before the
+    // signal arrived)
+    let end = summary["simulated_time"].as_f64().unwrap() + 1e-5;
     let o = bin()
-        .args(["resume", ck.to_str().unwrap(), "--set", "time.end=1e-4"])
+        .args([
+            "resume",
+            ck.to_str().unwrap(),
+            "--set",
+            &format!("time.end={end}"),
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));

@@ -96,6 +96,18 @@ pub enum CheckpointError {
         expected: u64,
         found: u64,
     },
+    #[error("{path}: truncated checkpoint: its header is cut off ({found} of {expected} bytes)")]
+    HeaderCut {
+        path: PathBuf,
+        expected: u64,
+        found: u64,
+    },
+    #[error("{path}: the checkpoint has {extra} bytes after the {expected} payload bytes its header announces (another file appended to it?)")]
+    Trailing {
+        path: PathBuf,
+        expected: u64,
+        extra: u64,
+    },
     #[error("{path}: corrupted checkpoint: checksum {found:08x} does not match {expected:08x}")]
     Corrupted {
         path: PathBuf,
@@ -120,6 +132,34 @@ pub fn encode(s: &Snapshot) -> Vec<u8> {
     out
 }
 
+/// Decodes `bytes` with bincode, allowing it to claim no more memory than such bytes
+/// can hold (8 × their length, the widest a varint grows, plus 1 MiB): a length
+/// field that claims more (a damaged or forged file) is an error, not an allocation.
+pub fn decode_bounded<T: serde::de::DeserializeOwned>(
+    bytes: &[u8],
+) -> Result<(T, usize), bincode::error::DecodeError> {
+    let need = (bytes.len() as u64)
+        .saturating_mul(8)
+        .saturating_add(1 << 20);
+    macro_rules! within {
+        ($($k:literal),*) => {
+            $(
+                if need <= 1u64 << $k {
+                    return bincode::serde::decode_from_slice(
+                        bytes,
+                        bincode::config::standard().with_limit::<{ 1usize << $k }>(),
+                    );
+                }
+            )*
+        };
+    }
+    within!(21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40);
+    bincode::serde::decode_from_slice(
+        bytes,
+        bincode::config::standard().with_limit::<{ 1usize << 44 }>(),
+    )
+}
+
 /// Decodes and checks a checkpoint's bytes.
 pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     let p = || path.to_path_buf();
@@ -127,10 +167,10 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
         return Err(CheckpointError::NotACheckpoint { path: p() });
     }
     if bytes.len() < 12 {
-        return Err(CheckpointError::Truncated {
+        return Err(CheckpointError::HeaderCut {
             path: p(),
-            expected: 0,
-            found: 0,
+            expected: 12,
+            found: bytes.len() as u64,
         });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
@@ -146,10 +186,10 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
         }
     };
     if bytes.len() < header {
-        return Err(CheckpointError::Truncated {
+        return Err(CheckpointError::HeaderCut {
             path: p(),
-            expected: 0,
-            found: 0,
+            expected: header as u64,
+            found: bytes.len() as u64,
         });
     }
     let at = header - 12;
@@ -167,7 +207,14 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
     let crc = u32::from_le_bytes(bytes[at + 8..at + 12].try_into().unwrap());
     let payload = &bytes[header..];
-    if payload.len() as u64 != len {
+    if payload.len() as u64 > len {
+        return Err(CheckpointError::Trailing {
+            path: p(),
+            expected: len,
+            extra: payload.len() as u64 - len,
+        });
+    }
+    if (payload.len() as u64) < len {
         return Err(CheckpointError::Truncated {
             path: p(),
             expected: len,
@@ -185,11 +232,16 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     let decoded = if version == 1 {
         v1::decode(payload).map(|(s, used)| (s.into(), used))
     } else {
-        bincode::serde::decode_from_slice::<Snapshot, _>(payload, bincode::config::standard())
+        decode_bounded::<Snapshot>(payload)
     };
     let (mut s, used) = decoded.map_err(|e| CheckpointError::Decode {
         path: p(),
-        message: e.to_string(),
+        message: match e {
+            bincode::error::DecodeError::LimitExceeded => {
+                "a length in it claims more memory than a file of its size can hold (a damaged or forged file)".into()
+            }
+            e => e.to_string(),
+        },
     })?;
     s.format_version = version;
     if used != payload.len() {
@@ -303,7 +355,7 @@ pub mod v1 {
     }
 
     pub fn decode(payload: &[u8]) -> Result<(Snapshot, usize), bincode::error::DecodeError> {
-        bincode::serde::decode_from_slice(payload, bincode::config::standard())
+        super::decode_bounded(payload)
     }
 
     /// The stages' layouts are not known for format 1: each stage's state goes

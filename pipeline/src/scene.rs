@@ -79,11 +79,14 @@ pub fn bounds(shape: &Shape, d: usize) -> (Vec<f64>, Vec<f64>) {
             min,
             max,
             thickness,
-            ..
-        } => (
-            min.iter().map(|x| x - thickness).collect(),
-            max.iter().map(|x| x + thickness).collect(),
-        ),
+            open_top,
+        } => {
+            let mut hi: Vec<f64> = max.iter().map(|x| x + thickness).collect();
+            if *open_top {
+                hi[v] = max[v];
+            }
+            (min.iter().map(|x| x - thickness).collect(), hi)
+        }
         Shape::Cylinder {
             base,
             radius,
@@ -100,13 +103,13 @@ pub fn bounds(shape: &Shape, d: usize) -> (Vec<f64>, Vec<f64>) {
             radius,
             height,
             thickness,
-            ..
+            open_top,
         } => {
             let r = radius + thickness;
             let mut lo: Vec<f64> = base.iter().map(|x| x - r).collect();
             let mut hi: Vec<f64> = base.iter().map(|x| x + r).collect();
             lo[v] = base[v] - thickness;
-            hi[v] = base[v] + height + thickness;
+            hi[v] = base[v] + height + if *open_top { 0.0 } else { *thickness };
             (lo, hi)
         }
     }

@@ -429,8 +429,7 @@ impl<S: Stage> DynStage for S {
     }
     fn decode_state(&self, bytes: &[u8]) -> Result<StageState, String> {
         let (v, used): (S::State, usize) =
-            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
-                .map_err(|e| e.to_string())?;
+            crate::checkpoint::decode_bounded(bytes).map_err(|e| e.to_string())?;
         if used != bytes.len() {
             return Err(format!(
                 "{} of its {} bytes left over: the state's layout is not this build's",

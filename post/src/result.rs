@@ -111,9 +111,7 @@ impl ResultFile {
         if spatial != Some(dim) {
             return Err(read_err(
                 &p,
-                format!(
-                    "its `spatial` dimension has length {spatial:?}, its case is {dim}-D"
-                ),
+                format!("its `spatial` dimension has length {spatial:?}, its case is {dim}-D"),
             ));
         }
         let capacity = file
@@ -227,7 +225,9 @@ impl ResultFile {
             if len != want {
                 return Err(read_err(
                     &self.path,
-                    format!("`{name}` holds {len} values a frame, the file's dimensions say {want}"),
+                    format!(
+                        "`{name}` holds {len} values a frame, the file's dimensions say {want}"
+                    ),
                 ));
             }
         }
@@ -238,7 +238,10 @@ impl ResultFile {
         let bad = |id: usize, what: String| {
             read_err(
                 &self.path,
-                format!("frame {frame} (t = {}): particle {id} {what}", self.times[frame]),
+                format!(
+                    "frame {frame} (t = {}): particle {id} {what}",
+                    self.times[frame]
+                ),
             )
         };
         let mut f = Frame {

@@ -17,17 +17,19 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
     if let Some(g) = &c.gravity {
         vector(&mut bad, "gravity", g, d);
     }
-    // Below 1.5 r0 a particle on the lattice has only its 2d nearest neighbours at
-    // best (n0 = 0 below 1): too few for the gradient's moment matrix and the
-    // Laplacian. Above 8 r0 a step costs thousands of pairs a particle.
+    // At or below 1 r0 a particle on the lattice has no neighbour (n0 = 0); just
+    // above it has its 2d nearest ones, enough for the moment matrix and the
+    // 5-/7-point Laplacian. Above 8 r0 a step costs thousands of pairs a particle.
     for (key, re) in [
         ("kernel.re_pnd", c.kernel.re_pnd),
         ("kernel.re_laplacian", c.kernel.re_laplacian),
     ] {
-        if !(MIN_RE..=MAX_RE).contains(&re) {
+        if !(re > MIN_RE && re <= MAX_RE) {
             bad(
                 key.into(),
-                format!("must lie in [{MIN_RE}, {MAX_RE}] (in units of r0), not {re}"),
+                format!(
+                    "must lie in ({MIN_RE}, {MAX_RE}] (in units of r0; at {MIN_RE} or less a particle has no neighbour), not {re}"
+                ),
             );
         }
     }
@@ -281,8 +283,8 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
     out
 }
 
-/// Kernel radii allowed, in units of r0.
-const MIN_RE: f64 = 1.5;
+/// Kernel radii allowed, in units of r0 (above the first, up to the second).
+const MIN_RE: f64 = 1.0;
 const MAX_RE: f64 = 8.0;
 /// Steps a run may take at dt_max: 10^12 steps at a microsecond each is ten days of
 /// wall time, and time sums in f64 still resolve Δt well below it.

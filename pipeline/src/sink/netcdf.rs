@@ -437,13 +437,15 @@ impl NetcdfSink {
                     let x: Vec<i8> = v.get_values(ext.as_slice()).map_err(err)?;
                     nv.put_values(&x, ext.as_slice()).map_err(err)?;
                 }
-                other => return Err(SinkError::Mismatch {
-                    path: path.to_path_buf(),
-                    message: format!(
+                other => {
+                    return Err(SinkError::Mismatch {
+                        path: path.to_path_buf(),
+                        message: format!(
                         "variable `{}` has type {other:?}, which an mpscast result does not hold",
                         v.name()
                     ),
-                }),
+                    })
+                }
             }
         }
         new.close().map_err(err)?;
