@@ -295,3 +295,150 @@ fn report_and_render_refuse_bad_results_and_options() {
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// A checkpoint whose embedded case was edited (its checksum made valid again)
+/// resumed into a different scene than its result file tells of; it is refused
+/// and the result is left as it was.
+#[test]
+fn a_checkpoint_whose_case_was_edited_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = small_result(tmp.path());
+    let ck = newest_checkpoint(&out);
+    let mut snap = mpscast_pipeline::checkpoint::read(&ck).unwrap();
+    snap.config_text = snap
+        .config_text
+        .replace("temperature: 535.0", "temperature: 600.0");
+    let edited = out.join("checkpoints").join("step_0000000001.ckpt");
+    std::fs::write(&edited, mpscast_pipeline::checkpoint::encode(&snap)).unwrap();
+    let before = std::fs::read(out.join("result.nc")).unwrap();
+    let e = fails(&["resume", edited.to_str().unwrap()]);
+    assert!(
+        e.contains("its case (`config_yaml`) differs from the case in the checkpoint"),
+        "{e}"
+    );
+    assert_eq!(before, std::fs::read(out.join("result.nc")).unwrap());
+}
+
+/// A second run with `--force` into a folder a run was writing succeeded and the
+/// first run's result was gone; a concurrent resume failed with "NetCDF: HDF error".
+/// Both are refused while the first run lives; a lock left by a killed run is taken
+/// over.
+#[test]
+fn a_folder_a_live_run_writes_is_locked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = out.to_str().unwrap();
+    let mut child = bin()
+        .args([
+            "run",
+            "--out",
+            o,
+            "--set",
+            "time.dt_max=1e-7",
+            "--set",
+            "time.dt_min=1e-9",
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    for _ in 0..400 {
+        if out.join("checkpoints").exists() && !checkpoints(&out).is_empty() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(25));
+    }
+    let ck = newest_checkpoint(&out);
+    let pid = child.id().to_string();
+    let e = fails(&["run", "--out", o, "--force"]);
+    assert!(
+        e.contains(&format!(
+            "another mpscast run (process {pid}) is writing this folder"
+        )),
+        "{e}"
+    );
+    let e = fails(&["resume", ck.to_str().unwrap()]);
+    assert!(e.contains("is writing this folder"), "{e}");
+    std::process::Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap();
+    child.wait().unwrap();
+    assert!(
+        !out.join(".mpscast.lock").exists(),
+        "the lock outlived its run"
+    );
+    // a lock whose process is gone
+    std::fs::write(out.join(".mpscast.lock"), "4194000").unwrap();
+    let r = bin()
+        .args(["run", "--out", o, "--force", "--set", "time.max_steps=5"])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", stderr(&r));
+}
+
+/// A folder holding only another program's summary.json was overwritten without
+/// `--force`.
+#[test]
+fn a_foreign_summary_is_not_overwritten_without_force() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("summary.json"), "{\"mine\": true}").unwrap();
+    let e = fails(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.max_steps=5",
+    ]);
+    assert!(
+        e.contains("holds the result of another run (summary.json)"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        "{\"mine\": true}"
+    );
+}
+
+/// `check /dev/zero` read 4.2 GB before failing; a 50 MB case was copied into the
+/// result and every checkpoint.
+#[test]
+fn input_files_are_bounded_before_they_are_read() {
+    let e = fails(&["check", "/dev/zero"]);
+    assert!(e.contains("/dev/zero: not a regular file"), "{e}");
+    let e = fails(&["resume", "/dev/zero"]);
+    assert!(e.contains("not a regular file"), "{e}");
+    let tmp = tempfile::tempdir().unwrap();
+    let big = tmp.path().join("big.yaml");
+    let mut text = GOOD.to_string();
+    text.push_str(&"# padding\n".repeat(1_100_000));
+    std::fs::write(&big, text).unwrap();
+    let e = fails(&["check", big.to_str().unwrap()]);
+    assert!(e.contains("larger than 10 MiB"), "{e}");
+}
+
+/// Messages that did not name their cause.
+#[test]
+fn messages_name_their_argument() {
+    let e = fails(&["check", "configs/default.yaml", "--set", "foo.bar=1"]);
+    assert!(e.contains("(--set foo.bar=1): key `foo`"), "{e}");
+    let e = fails(&[
+        "check",
+        "configs/default.yaml",
+        "--set",
+        "materials.lead.density=5",
+    ]);
+    assert!(
+        e.contains("(--set materials.lead.density=5): key `materials.lead`"),
+        "{e}"
+    );
+    let e = fails(&["bench", "configs/default.yaml", "--steps", "0"]);
+    assert!(e.contains("--steps 0") && !e.contains("max_steps"), "{e}");
+    // a resume's validation error is printed once
+    let tmp = tempfile::tempdir().unwrap();
+    let out = small_result(tmp.path());
+    let ck = newest_checkpoint(&out);
+    let e = fails(&["resume", ck.to_str().unwrap(), "--set", "time.dt_max=-1"]);
+    assert_eq!(e.matches("must be a positive number").count(), 1, "{e}");
+}

@@ -257,10 +257,16 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
 }
 
 pub fn read(path: &Path) -> Result<Snapshot, CheckpointError> {
-    let bytes = fs::read(path).map_err(|source| CheckpointError::Read {
+    let err = |source| CheckpointError::Read {
         path: path.to_path_buf(),
         cause: source,
-    })?;
+    };
+    // a device or pipe (/dev/zero) would be read without end
+    let meta = fs::metadata(path).map_err(err)?;
+    if !meta.is_file() {
+        return Err(err(std::io::Error::other("not a regular file")));
+    }
+    let bytes = fs::read(path).map_err(err)?;
     decode(&bytes, path)
 }
 

@@ -15,6 +15,7 @@ use crate::chain::{RunSetup, RunState, StepError, Workspace};
 use crate::checkpoint::{self, CheckpointError, Snapshot};
 use crate::config::Format;
 use crate::config::{load_str, ConfigErrors, Override};
+use crate::lock::RunLock;
 use crate::sink::netcdf::{FileInfo, NetcdfSink, SinkError};
 use crate::sink::VtuSink;
 use crate::stage::StageRegistry;
@@ -25,10 +26,12 @@ pub const KEEP_CHECKPOINTS: usize = 3;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    #[error("{0}")]
+    #[error(transparent)]
     Config(#[from] ConfigErrors),
     #[error("{dir}: holds the result of another run ({what}); choose another --out or pass --force to replace it")]
     Occupied { dir: PathBuf, what: String },
+    #[error(transparent)]
+    Locked(#[from] crate::lock::LockError),
     #[error("{path}: {message}: {cause}")]
     Io {
         path: PathBuf,
@@ -128,6 +131,8 @@ pub struct Runner {
     wall_before: f64,
     dt_stats: (f64, f64, f64),
     last_checkpoint: Option<PathBuf>,
+    /// The folder's lock, held while the runner lives.
+    _lock: RunLock,
 }
 
 fn io(path: &Path, message: &str) -> impl FnOnce(std::io::Error) -> RunError {
@@ -160,16 +165,28 @@ fn checkpoint_dir(dir: &Path) -> PathBuf {
 
 /// Refuses a folder that holds another run's files (unless `force`) or that cannot
 /// be written. Writes nothing but a probe file it removes again.
-fn claim_dir(dir: &Path, force: bool) -> Result<(), RunError> {
+fn claim_dir(dir: &Path, force: bool) -> Result<RunLock, RunError> {
+    // a live run's folder is refused before anything is created or looked at, with
+    // --force too
+    if let Some(pid) = RunLock::holder(dir) {
+        return Err(crate::lock::LockError::Held {
+            dir: dir.to_path_buf(),
+            pid,
+        }
+        .into());
+    }
     fs::create_dir_all(dir).map_err(io(dir, "cannot create the output folder"))?;
+    let lock = RunLock::acquire(dir)?;
     let result = result_path(dir);
     let ckpts = checkpoint::list(&checkpoint_dir(dir));
     let mut found = vec![];
     if result.exists() {
         found.push("result.nc".to_string());
     }
-    if dir.join("result.pvd").exists() {
-        found.push("result.pvd".to_string());
+    for f in ["result.pvd", "summary.json"] {
+        if dir.join(f).exists() {
+            found.push(f.to_string());
+        }
     }
     if !ckpts.is_empty() {
         found.push(format!("{} checkpoint(s)", ckpts.len()));
@@ -196,7 +213,7 @@ fn claim_dir(dir: &Path, force: bool) -> Result<(), RunError> {
     }
     fs::create_dir_all(checkpoint_dir(dir))
         .map_err(io(dir, "cannot create the checkpoint folder"))?;
-    Ok(())
+    Ok(lock)
 }
 
 fn vtu_sink(setup: &RunSetup, dir: &Path) -> Result<Option<VtuSink>, RunError> {
@@ -230,7 +247,7 @@ impl Runner {
         dir: &Path,
         force: bool,
     ) -> Result<Runner, RunError> {
-        claim_dir(dir, force)?;
+        let lock = claim_dir(dir, force)?;
         let capacity = setup.capacity(table.len());
         let case = &setup.case;
         let run_id = make_run_id(&case.text);
@@ -276,6 +293,7 @@ impl Runner {
             wall_before: 0.0,
             dt_stats: (f64::INFINITY, 0.0, 0.0),
             last_checkpoint: None,
+            _lock: lock,
         };
         r.write_frame(0)?;
         r.frames_on_grid = 1;
@@ -301,9 +319,11 @@ impl Runner {
         let (setup, state, snap) = restore(path, overrides, registry)?;
         let ckdir = path.parent().unwrap_or(Path::new("."));
         let dir = ckdir.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let lock = RunLock::acquire(&dir)?;
         let sink = NetcdfSink::reopen(
             &result_path(&dir),
             &snap.run_id,
+            &snap.config_text,
             snap.capacity,
             snap.table.dim,
         )?;
@@ -319,6 +339,7 @@ impl Runner {
         let sink = NetcdfSink::reopen(
             &result_path(&dir),
             &snap.run_id,
+            &snap.config_text,
             snap.capacity,
             snap.table.dim,
         )?;
@@ -351,6 +372,7 @@ impl Runner {
             wall_before: snap.wall_seconds,
             dt_stats: snap.dt_stats,
             last_checkpoint: Some(path.to_path_buf()),
+            _lock: lock,
         })
     }
 

@@ -13,6 +13,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod driver;
 pub mod layout;
+pub mod lock;
 pub mod material;
 pub mod scene;
 pub mod shared;

@@ -12,6 +12,9 @@ use mpscast_pipeline::{RunSetup, Runner};
 use super::run::load_case;
 
 pub fn bench(config: &Path, set: &[String], steps: u64) -> Result<ExitCode> {
+    if steps == 0 {
+        anyhow::bail!("--steps 0: time at least one step");
+    }
     let mut set = set.to_vec();
     set.push(format!("time.max_steps={steps}"));
     set.push("output.every=1e9".into());

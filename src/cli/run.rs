@@ -24,14 +24,39 @@ pub fn overrides(set: &[String]) -> Result<Vec<Override>> {
 pub fn load_case(config: Option<&Path>, set: &[String]) -> Result<Case> {
     let ov = overrides(set)?;
     let (text, name) = match config {
-        Some(p) => (
-            std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read the case file {}", p.display()))?,
-            p.display().to_string(),
-        ),
+        Some(p) => (read_case(p)?, p.display().to_string()),
         None => (DEFAULT_CASE.to_string(), DEFAULT_CASE_NAME.to_string()),
     };
     Ok(load_str(&text, &name, &ov)?)
+}
+
+/// The largest case file read: a case is a page of YAML; anything near this is not
+/// one (a mesh, a device), and it would be copied into every checkpoint.
+pub const MAX_CASE_BYTES: u64 = 10 << 20;
+
+/// A case file's text, refused before it is read if it is not a regular file or is
+/// larger than [`MAX_CASE_BYTES`].
+fn read_case(p: &Path) -> Result<String> {
+    use std::io::Read;
+    let what = || format!("cannot read the case file {}", p.display());
+    let meta = std::fs::metadata(p).with_context(what)?;
+    if !meta.is_file() {
+        anyhow::bail!("{}: not a regular file", p.display());
+    }
+    let mut text = String::new();
+    std::fs::File::open(p)
+        .with_context(what)?
+        .take(MAX_CASE_BYTES + 1)
+        .read_to_string(&mut text)
+        .with_context(what)?;
+    if text.len() as u64 > MAX_CASE_BYTES {
+        anyhow::bail!(
+            "{}: larger than {} MiB, the most a case file may be",
+            p.display(),
+            MAX_CASE_BYTES >> 20
+        );
+    }
+    Ok(text)
 }
 
 fn interrupt_flag() -> Arc<AtomicBool> {

@@ -118,14 +118,15 @@ fn error_at(
     key: &str,
     message: String,
 ) -> ConfigError {
+    let under = |a: &str, b: &str| {
+        a == b || a.starts_with(&format!("{b}.")) || a.starts_with(&format!("{b}["))
+    };
+    // the key an override set, one inside it, or one the override created (a key
+    // above its path that the file does not have: `--set foo.bar=1` made `foo`)
     let origin = overrides
         .iter()
         .rev()
-        .find(|o| {
-            key == o.path
-                || key.starts_with(&format!("{}.", o.path))
-                || key.starts_with(&format!("{}[", o.path))
-        })
+        .find(|o| under(key, &o.path) || (!index.holds(key) && under(&o.path, key)))
         .map(|o| Origin::Override(o.to_string()))
         .unwrap_or_else(|| Origin::File(index.locate(key)));
     ConfigError {

@@ -103,6 +103,11 @@ impl LocationIndex {
 
     /// The position of `path`, or of its nearest indexed ancestor (a key that is
     /// missing from the file is reported where its parent stands).
+    /// Whether the file holds `path` itself (not only a key above it).
+    pub fn holds(&self, path: &str) -> bool {
+        self.map.contains_key(path)
+    }
+
     pub fn locate(&self, path: &str) -> Option<Position> {
         let mut p = path;
         loop {

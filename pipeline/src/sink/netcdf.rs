@@ -227,6 +227,7 @@ impl NetcdfSink {
     pub fn reopen(
         path: &Path,
         run_id: &str,
+        config_text: &str,
         capacity: usize,
         dim: usize,
     ) -> Result<Self, SinkError> {
@@ -247,6 +248,20 @@ impl NetcdfSink {
             return Err(SinkError::Mismatch {
                 path: path.to_path_buf(),
                 message: format!("belongs to run `{found}`, the checkpoint to run `{run_id}`"),
+            });
+        }
+        let case = f
+            .attribute("config_yaml")
+            .and_then(|a| a.value().ok())
+            .and_then(|v| match v {
+                netcdf::AttributeValue::Str(s) => Some(s),
+                _ => None,
+            })
+            .unwrap_or_default();
+        if case != config_text {
+            return Err(SinkError::Mismatch {
+                path: path.to_path_buf(),
+                message: "its case (`config_yaml`) differs from the case in the checkpoint: one of them was edited; resume a checkpoint of this result's run".into(),
             });
         }
         if f.dimension_len("particle") != Some(capacity) || f.dimension_len("spatial") != Some(dim)
