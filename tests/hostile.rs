@@ -442,3 +442,29 @@ fn messages_name_their_argument() {
     let e = fails(&["resume", ck.to_str().unwrap(), "--set", "time.dt_max=-1"]);
     assert_eq!(e.matches("must be a positive number").count(), 1, "{e}");
 }
+
+/// Found by the fuzzer: a specific heat of 1e-300 made the explicit heat step's
+/// sub-step count overflow, and the step never ended (nor did `timeout` stop it).
+/// The step fails with a diagnosis and the last good step is saved.
+#[test]
+fn a_heat_step_that_cannot_end_fails_with_a_diagnosis() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = bin()
+        .args([
+            "run",
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "materials.tin.specific_heat.liquid=1e-300",
+        ])
+        .output()
+        .unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("stage `thermal_step` failed: the explicit heat step needs")
+            && e.contains("the last good step is saved in"),
+        "{e}"
+    );
+}

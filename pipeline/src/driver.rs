@@ -666,6 +666,50 @@ pub fn restore_states(
     Ok(out)
 }
 
+/// A decoded checkpoint's table against its case: a checksum proves the bytes are
+/// the ones written, not that whoever wrote them wrote a state this case can step.
+fn check_restored(setup: &RunSetup, snap: &Snapshot) -> Result<(), String> {
+    let t = &snap.table;
+    let c = &setup.case.config;
+    if t.dim != c.dimension {
+        return Err(format!(
+            "its table is {}-D, its case {}-D",
+            t.dim, c.dimension
+        ));
+    }
+    if t.next_id as usize > snap.capacity {
+        return Err(format!(
+            "particle ids reach {}, beyond its capacity {}",
+            t.next_id, snap.capacity
+        ));
+    }
+    let materials = setup.materials.list.len();
+    let dm = &setup.domain;
+    for i in 0..t.len() {
+        let bad = |what: String| Err(format!("particle {} {what}", t.id[i]));
+        if t.material[i] as usize >= materials {
+            return bad(format!("has material {} of {materials}", t.material[i]));
+        }
+        let x = t.pos(i);
+        if !(0..t.dim).all(|a| x[a] >= dm.min[a] && x[a] <= dm.max[a]) {
+            return bad(format!("is at {x:?} m, outside the domain"));
+        }
+        let positive = [t.mass[i], t.r0[i], t.density[i], t.temperature[i]];
+        if !positive.iter().all(|v| v.is_finite() && *v > 0.0)
+            || !t.velocity[t.dim * i..t.dim * (i + 1)]
+                .iter()
+                .all(|v| v.is_finite())
+            || !(t.enthalpy[i].is_finite() && (0.0..=1.0).contains(&t.solid_fraction[i]))
+        {
+            return bad("has a state no run writes (a mass, r0, density or temperature not positive, or a value not finite)".into());
+        }
+    }
+    if !(snap.time.is_finite() && snap.time >= 0.0) {
+        return Err(format!("its time is {}", snap.time));
+    }
+    Ok(())
+}
+
 /// The run saved in a checkpoint, rebuilt without its output folder: the chain, its
 /// state and the rest of the snapshot (whose table is moved into the state). For
 /// resuming it in a folder ([`Runner::resume`]) or in memory (the golden-checkpoint
@@ -685,6 +729,12 @@ pub fn restore(
             "the checkpoint's stage count differs from its case".into(),
         ));
     }
+    check_restored(&setup, &snap).map_err(|message| {
+        RunError::Checkpoint(CheckpointError::Decode {
+            path: path.to_path_buf(),
+            message,
+        })
+    })?;
     let stage_states = restore_states(&setup, &snap, path)?;
     let mut snap = snap;
     let dim = snap.table.dim;

@@ -63,10 +63,21 @@ fn interrupt_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let f = flag.clone();
     // SIGINT, SIGTERM and SIGHUP (ctrlc's `termination`): what Ctrl-C, `timeout`,
-    // a batch scheduler and a closed terminal send. A second one while the
-    // checkpoint is being written is ignored on purpose: stopping then could leave
-    // the result file half-closed.
-    let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
+    // a batch scheduler and a closed terminal send. The first asks the run to stop
+    // after its step, with a checkpoint. A second one stops it at once, as SIGKILL
+    // would: for a step that does not end. The result file is synced after every
+    // frame and checkpoints are written atomically, so what is on disk stays whole.
+    let _ = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            let _ = writeln!(
+                std::io::stderr(),
+                "second interrupt: stopping now, without a checkpoint of this step"
+            );
+            // SAFETY: _exit ends the process without running atexit handlers, which
+            // could race the thread writing the result file.
+            unsafe { libc::_exit(130) };
+        }
+    });
     flag
 }
 

@@ -316,6 +316,11 @@ fn geometry(
     Pairs { nl, geom, resist }
 }
 
+/// Sub-steps of the explicit conduction a step may take: beyond it the material
+/// values or Δt are wrong (a run's steps take a handful), and the loop would run for
+/// hours, or forever when the count overflows.
+const MAX_SUBSTEPS: f64 = 1e5;
+
 impl Stage for ThermalStep {
     type State = ThermalState;
     type Scratch = MoldPairs;
@@ -400,11 +405,24 @@ impl Stage for ThermalStep {
             .filter(|&i| !held[i])
             .map(|i| p.cached_rate(i).unwrap_or_else(|| row_rate(i, p.row(i))))
             .reduce(|| 0.0, f64::max);
-        let nsub = if rate_max > 0.0 {
-            (ctx.dt * rate_max / self.safety).ceil().max(1.0) as u64
-        } else {
-            1
-        };
+        let subs = (ctx.dt * rate_max / self.safety).ceil().max(1.0);
+        if !(subs <= MAX_SUBSTEPS) {
+            // the particle that sets the limit, for the diagnosis
+            let worst = (0..n)
+                .filter(|&i| !held[i])
+                .max_by(|&a, &b| {
+                    let r = |i| p.cached_rate(i).unwrap_or_else(|| row_rate(i, p.row(i)));
+                    r(a).total_cmp(&r(b))
+                })
+                .map(|i| vec![t.id[i]])
+                .unwrap_or_default();
+            return Err(StageError::new(format!(
+                "the explicit heat step needs {subs:.3e} sub-steps in a step of {:.3e} s (more than {MAX_SUBSTEPS:.0e}): a conductivity far above, or a density or specific heat far below, what the lattice spacing allows; check the material values, or lower time.dt_max",
+                ctx.dt
+            ))
+            .with_particles(worst));
+        }
+        let nsub = subs as u64;
         let h = ctx.dt / nsub as f64;
         let h_start = t.enthalpy.clone();
         let mut q = vec![0.0; n];
