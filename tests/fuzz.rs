@@ -159,39 +159,7 @@ proptest! {
         flips in prop::collection::vec((any::<usize>(), any::<u8>()), 1..6),
         cut in prop::option::of(any::<usize>()),
     ) {
-        let golden: Vec<PathBuf> = corpus("checkpoints")
-            .into_iter()
-            .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
-            .collect();
-        let bytes = std::fs::read(&golden[which % golden.len()]).unwrap();
-        // mutate the payload and make its length and checksum right again, so
-        // that the decoder, not the checksum, meets the damage
-        let mut payload = bytes[32..].to_vec();
-        for (at, x) in &flips {
-            let n = payload.len();
-            payload[at % n] ^= x | 1;
-        }
-        if let Some(c) = cut {
-            payload.truncate(c % payload.len());
-        }
-        let mut forged = bytes[..20].to_vec();
-        forged.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        forged.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-        forged.extend_from_slice(&payload);
-        let tmp = tempfile::tempdir().unwrap();
-        let p = tmp.path().join("f.ckpt");
-        std::fs::write(&p, &forged).unwrap();
-        if let Ok((setup, state, _)) =
-            mpscast_pipeline::driver::restore(&p, &[], &mpscast_stages::registry())
-        {
-            if state.table.len() <= 5_000 {
-                let t = std::time::Instant::now();
-                let r = setup.advance(state, 2);
-                if std::env::var("MPSCAST_FUZZ_VERBOSE").is_ok() {
-                    eprintln!("checkpoint stepped: {} in {:?}", r.is_ok(), t.elapsed());
-                }
-            }
-        }
+        try_checkpoint(which, &flips, cut);
     }
 
     #[test]
@@ -239,6 +207,67 @@ proptest! {
             }
         }
     }
+}
+
+/// Restores a golden checkpoint whose payload has the bytes at `flips` changed (and is
+/// cut at `cut`), with its length and checksum made right again so that the decoder,
+/// not the checksum, meets the damage; steps it when it restores.
+fn try_checkpoint(which: usize, flips: &[(usize, u8)], cut: Option<usize>) {
+    let golden: Vec<PathBuf> = corpus("checkpoints")
+        .into_iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
+        .collect();
+    let bytes = std::fs::read(&golden[which % golden.len()]).unwrap();
+    // mutate the payload and make its length and checksum right again, so
+    // that the decoder, not the checksum, meets the damage
+    let mut payload = bytes[32..].to_vec();
+    for (at, x) in flips {
+        let n = payload.len();
+        payload[at % n] ^= x | 1;
+    }
+    if let Some(c) = cut {
+        payload.truncate(c % payload.len());
+    }
+    let mut forged = bytes[..20].to_vec();
+    forged.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    forged.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    forged.extend_from_slice(&payload);
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("f.ckpt");
+    std::fs::write(&p, &forged).unwrap();
+    if let Ok((setup, state, _)) =
+        mpscast_pipeline::driver::restore(&p, &[], &mpscast_stages::registry())
+    {
+        if state.table.len() <= 5_000 {
+            let t = std::time::Instant::now();
+            let r = setup.advance(state, 2);
+            if std::env::var("MPSCAST_FUZZ_VERBOSE").is_ok() {
+                eprintln!("checkpoint stepped: {} in {:?}", r.is_ok(), t.elapsed());
+            }
+        }
+    }
+}
+
+/// Inputs the fuzzer found, kept: the checkpoint whose flow state made the pressure
+/// solve end with a residual far above its tolerance (a panic in a debug assertion),
+/// and a material index out of range.
+#[test]
+fn the_fuzzers_findings_stay_fixed() {
+    try_checkpoint(2, &[(5156906938368630017, 2)], None);
+    try_checkpoint(0, &[(12636550728131692135, 64)], None);
+    // a table whose material index is beyond the case's materials (the thermal step
+    // indexed out of bounds): refused when restored
+    let golden = common::repo().join("checkpoints/default.ckpt");
+    let mut snap = mpscast_pipeline::checkpoint::read(&golden).unwrap();
+    snap.table.material[0] = 44;
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("m.ckpt");
+    std::fs::write(&p, mpscast_pipeline::checkpoint::encode(&snap)).unwrap();
+    let e = mpscast_pipeline::driver::restore(&p, &[], &mpscast_stages::registry())
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("has material 44 of 2"), "{e}");
 }
 
 /// Every input of `tests/corpus/refused/` (the hostile-input regressions) is refused

@@ -242,6 +242,7 @@ fn interrupted_by(signal: &str) {
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "interrupted");
+    summary_agrees(&out, "interrupted");
     // and it continues, for 100 more steps (however far the run got before the
     // signal arrived)
     let end = summary["simulated_time"].as_f64().unwrap() + 1e-5;
@@ -278,7 +279,7 @@ fn summary_agrees(out: &Path, status: &str) {
 
 /// Each way a run ends leaves a summary that tells what the result file holds:
 /// finished at time.end, stopped all solid, stopped at max_steps, failed (Δt below
-/// dt_min at the first step), interrupted (tested above with the signals), and a
+/// dt_min at the first step), interrupted (checked in `interrupted_by`), and a
 /// resume from an earlier checkpoint that ends earlier than the first run did (the
 /// later frames and checkpoints go).
 #[test]

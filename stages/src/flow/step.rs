@@ -253,15 +253,21 @@ impl FlowStep {
             .pcg
             .solve(&sc.csr, &b, &mut x, tol, max_it, self.p.preconditioner);
         timer[2] += t2.elapsed().as_secs_f64();
-        debug_assert!(
-            {
-                let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-                !rep.converged
-                    || sc.csr.true_residual(&x, &b) <= 10.0 * tol * bn.max(f64::MIN_POSITIVE)
-            },
-            "PCG true residual above its tolerance"
-        );
         let m = rows.len();
+        // A converged solve whose iterate is not finite, or (debug builds: one more
+        // product a solve) whose true residual is far above the recursive one: the
+        // matrix is not the SPD one eq. (10) gives, from a state no run reaches.
+        let finite = x.iter().all(|v| v.is_finite());
+        #[cfg(debug_assertions)]
+        let finite = finite && {
+            let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+            sc.csr.true_residual(&x, &b) <= 10.0 * tol * bn.max(f64::MIN_POSITIVE)
+        };
+        if rep.converged && !finite {
+            return Err(StageError::new(format!(
+                "the pressure solve ended with a pressure that does not satisfy its equations ({m} unknowns): the state is not one the flow step can solve (non-finite or extreme positions, masses or sizes)"
+            )));
+        }
         s.solves += 1;
         s.iterations += rep.iterations as u64;
         s.max_iterations = s.max_iterations.max(rep.iterations as u64);

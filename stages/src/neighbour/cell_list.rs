@@ -292,8 +292,9 @@ impl CellList {
         let mut k = [0i64; 3];
         for a in 0..D {
             // the floor, by truncation corrected below zero (a query point may lie
-            // outside the binned rows' box)
-            let q = (p[a] - self.origin[a]) / self.h;
+            // outside the binned rows' box); a point far outside (a particle flung
+            // off) is clamped to just beyond the grid, where it has no cells
+            let q = ((p[a] - self.origin[a]) / self.h).clamp(-2.0, self.cells[a] as f64 + 2.0);
             let t = q as i64;
             k[a] = t - ((t as f64) > q) as i64;
         }
