@@ -90,3 +90,22 @@ fn ncdump_reads_the_header_and_the_values() {
     let metal: f64 = mass.iter().filter(|&&m| near(m, tin)).sum();
     assert!((metal / 9.016272 - 1.0).abs() < 1e-12, "metal mass {metal}");
 }
+
+/// The log written to a pipe (a log file, a batch system's output) carries no
+/// terminal colour codes.
+#[test]
+fn a_piped_log_has_no_colour_codes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = common::bin()
+        .current_dir(common::repo())
+        .env("MPSCAST_LOG", "info")
+        .args(["run", "configs/sn_bridging_2d.yaml"])
+        .args(["--out", tmp.path().join("r").to_str().unwrap()])
+        .args(["--set", "time.max_steps=3"])
+        .output()
+        .unwrap();
+    let e = common::stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("INFO"), "{e}");
+    assert!(!e.contains('\u{1b}'), "{e:?}");
+}
