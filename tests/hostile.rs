@@ -230,6 +230,17 @@ fn report_and_render_refuse_bad_results_and_options() {
     }
     let e = fails(&["render", g, "--time", "nan"]);
     assert!(e.contains("not a time"), "{e}");
+    // a time far past the last frame took the last frame without a word
+    let e = fails(&["render", g, "--time", "9999"]);
+    assert!(
+        e.contains("--time 9999: the result's frames run from t = 0 to"),
+        "{e}"
+    );
+    // `-o x.jpg` wrote PNG bytes under a JPEG name
+    let jpg = out.join("m.jpg");
+    let e = fails(&["render", g, "-o", jpg.to_str().unwrap()]);
+    assert!(e.contains("written as PNG"), "{e}");
+    assert!(!jpg.exists());
     let last = |f: &netcdf::FileMut| f.dimension_len("time").unwrap() - 1;
     let cap = |f: &netcdf::FileMut| f.dimension_len("particle").unwrap();
     let far = damaged(&good, "far", |f| {

@@ -54,8 +54,31 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
             a.times.len()
         );
     }
+    if let Some(o) = &a.out {
+        if !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+            bail!(
+                "-o {}: montages are written as PNG; name the file *.png",
+                o.display()
+            );
+        }
+    }
     let file = ResultFile::open(&a.result)?;
     let n = file.times.len();
+    // a time outside the frames by more than a frame's spacing is a mistake, not a
+    // request for the nearest end frame
+    let (first, last) = (file.times[0], file.times[n - 1]);
+    let slack = if n > 1 {
+        (last - first) / (n - 1) as f64
+    } else {
+        0.0
+    };
+    if let Some(t) = a
+        .times
+        .iter()
+        .find(|&&t| t < first - slack || t > last + slack)
+    {
+        bail!("--time {t}: the result's frames run from t = {first} to {last} s");
+    }
     let frames: Vec<usize> = if a.times.is_empty() {
         // six times from the first frame to the last
         let k = n.min(6);
