@@ -289,7 +289,8 @@ const MAX_RE: f64 = 8.0;
 /// Steps a run may take at dt_max: 10^12 steps at a microsecond each is ten days of
 /// wall time, and time sums in f64 still resolve Δt well below it.
 const MAX_STEPS: f64 = 1e12;
-/// Frames a result may hold (the NetCDF time dimension, the frame counter in u32).
+/// Frames a result may hold: even at one particle, 10^9 frames are tens of GB of
+/// result and days of writing; beyond, `frames` loses integer precision in f64 sums.
 const MAX_FRAMES: f64 = 1e9;
 
 fn unknown_material(c: &Config, name: &str) -> String {
