@@ -290,7 +290,7 @@ const MAX_RE: f64 = 8.0;
 /// wall time, and time sums in f64 still resolve Δt well below it.
 const MAX_STEPS: f64 = 1e12;
 /// Frames a result may hold: even at one particle, 10^9 frames are tens of GB of
-/// result and days of writing; beyond, `frames` loses integer precision in f64 sums.
+/// result and days of writing.
 const MAX_FRAMES: f64 = 1e9;
 
 fn unknown_material(c: &Config, name: &str) -> String {
