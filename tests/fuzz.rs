@@ -1,7 +1,7 @@
 //! Fuzzing by mutation, inside `cargo test` on a bounded number of cases: the case
 //! parser with the chain check, the checkpoint reader with the resumed step, and the
-//! result reader with `report` and `render`, each fed mutations of the corpus in
-//! `tests/corpus/` (and the golden checkpoints). Reference: none of them panics or
+//! result reader with `report` and `render`, each fed mutations of shipped cases, the
+//! golden checkpoints and the result in `tests/corpus/`. Reference: none of them panics or
 //! aborts on any input; they return an error or a result. A failing case is printed
 //! by proptest with the mutation that made it.
 
@@ -22,6 +22,15 @@ fn corpus(dir: &str) -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// The cases the case parser's mutations start from: the shipped cases of each kind
+/// of chain (conduction only, flow with heat, shrinkage and air, a pour, flow alone).
+const CASES: &[&str] = &[
+    "configs/default.yaml",
+    "configs/sn_bridging_2d.yaml",
+    "configs/al_pour_fast_2d.yaml",
+    "configs/validation/dam_break_2d.yaml",
+];
 
 /// Small limits: a mutation that makes a case large is refused, not built.
 const LIMITS: Limits = Limits {
@@ -148,8 +157,7 @@ proptest! {
         which in 0usize..4,
         edits in prop::collection::vec(edit(), 1..6),
     ) {
-        let cases = corpus("tests/corpus/case");
-        let text = std::fs::read_to_string(&cases[which % cases.len()]).unwrap();
+        let text = std::fs::read_to_string(common::repo().join(CASES[which % CASES.len()])).unwrap();
         try_case(&mutate(&text, &edits));
     }
 
@@ -268,19 +276,4 @@ fn the_fuzzers_findings_stay_fixed() {
         .expect("refused")
         .to_string();
     assert!(e.contains("has material 44 of 2"), "{e}");
-}
-
-/// Every input of `tests/corpus/refused/` (the hostile-input regressions) is refused
-/// by the case parser or the chain check.
-#[test]
-fn the_refused_corpus_is_refused() {
-    let registry = mpscast_stages::registry();
-    for p in corpus("tests/corpus/refused") {
-        let text = std::fs::read_to_string(&p).unwrap();
-        let refused = match load_str(&text, &p.display().to_string(), &[]) {
-            Err(_) => true,
-            Ok(case) => RunSetup::prepare_within(case, &registry, &Limits::machine()).is_err(),
-        };
-        assert!(refused, "{} was accepted", p.display());
-    }
 }

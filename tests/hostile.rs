@@ -70,7 +70,7 @@ fn absurd_sizes_are_refused_before_anything_is_allocated() {
         e.contains("3.6000e7 particles") && e.contains("--max-memory"),
         "{e}"
     );
-    // the same case fits when the limits allow it (the default case's 1 239 rows)
+    // and an output limit below the default case's 3 MiB of result and checkpoints
     let e = refused(GOOD, &["--max-output 1"]);
     assert!(
         e.contains("key `output.every`") && e.contains("--max-output"),
@@ -81,11 +81,9 @@ fn absurd_sizes_are_refused_before_anything_is_allocated() {
 /// `--threads 100000` spawned threads for over a minute; it is capped with a warning.
 #[test]
 fn an_absurd_thread_count_is_capped() {
-    let tmp = tempfile::tempdir().unwrap();
     let o = bin()
         .args(["--threads", "100000", "check", "configs/default.yaml"])
         .current_dir(repo())
-        .env("TMPDIR", tmp.path())
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
@@ -103,8 +101,8 @@ fn regions_and_inlets_outside_the_domain_are_refused() {
         "{e}"
     );
     let pour = include_str!("../configs/al_pour_fast_2d.yaml");
-    let out = mpscast_pipeline::config::load_str(pour, "al", &[]).unwrap();
-    let inlet = out.config.stage_list()[0].1["centre"].clone();
+    let case = mpscast_pipeline::config::load_str(pour, "al", &[]).unwrap();
+    let inlet = case.config.stage_list()[0].1["centre"].clone();
     let x = inlet[0].as_f64().unwrap();
     let e = refused(pour, &[&format!("stages[0].fill_inflow.centre=[{x}, 5.0]")]);
     assert!(
@@ -175,7 +173,7 @@ fn silently_accepted_chains_and_regions_are_refused() {
     );
 }
 
-/// A short run of the default case (2-D, 1 239 particles): its folder.
+/// A short run of the default case (2-D, 900 particles): its folder.
 fn small_result(tmp: &std::path::Path) -> std::path::PathBuf {
     let out = tmp.join("r");
     let o = bin()

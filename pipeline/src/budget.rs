@@ -245,7 +245,7 @@ mod tests {
         load_str(text, "default.yaml", &[ov]).unwrap().config
     }
 
-    /// Reference: the scene builder's count for the default case (2-D, 1 239 rows
+    /// Reference: the scene builder's count for the default case (2-D, 900 rows
     /// at r0 = 2 mm; 4 × that at 1 mm). The volume estimate is within 10 %.
     #[test]
     fn the_count_from_volumes_is_close_to_the_built_scene() {
