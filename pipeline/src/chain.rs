@@ -213,11 +213,8 @@ impl RunSetup {
             }
         }
         // a stage that models the whole run may appear once
-        for (i, s) in stages.iter().enumerate() {
-            if let Some(j) = stages[..i]
-                .iter()
-                .position(|t| t.name() == s.name() && !s.repeatable())
-            {
+        for (i, s) in stages.iter().enumerate().filter(|(_, s)| !s.repeatable()) {
+            if let Some(j) = stages[..i].iter().position(|t| t.name() == s.name()) {
                 errors.push(case.error_at(
                     &format!("stages[{i}].{}", s.name()),
                     format!(

@@ -166,16 +166,9 @@ fn checkpoint_dir(dir: &Path) -> PathBuf {
 /// Refuses a folder that holds another run's files (unless `force`) or that cannot
 /// be written. Writes nothing but a probe file it removes again.
 fn claim_dir(dir: &Path, force: bool) -> Result<RunLock, RunError> {
-    // a live run's folder is refused before anything is created or looked at, with
-    // --force too
-    if let Some(pid) = RunLock::holder(dir) {
-        return Err(crate::lock::LockError::Held {
-            dir: dir.to_path_buf(),
-            pid,
-        }
-        .into());
-    }
     fs::create_dir_all(dir).map_err(io(dir, "cannot create the output folder"))?;
+    // a live run's folder is refused before anything in it is looked at, with
+    // --force too
     let lock = RunLock::acquire(dir)?;
     let result = result_path(dir);
     let ckpts = checkpoint::list(&checkpoint_dir(dir));
@@ -320,28 +313,17 @@ impl Runner {
         let ckdir = path.parent().unwrap_or(Path::new("."));
         let dir = ckdir.parent().unwrap_or(Path::new(".")).to_path_buf();
         let lock = RunLock::acquire(&dir)?;
-        let sink = NetcdfSink::reopen(
-            &result_path(&dir),
-            &snap.run_id,
-            &snap.config_text,
-            snap.capacity,
-            snap.table.dim,
-        )?;
         // The frames and checkpoints after this checkpoint belong to the run this
         // one replaces: they go, so that whenever the resumed run ends its result,
         // checkpoints and summary tell of it alone.
         let keep = snap.frames_on_grid as usize;
-        let frames = sink.frames();
-        sink.close()?;
-        if frames > keep {
-            NetcdfSink::keep_frames(&result_path(&dir), keep)?;
-        }
         let sink = NetcdfSink::reopen(
             &result_path(&dir),
             &snap.run_id,
             &snap.config_text,
             snap.capacity,
             snap.table.dim,
+            keep,
         )?;
         for p in checkpoint::list(ckdir) {
             if checkpoint_step(&p).is_some_and(|s| s > snap.step) {
@@ -537,9 +519,9 @@ impl Runner {
             }
             (e, _) => e.to_string(),
         });
-        let mut summary = self.summary(status, wall(self), error);
         // the end frame off the output grid is in the file too
-        summary.frames += extra_frame.is_some() as u64;
+        let frames = self.frames_on_grid + extra_frame.is_some() as u64;
+        let summary = self.summary(status, wall(self), error, frames);
         let summary_write = serde_json::to_vec_pretty(&summary)
             .map_err(std::io::Error::other)
             .and_then(|b| checkpoint::write_atomic(&self.dir.join("summary.json"), &b));
@@ -567,8 +549,14 @@ impl Runner {
         }
     }
 
-    /// The run's figures as they stand.
-    pub fn summary(&self, status: Status, wall: f64, error: Option<String>) -> Summary {
+    /// The run's figures as they stand, with the frames its result file holds.
+    pub fn summary(
+        &self,
+        status: Status,
+        wall: f64,
+        error: Option<String>,
+        frames: u64,
+    ) -> Summary {
         let t = &self.state.table;
         let counts = t.count_by_kind();
         let particles = Kind::ALL
@@ -607,7 +595,7 @@ impl Runner {
                 max: self.dt_stats.1,
                 last: self.dt_stats.2,
             },
-            frames: self.frames_on_grid,
+            frames,
             result: self.result_path(),
             last_checkpoint: self.last_checkpoint.clone(),
             stages,

@@ -39,9 +39,7 @@ pub fn fingerprint<T: DeserializeOwned>() -> u64 {
             Ok(registry) => {
                 let text = serde_json::to_string(&(format.expect("traced"), registry))
                     .expect("a layout serialises");
-                return text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-                    (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-                });
+                return crate::fnv::Fnv1a::default().bytes(text.as_bytes()).finish();
             }
             Err(serde_reflection::Error::MissingVariants(more)) => enums.extend(more),
             Err(e) => panic!("the layout of {name} traces: {e}"),

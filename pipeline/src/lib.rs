@@ -12,6 +12,7 @@ pub mod chain;
 pub mod checkpoint;
 pub mod config;
 pub mod driver;
+pub mod fnv;
 pub mod layout;
 pub mod lock;
 pub mod material;

@@ -43,7 +43,7 @@ fn live_run(pid: u32) -> bool {
 
 impl RunLock {
     /// The process holding `dir`'s lock, if it is a live run other than this one.
-    pub fn holder(dir: &Path) -> Option<u32> {
+    fn holder(dir: &Path) -> Option<u32> {
         let pid: u32 = fs::read_to_string(dir.join(NAME))
             .ok()?
             .trim()
@@ -52,40 +52,36 @@ impl RunLock {
         (pid != std::process::id() && live_run(pid)).then_some(pid)
     }
 
-    /// Locks `dir` (which must exist) for this process.
+    /// Locks `dir` (which must exist) for this process; a lock whose process is
+    /// gone is taken over.
     pub fn acquire(dir: &Path) -> Result<RunLock, LockError> {
         let path = dir.join(NAME);
         let io = |cause| LockError::Io {
             path: path.clone(),
             cause,
         };
-        for _ in 0..2 {
-            match fs::OpenOptions::new()
+        let create = || {
+            fs::OpenOptions::new()
                 .write(true)
                 .create_new(true)
                 .open(&path)
-            {
-                Ok(mut f) => {
-                    write!(f, "{}", std::process::id()).map_err(io)?;
-                    return Ok(RunLock { path });
+        };
+        let mut file = match create() {
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                if let Some(pid) = Self::holder(dir) {
+                    return Err(LockError::Held {
+                        dir: dir.to_path_buf(),
+                        pid,
+                    });
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    if let Some(pid) = Self::holder(dir) {
-                        return Err(LockError::Held {
-                            dir: dir.to_path_buf(),
-                            pid,
-                        });
-                    }
-                    // left by a run that is gone
-                    fs::remove_file(&path).map_err(io)?;
-                }
-                Err(e) => return Err(io(e)),
+                fs::remove_file(&path).map_err(io)?;
+                create()
             }
+            other => other,
         }
-        Err(LockError::Held {
-            dir: dir.to_path_buf(),
-            pid: Self::holder(dir).unwrap_or(0),
-        })
+        .map_err(io)?;
+        write!(file, "{}", std::process::id()).map_err(io)?;
+        Ok(RunLock { path })
     }
 }
 

@@ -159,23 +159,17 @@ impl ParticleTable {
     /// over each row's id, kind, position, temperature and solid fraction, in row
     /// order, bit for bit.
     pub fn digest(&self) -> u64 {
-        let mut h = 0xcbf2_9ce4_8422_2325u64;
-        let mut eat = |x: u64| {
-            for b in x.to_le_bytes() {
-                h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        };
         let d = self.dim;
-        for i in 0..self.len() {
-            eat(self.id[i] as u64);
-            eat(self.kind[i] as u64);
-            for a in 0..d {
-                eat(self.position[i * d + a].to_bits());
-            }
-            eat(self.temperature[i].to_bits());
-            eat(self.solid_fraction[i].to_bits());
-        }
-        h
+        (0..self.len())
+            .fold(crate::fnv::Fnv1a::default(), |h, i| {
+                let h = h.word(self.id[i] as u64).word(self.kind[i] as u64);
+                let h = self.position[i * d..(i + 1) * d]
+                    .iter()
+                    .fold(h, |h, x| h.word(x.to_bits()));
+                h.word(self.temperature[i].to_bits())
+                    .word(self.solid_fraction[i].to_bits())
+            })
+            .finish()
     }
 
     /// Bytes a row takes in memory (one copy of the table): id, kind, material,

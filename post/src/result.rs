@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use mpscast_pipeline::config::{load_str, parse_override, BoxSpec, Config};
-use mpscast_pipeline::sink::netcdf::{FILL_F64, FILL_I8};
+use mpscast_pipeline::sink::netcdf::{text_attribute, FILL_F64, FILL_I8};
 use mpscast_pipeline::Kind;
 
 use crate::PostError;
@@ -52,15 +52,6 @@ pub struct ResultFile {
     /// The run's domain (its case's); every particle of a frame lies in it.
     pub domain: BoxSpec,
     pub config: Config,
-}
-
-/// A text attribute, stored as NC_CHAR or as a single NC_STRING.
-fn text_attribute(file: &netcdf::File, name: &str) -> Option<String> {
-    match file.attribute(name)?.value().ok()? {
-        netcdf::AttributeValue::Str(s) => Some(s),
-        netcdf::AttributeValue::Strs(mut v) if v.len() == 1 => v.pop(),
-        _ => None,
-    }
 }
 
 fn read_err(path: &str, message: impl Into<String>) -> PostError {

@@ -101,13 +101,7 @@ pub fn checkpoints(dir: &Path) -> Vec<PathBuf> {
 }
 
 pub fn newest_checkpoint(dir: &Path) -> PathBuf {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
-        .collect();
-    v.sort();
-    v.pop().expect("a checkpoint")
+    checkpoints(dir).pop().expect("a checkpoint")
 }
 
 /// Runs a case of the repository with `--set` overrides into a temporary folder and

@@ -39,6 +39,15 @@ pub struct NetcdfSink {
     dim: usize,
 }
 
+/// A text attribute of the root group, stored as NC_CHAR or as a single NC_STRING.
+pub fn text_attribute(file: &netcdf::File, name: &str) -> Option<String> {
+    match file.attribute(name)?.value().ok()? {
+        netcdf::AttributeValue::Str(s) => Some(s),
+        netcdf::AttributeValue::Strs(mut v) if v.len() == 1 => v.pop(),
+        _ => None,
+    }
+}
+
 /// How many f64 variables over (time, particle) a frame holds.
 pub const FRAME_FLOAT_VARIABLES: usize = FLOAT_VARS.len();
 
@@ -223,53 +232,46 @@ impl NetcdfSink {
         })
     }
 
-    /// Reopens a run's result to continue it; checks that it belongs to `run_id`.
+    /// Reopens a run's result to continue it from a checkpoint that wrote `frames`
+    /// frames: checks that the file belongs to `run_id` and was made from
+    /// `config_text`, and drops the frames after the checkpoint's (they belong to the
+    /// run the resumed one replaces; `keep_frames`).
     pub fn reopen(
         path: &Path,
         run_id: &str,
         config_text: &str,
         capacity: usize,
         dim: usize,
+        frames: usize,
     ) -> Result<Self, SinkError> {
         let err = |source| SinkError::Netcdf {
             path: path.to_path_buf(),
             cause: source,
         };
-        let f = netcdf::append(path).map_err(err)?;
-        let found = f
-            .attribute("run_id")
-            .and_then(|a| a.value().ok())
-            .and_then(|v| match v {
-                netcdf::AttributeValue::Str(s) => Some(s),
-                _ => None,
-            })
-            .unwrap_or_default();
+        let mismatch = |message: String| SinkError::Mismatch {
+            path: path.to_path_buf(),
+            message,
+        };
+        let mut f = netcdf::append(path).map_err(err)?;
+        let found = text_attribute(&f, "run_id").unwrap_or_default();
         if found != run_id {
-            return Err(SinkError::Mismatch {
-                path: path.to_path_buf(),
-                message: format!("belongs to run `{found}`, the checkpoint to run `{run_id}`"),
-            });
+            return Err(mismatch(format!(
+                "belongs to run `{found}`, the checkpoint to run `{run_id}`"
+            )));
         }
-        let case = f
-            .attribute("config_yaml")
-            .and_then(|a| a.value().ok())
-            .and_then(|v| match v {
-                netcdf::AttributeValue::Str(s) => Some(s),
-                _ => None,
-            })
-            .unwrap_or_default();
-        if case != config_text {
-            return Err(SinkError::Mismatch {
-                path: path.to_path_buf(),
-                message: "its case (`config_yaml`) differs from the case in the checkpoint: one of them was edited; resume a checkpoint of this result's run".into(),
-            });
+        if text_attribute(&f, "config_yaml").as_deref() != Some(config_text) {
+            return Err(mismatch("its case (`config_yaml`) differs from the case in the checkpoint: one of them was edited; resume a checkpoint of this result's run".into()));
         }
         if f.dimension_len("particle") != Some(capacity) || f.dimension_len("spatial") != Some(dim)
         {
-            return Err(SinkError::Mismatch {
-                path: path.to_path_buf(),
-                message: "particle or spatial dimension differs from the checkpoint".into(),
-            });
+            return Err(mismatch(
+                "particle or spatial dimension differs from the checkpoint".into(),
+            ));
+        }
+        if f.dimension_len("time").unwrap_or(0) > frames {
+            f.close().map_err(err)?;
+            Self::keep_frames(path, frames)?;
+            f = netcdf::append(path).map_err(err)?;
         }
         Ok(NetcdfSink {
             file: f,
@@ -389,7 +391,7 @@ impl NetcdfSink {
     /// the run it replaces). NetCDF cannot shorten a dimension, so the file is copied
     /// with the time dimension cut to a file beside it, which then replaces it: an
     /// interruption at any moment leaves the old file or the new one, whole.
-    pub fn keep_frames(path: &Path, frames: usize) -> Result<(), SinkError> {
+    fn keep_frames(path: &Path, frames: usize) -> Result<(), SinkError> {
         let err = |source| SinkError::Netcdf {
             path: path.to_path_buf(),
             cause: source,

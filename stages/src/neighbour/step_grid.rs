@@ -26,9 +26,11 @@ pub struct StepGrid {
 
 #[cfg(debug_assertions)]
 fn positions_digest(p: &[f64]) -> u64 {
-    p.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
-        (h ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    p.iter()
+        .fold(mpscast_pipeline::fnv::Fnv1a::default(), |h, x| {
+            h.word(x.to_bits())
+        })
+        .finish()
 }
 
 /// A cell list of every row of `t` with cells of at least `radius`: the step's shared
