@@ -477,3 +477,13 @@ fn a_heat_step_that_cannot_end_fails_with_a_diagnosis() {
         "{e}"
     );
 }
+
+/// The limits hold for a resume too (they were read and ignored).
+#[test]
+fn a_resume_is_held_to_the_limits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = small_result(tmp.path());
+    let ck = newest_checkpoint(&out);
+    let e = fails(&["resume", ck.to_str().unwrap(), "--max-memory", "1"]);
+    assert!(e.contains("key `r0`") && e.contains("--max-memory"), "{e}");
+}

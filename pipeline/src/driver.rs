@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::budget::Limits;
 use crate::chain::{RunSetup, RunState, StepError, Workspace};
 use crate::checkpoint::{self, CheckpointError, Snapshot};
 use crate::config::Format;
@@ -300,6 +301,7 @@ impl Runner {
         path: &Path,
         overrides: &[Override],
         registry: &StageRegistry,
+        limits: &Limits,
     ) -> Result<Runner, RunError> {
         for o in overrides {
             let ok = o.path.starts_with("time.") || o.path.starts_with("checkpoint.");
@@ -309,7 +311,7 @@ impl Runner {
                 )));
             }
         }
-        let (setup, state, snap) = restore(path, overrides, registry)?;
+        let (setup, state, snap) = restore_within(path, overrides, registry, limits)?;
         let ckdir = path.parent().unwrap_or(Path::new("."));
         let dir = ckdir.parent().unwrap_or(Path::new(".")).to_path_buf();
         let lock = RunLock::acquire(&dir)?;
@@ -707,11 +709,21 @@ pub fn restore(
     overrides: &[Override],
     registry: &StageRegistry,
 ) -> Result<(RunSetup, RunState, Snapshot), RunError> {
+    restore_within(path, overrides, registry, &Limits::machine())
+}
+
+/// [`restore`] with the case held to `limits` (as [`RunSetup::prepare_within`]).
+pub fn restore_within(
+    path: &Path,
+    overrides: &[Override],
+    registry: &StageRegistry,
+    limits: &Limits,
+) -> Result<(RunSetup, RunState, Snapshot), RunError> {
     let snap = checkpoint::read(path)?;
     let mut all = snap.overrides.clone();
     all.extend_from_slice(overrides);
     let case = load_str(&snap.config_text, &snap.config_file, &all)?;
-    let (setup, _) = RunSetup::prepare(case, registry)?;
+    let (setup, _) = RunSetup::prepare_within(case, registry, limits)?;
     if setup.stages.len() != snap.stage_states.len() {
         return Err(RunError::Resume(
             "the checkpoint's stage count differs from its case".into(),

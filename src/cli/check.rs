@@ -16,7 +16,7 @@ use super::Caps;
 pub fn check(config: &Path, set: &[String], caps: &Caps) -> Result<ExitCode> {
     let case = load_case(Some(config), set)?;
     let registry = mpscast_stages::registry();
-    let limits = caps.limits(&default_dir(Some(config)));
+    let limits = caps.limits(Some(&default_dir(Some(config))));
     let (setup, table) = RunSetup::prepare_within(case, &registry, &limits)?;
     print!("{}", report(&setup, &table));
     Ok(ExitCode::SUCCESS)

@@ -51,9 +51,13 @@ pub struct Caps {
 }
 
 impl Caps {
-    /// The limits for a run writing into `dir`.
-    pub fn limits(&self, dir: &std::path::Path) -> mpscast_pipeline::budget::Limits {
-        let machine = mpscast_pipeline::budget::Limits::machine_for(dir);
+    /// The limits for a run writing into `dir`; with None (a resume, whose result
+    /// is partly on the disk already) the output is held only to `--max-output`.
+    pub fn limits(&self, dir: Option<&std::path::Path>) -> mpscast_pipeline::budget::Limits {
+        let machine = match dir {
+            Some(d) => mpscast_pipeline::budget::Limits::machine_for(d),
+            None => mpscast_pipeline::budget::Limits::machine(),
+        };
         let bytes = |mib: f64| (mib * 1024.0 * 1024.0).min(u64::MAX as f64) as u64;
         mpscast_pipeline::budget::Limits {
             max_particles: self.max_particles,
@@ -194,7 +198,7 @@ pub fn main() -> ExitCode {
             set,
             force,
         } => run::run(config, out, &set, force, &caps),
-        Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set),
+        Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set, &caps),
         Command::Check { config, set } => check::check(&config, &set, &caps),
         Command::Checkpoint { action } => match action {
             CheckpointAction::Info { checkpoint } => checkpoint::info(&checkpoint),

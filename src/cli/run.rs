@@ -123,7 +123,7 @@ pub fn run(
     let case = load_case(config.as_deref(), set)?;
     let registry = mpscast_stages::registry();
     let dir = out.unwrap_or_else(|| default_dir(config.as_deref()));
-    let (setup, table) = RunSetup::prepare_within(case, &registry, &caps.limits(&dir))?;
+    let (setup, table) = RunSetup::prepare_within(case, &registry, &caps.limits(Some(&dir)))?;
     if config.is_none() {
         eprintln!(
             "no case given: running the embedded default case ({DEFAULT_CASE_NAME}) into {}",
@@ -143,10 +143,10 @@ pub fn default_dir(config: Option<&Path>) -> PathBuf {
     PathBuf::from("runs").join(stem)
 }
 
-pub fn resume(checkpoint: &Path, set: &[String]) -> Result<ExitCode> {
+pub fn resume(checkpoint: &Path, set: &[String], caps: &Caps) -> Result<ExitCode> {
     let ov = overrides(set)?;
     let registry = mpscast_stages::registry();
-    let mut runner = Runner::resume(checkpoint, &ov, &registry)?;
+    let mut runner = Runner::resume(checkpoint, &ov, &registry, &caps.limits(None))?;
     eprintln!(
         "resuming at step {} (t = {:.6} s) into {}",
         runner.state.step,
