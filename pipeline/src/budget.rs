@@ -93,8 +93,6 @@ pub struct Estimate {
     pub capacity: f64,
     /// Lattice points the scene builder visits (the regions' bounding box).
     pub lattice_points: f64,
-    /// Neighbours of a particle within the Laplacian radius on the lattice.
-    pub neighbours: f64,
     pub memory: f64,
     /// Frames of the result file.
     pub frames: f64,
@@ -144,7 +142,7 @@ impl Estimate {
     /// The cost of `c` with `added` rows from its stages (inlets, air).
     pub fn of(c: &Config, added: usize) -> Estimate {
         let d = c.dimension;
-        let cell = c.r0.powi(d as i32);
+        let cell = crate::table::particle_volume(c.r0, d);
         let particles: f64 = c.regions.iter().map(|r| volume(&r.shape, d) / cell).sum();
         let bb = crate::scene::regions_bounds(c);
         let lattice_points: f64 = (0..d)
@@ -177,7 +175,6 @@ impl Estimate {
             particles,
             capacity,
             lattice_points,
-            neighbours,
             memory,
             frames,
             result_bytes,

@@ -133,8 +133,9 @@ pub fn encode(s: &Snapshot) -> Vec<u8> {
 }
 
 /// Decodes `bytes` with bincode, allowing it to claim no more memory than such bytes
-/// can hold (8 × their length, the widest a varint grows, plus 1 MiB): a length
-/// field that claims more (a damaged or forged file) is an error, not an allocation.
+/// can hold (8 × their length, the widest a varint grows, plus 1 MiB; rounded up to
+/// a power of 8, since each limit is a type of its own): a length field that claims
+/// more (a damaged or forged file) is an error, not an allocation.
 pub fn decode_bounded<T: serde::de::DeserializeOwned>(
     bytes: &[u8],
 ) -> Result<(T, usize), bincode::error::DecodeError> {
@@ -153,7 +154,7 @@ pub fn decode_bounded<T: serde::de::DeserializeOwned>(
             )*
         };
     }
-    within!(21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40);
+    within!(21, 24, 27, 30, 33, 36, 39);
     bincode::serde::decode_from_slice(
         bytes,
         bincode::config::standard().with_limit::<{ 1usize << 44 }>(),

@@ -21,6 +21,16 @@ fn horizontal_radius(p: &[f64], base: &[f64]) -> f64 {
         .sqrt()
 }
 
+/// The height of a shell's outer top: the cavity's top `top`, plus the wall's
+/// `thickness` unless the top is open.
+fn outer_top(top: f64, thickness: f64, open_top: bool) -> f64 {
+    if open_top {
+        top
+    } else {
+        top + thickness
+    }
+}
+
 fn in_box(p: &[f64], min: &[f64], max: &[f64]) -> bool {
     p.iter()
         .zip(min.iter().zip(max))
@@ -46,9 +56,7 @@ pub fn contains(shape: &Shape, p: &[f64]) -> bool {
         } => {
             let omin: Vec<f64> = min.iter().map(|x| x - thickness).collect();
             let mut omax: Vec<f64> = max.iter().map(|x| x + thickness).collect();
-            if *open_top {
-                omax[v] = max[v];
-            }
+            omax[v] = outer_top(max[v], *thickness, *open_top);
             in_box(p, &omin, &omax) && !in_box(p, min, max)
         }
         Shape::Cylinder {
@@ -63,7 +71,7 @@ pub fn contains(shape: &Shape, p: &[f64]) -> bool {
             thickness,
             open_top,
         } => {
-            let top = base[v] + height + if *open_top { 0.0 } else { *thickness };
+            let top = outer_top(base[v] + height, *thickness, *open_top);
             in_cylinder(p, base, radius + thickness, base[v] - thickness, top)
                 && !in_cylinder(p, base, *radius, base[v], base[v] + height)
         }
@@ -82,9 +90,7 @@ pub fn bounds(shape: &Shape, d: usize) -> (Vec<f64>, Vec<f64>) {
             open_top,
         } => {
             let mut hi: Vec<f64> = max.iter().map(|x| x + thickness).collect();
-            if *open_top {
-                hi[v] = max[v];
-            }
+            hi[v] = outer_top(max[v], *thickness, *open_top);
             (min.iter().map(|x| x - thickness).collect(), hi)
         }
         Shape::Cylinder {
@@ -109,7 +115,7 @@ pub fn bounds(shape: &Shape, d: usize) -> (Vec<f64>, Vec<f64>) {
             let mut lo: Vec<f64> = base.iter().map(|x| x - r).collect();
             let mut hi: Vec<f64> = base.iter().map(|x| x + r).collect();
             lo[v] = base[v] - thickness;
-            hi[v] = base[v] + height + if *open_top { 0.0 } else { *thickness };
+            hi[v] = outer_top(base[v] + height, *thickness, *open_top);
             (lo, hi)
         }
     }
