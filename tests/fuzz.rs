@@ -137,10 +137,7 @@ fn try_case(text: &str) {
     };
     if table.len() <= 5_000 {
         let state = setup.initial_state(table);
-        let r = setup.advance(state, 2);
-        if std::env::var("MPSCAST_FUZZ_VERBOSE").is_ok() {
-            eprintln!("case stepped: {}", r.is_ok());
-        }
+        let _ = setup.advance(state, 2);
     }
 }
 
@@ -247,11 +244,7 @@ fn try_checkpoint(which: usize, flips: &[(usize, u8)], cut: Option<usize>) {
         mpscast_pipeline::driver::restore(&p, &[], &mpscast_stages::registry())
     {
         if state.table.len() <= 5_000 {
-            let t = std::time::Instant::now();
-            let r = setup.advance(state, 2);
-            if std::env::var("MPSCAST_FUZZ_VERBOSE").is_ok() {
-                eprintln!("checkpoint stepped: {} in {:?}", r.is_ok(), t.elapsed());
-            }
+            let _ = setup.advance(state, 2);
         }
     }
 }
