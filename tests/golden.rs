@@ -58,11 +58,12 @@ fn golden_checkpoints_resume_to_their_digests() {
 
 /// A checkpoint of format 1, written by 84cd33e before the layouts were recorded and
 /// while the flow step's state still held its wall seconds, is migrated (the flow
-/// state's timings dropped, the other stages' states as they were) and resumes to
-/// the digest of the format-2 checkpoint of the same step: the two versions computed
-/// the same bits.
+/// state's timings dropped, the other stages' states as they were), and one of format
+/// 2, written by 69def83 before the count of removed particles, is migrated (none
+/// removed): each resumes to the digest of the current checkpoint of the same step,
+/// since the versions computed the same bits.
 #[test]
-fn a_format_1_checkpoint_resumes_through_its_migration() {
+fn older_format_checkpoints_resume_through_their_migrations() {
     let g = golden();
     for m in g["migrations"].as_array().unwrap() {
         let same = m["same_as"].as_str().unwrap();
@@ -76,7 +77,8 @@ fn a_format_1_checkpoint_resumes_through_its_migration() {
             .join("checkpoints")
             .join(m["file"].as_str().unwrap());
         let snap = mpscast_pipeline::checkpoint::read(&path).unwrap();
-        assert_eq!(snap.format_version, 1);
+        assert_eq!(snap.format_version as u64, m["format"].as_u64().unwrap());
+        assert_eq!(snap.removed, Default::default());
         let got = resumed(&path, e["resume_steps"].as_u64().unwrap());
         assert_eq!(got, e["digest"].as_str().unwrap(), "{}", m["file"]);
     }
@@ -247,12 +249,14 @@ fn the_shared_neighbour_grid_changes_no_bits() {
                 .zip(&start.stage_states)
                 .map(|(st, ss)| st.clone_state(ss))
                 .collect(),
+            removed: start.removed,
         };
         let mut next = mpscast_pipeline::RunState {
             step: 0,
             time: 0.0,
             table: ParticleTable::new(s.table.dim),
             stage_states: vec![],
+            removed: Default::default(),
         };
         for _ in 0..steps {
             setup.step(&s, &mut next, &mut ws).unwrap();

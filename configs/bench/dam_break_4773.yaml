@@ -25,12 +25,10 @@ materials:
 regions:
   - {name: tank, material: tank, kind: mold, temperature: 293.15, shape: {box_shell: {min: [0, 0], max: [1.00625, 0.60625], thickness: 0.025, open_top: true}}}
   - {name: column, material: water, kind: liquid, temperature: 293.15, shape: {box: {min: [0, 0], max: [0.25625, 0.50625]}}}
-# Domain: MPS-Basic's is [-0.1, 1.1] x [-0.1, 2.0] and it turns particles that leave it into ghosts
-# (12 of 3321 by 2 s); mpscast stops a run when a particle leaves the domain (the first try with
-# MPS-Basic's domain stopped at t = 0.92 s: spray over the 0.6 m high left wall). So the domain is
-# made large enough for spray thrown over the tank walls to fall freely until t = 2 s; the tank,
-# the column and every particle are unchanged.
-domain: {min: [-8, -16], max: [9, 4]}
+# Domain: MPS-Basic's, [-0.1, 1.1] x [-0.1, 2.0]. MPS-Basic turns particles that leave it into
+# ghosts (12 of 3321 by 2 s); here they are removed and counted (13 by 2 s: spray thrown over
+# the 0.6 m high left wall).
+domain: {min: [-0.1, -0.1], max: [1.1, 2.0], on_exit: remove}
 time: {end: 2.0, dt_max: 2.5e-4, courant: 0.2}
 stages:
   - flow_step: {collision_distance: 0.8}

@@ -1,6 +1,7 @@
 //! The stage chain and one time step of it: the clock picks Δt (design eq. 12), every
 //! stage runs in order on a copy of the state, and the result is checked for
-//! non-finite values and particles outside the domain. A failed step leaves the
+//! non-finite values and particles outside the domain (which stop the run, or with
+//! `domain.on_exit: remove` are deleted and counted). A failed step leaves the
 //! previous state untouched, so the last good step can always be checkpointed.
 //!
 //! The stages' scratch lives in a [`Workspace`] beside the state; in debug builds
@@ -10,7 +11,7 @@
 use rayon::prelude::*;
 
 use crate::budget::{Estimate, Limits};
-use crate::config::{BoxSpec, Case, Config, ConfigErrors};
+use crate::config::{BoxSpec, Case, Config, ConfigErrors, OnExit};
 use crate::material::Materials;
 use crate::scene;
 use crate::shared::Shared;
@@ -33,6 +34,7 @@ pub struct RunSetup {
     pub case: Case,
     pub materials: Materials,
     pub domain: BoxSpec,
+    pub on_exit: OnExit,
     pub gravity: Vec<f64>,
     pub stages: Vec<Box<dyn DynStage>>,
 }
@@ -44,6 +46,16 @@ pub struct RunState {
     pub time: f64,
     pub table: ParticleTable,
     pub stage_states: Vec<StageState>,
+    pub removed: Removed,
+}
+
+/// The particles deleted for leaving the domain (`domain.on_exit: remove`) since
+/// t = 0, and their mass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Removed {
+    pub particles: u64,
+    /// kg (per metre of depth in 2-D).
+    pub mass: f64,
 }
 
 /// The machinery beside a run's state: each stage's scratch (caches, solver
@@ -250,10 +262,12 @@ impl RunSetup {
             return Err(ConfigErrors(errors));
         }
         let gravity = c.gravity();
+        let on_exit = c.domain.as_ref().map_or(OnExit::Stop, |d| d.on_exit);
         let setup = RunSetup {
             case,
             materials,
             domain,
+            on_exit,
             gravity,
             stages,
         };
@@ -318,6 +332,7 @@ impl RunSetup {
             time: 0.0,
             table,
             stage_states,
+            removed: Removed::default(),
         }
     }
 
@@ -367,6 +382,7 @@ impl RunSetup {
         let dt = self.next_dt(from)?;
         to.table.clone_from(&from.table);
         to.stage_states.clear();
+        to.removed = from.removed;
         for (st, ss) in self.stages.iter().zip(&from.stage_states) {
             to.stage_states.push(st.clone_state(ss));
         }
@@ -410,6 +426,9 @@ impl RunSetup {
         }
         to.step = from.step + 1;
         to.time = from.time + dt;
+        if self.on_exit == OnExit::Remove {
+            self.remove_outside(to);
+        }
         self.check_state(to)?;
         Ok(dt)
     }
@@ -423,6 +442,7 @@ impl RunSetup {
             time: 0.0,
             table: ParticleTable::new(s.table.dim),
             stage_states: vec![],
+            removed: Removed::default(),
         };
         for _ in 0..steps {
             self.step(&s, &mut next, &mut ws)?;
@@ -431,10 +451,47 @@ impl RunSetup {
         Ok(s)
     }
 
+    /// Whether row i is a particle (not air) outside the domain. Air leaves by its
+    /// own stage's rule; a non-finite position is never outside (the state check
+    /// reports it).
+    fn outside(&self, t: &ParticleTable, i: usize) -> bool {
+        let (d, dom) = (t.dim, &self.domain);
+        t.kind[i] != Kind::Air
+            && (0..d)
+                .any(|a| t.position[i * d + a] < dom.min[a] || t.position[i * d + a] > dom.max[a])
+    }
+
+    /// Deletes the particles outside the domain and counts them in `s.removed`.
+    fn remove_outside(&self, s: &mut RunState) {
+        let t = &s.table;
+        let keep: Vec<bool> = (0..t.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|i| !self.outside(t, i))
+            .collect();
+        let gone: Vec<usize> = (0..t.len()).filter(|&i| !keep[i]).collect();
+        if gone.is_empty() {
+            return;
+        }
+        let mass: f64 = gone.iter().map(|&i| t.mass[i]).sum();
+        let ids: Vec<u32> = gone.iter().take(8).map(|&i| t.id[i]).collect();
+        s.removed.particles += gone.len() as u64;
+        s.removed.mass += mass;
+        tracing::info!(
+            step = s.step,
+            time = s.time,
+            removed = gone.len(),
+            mass,
+            ?ids,
+            total = s.removed.particles,
+            "particles left the domain and were removed (domain.on_exit: remove)"
+        );
+        s.table.retain(&keep);
+    }
+
     /// Non-finite values and particles outside the domain stop the run.
     fn check_state(&self, s: &RunState) -> Result<(), StepError> {
         let t = &s.table;
-        let d = t.dim;
         let bad: Vec<u32> = (0..t.len())
             .into_par_iter()
             .filter(|&i| {
@@ -456,19 +513,17 @@ impl RunSetup {
         let dom = &self.domain;
         let out: Vec<u32> = (0..t.len())
             .into_par_iter()
-            .filter(|&i| {
-                t.kind[i] != Kind::Air
-                    && (0..d).any(|a| {
-                        t.position[i * d + a] < dom.min[a] || t.position[i * d + a] > dom.max[a]
-                    })
-            })
+            .filter(|&i| self.outside(t, i))
             .map(|i| t.id[i])
             .collect();
         if !out.is_empty() {
             return Err(StepError::Unstable {
                 step: s.step,
                 time: s.time,
-                message: format!("particles left the domain {:?} .. {:?}", dom.min, dom.max),
+                message: format!(
+                    "particles left the domain {:?} .. {:?} (spray or splash that may leave: `domain: {{..., on_exit: remove}}`; a casting's metal that leaves: a domain too small, or a flow going unstable)",
+                    dom.min, dom.max
+                ),
                 particles: out,
             });
         }
@@ -505,7 +560,7 @@ fn fastest(t: &ParticleTable, umax: f64) -> Vec<u32> {
 /// The domain of a case: `domain`, or the regions' bounds widened by
 /// [`DOMAIN_MARGIN`] r0 on every side.
 pub fn domain_of(c: &Config) -> BoxSpec {
-    c.domain.clone().unwrap_or_else(|| {
+    c.domain.as_ref().map(|d| d.bounds()).unwrap_or_else(|| {
         let mut b = scene::regions_bounds(c);
         for a in 0..c.dimension {
             b.min[a] -= DOMAIN_MARGIN * c.r0;

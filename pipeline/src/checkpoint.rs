@@ -1,6 +1,6 @@
 //! Checkpoint files: everything a run needs to continue bit for bit.
 //!
-//! Layout (format 2): magic `MPSCKPT\0` (8 bytes), format version (u32 LE), the
+//! Layout (format 3; format 2 the same): magic `MPSCKPT\0` (8 bytes), format version (u32 LE), the
 //! layout fingerprint of [`Snapshot`] (u64 LE, [`crate::layout`]), payload length
 //! (u64 LE), CRC-32 of the payload (u32 LE), then the payload: a [`Snapshot`] encoded
 //! by bincode 2 (serde, standard configuration), which carries each stage's state
@@ -11,7 +11,9 @@
 //! reader refuses another snapshot fingerprint, and the driver refuses a stage whose
 //! state's fingerprint differs, naming the stage, unless a migration for that format
 //! exists. Format 1 (before fingerprints) is read by [`v1`]'s migration: the snapshot
-//! as it was, and each stage's state through `Stage::migrate_state`.
+//! as it was, and each stage's state through `Stage::migrate_state`. Format 2 (before
+//! the count of particles removed at the domain's bounds) is read by [`v2`]'s: no
+//! particle had been removed, and the stages' states are format 3's.
 
 use std::fs;
 use std::io::Write;
@@ -19,11 +21,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::chain::Removed;
 use crate::config::Override;
 use crate::table::ParticleTable;
 
 pub const MAGIC: &[u8; 8] = b"MPSCKPT\0";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 8 + 8 + 4;
 
 /// The serialised state of a run.
@@ -52,12 +55,14 @@ pub struct Snapshot {
     pub dt_stats: (f64, f64, f64),
     /// Each stage's name and the layout fingerprint of its state, in chain order.
     pub stage_layouts: Vec<(String, u64)>,
+    /// The particles removed at the domain's bounds so far.
+    pub removed: Removed,
     /// The format the file was written in (not stored: set by the reader).
     #[serde(skip)]
     pub format_version: u32,
 }
 
-/// The layout fingerprint of [`Snapshot`] (with the table), in every format-2 header.
+/// The layout fingerprint of [`Snapshot`] (with the table), in every format-3 header.
 pub fn snapshot_layout() -> u64 {
     crate::layout::fingerprint::<Snapshot>()
 }
@@ -77,7 +82,7 @@ pub enum CheckpointError {
     #[error("{path}: not an mpscast checkpoint (wrong magic bytes)")]
     NotACheckpoint { path: PathBuf },
     #[error(
-        "{path}: checkpoint format version {found}, this mpscast reads versions 1 and {expected}"
+        "{path}: checkpoint format version {found}, this mpscast reads versions 1 to {expected}"
     )]
     Version {
         path: PathBuf,
@@ -177,7 +182,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
     let header = match version {
         1 => v1::HEADER,
-        FORMAT_VERSION => HEADER,
+        2 | FORMAT_VERSION => HEADER,
         _ => {
             return Err(CheckpointError::Version {
                 path: p(),
@@ -194,9 +199,13 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
         });
     }
     let at = header - 12;
-    if version == FORMAT_VERSION {
+    if version >= 2 {
         let found = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
-        let expected = snapshot_layout();
+        let expected = if version == 2 {
+            crate::layout::fingerprint::<v2::Snapshot>()
+        } else {
+            snapshot_layout()
+        };
         if found != expected {
             return Err(CheckpointError::Layout {
                 path: p(),
@@ -232,6 +241,8 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     }
     let decoded = if version == 1 {
         v1::decode(payload).map(|(s, used)| (s.into(), used))
+    } else if version == 2 {
+        decode_bounded::<v2::Snapshot>(payload).map(|(s, used)| (s.into(), used))
     } else {
         decode_bounded::<Snapshot>(payload)
     };
@@ -384,7 +395,61 @@ pub mod v1 {
                 wall_seconds: s.wall_seconds,
                 dt_stats: s.dt_stats,
                 stage_layouts: vec![],
+                removed: crate::chain::Removed::default(),
                 format_version: 1,
+            }
+        }
+    }
+}
+
+/// Format 2: format 3 without the count of removed particles.
+pub mod v2 {
+    use serde::Deserialize;
+
+    use crate::chain::Removed;
+    use crate::config::Override;
+    use crate::table::ParticleTable;
+
+    /// The snapshot of format 2, field for field (its layout fingerprint is the one
+    /// format-2 headers carry).
+    #[derive(Deserialize)]
+    pub struct Snapshot {
+        pub config_text: String,
+        pub config_file: String,
+        pub overrides: Vec<Override>,
+        pub run_id: String,
+        pub step: u64,
+        pub time: f64,
+        pub table: ParticleTable,
+        pub stage_states: Vec<Vec<u8>>,
+        pub frames_on_grid: u64,
+        pub next_checkpoint_time: f64,
+        pub capacity: usize,
+        pub wall_seconds: f64,
+        pub dt_stats: (f64, f64, f64),
+        pub stage_layouts: Vec<(String, u64)>,
+    }
+
+    /// No run before format 3 removed particles.
+    impl From<Snapshot> for super::Snapshot {
+        fn from(s: Snapshot) -> Self {
+            super::Snapshot {
+                config_text: s.config_text,
+                config_file: s.config_file,
+                overrides: s.overrides,
+                run_id: s.run_id,
+                step: s.step,
+                time: s.time,
+                table: s.table,
+                stage_states: s.stage_states,
+                frames_on_grid: s.frames_on_grid,
+                next_checkpoint_time: s.next_checkpoint_time,
+                capacity: s.capacity,
+                wall_seconds: s.wall_seconds,
+                dt_stats: s.dt_stats,
+                stage_layouts: s.stage_layouts,
+                removed: Removed::default(),
+                format_version: 2,
             }
         }
     }
@@ -423,6 +488,7 @@ mod tests {
             wall_seconds: 0.5,
             dt_stats: (0.1, 0.2, 0.15),
             stage_layouts: vec![("s".into(), 1)],
+            removed: crate::chain::Removed::default(),
             format_version: FORMAT_VERSION,
         }
     }

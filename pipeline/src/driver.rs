@@ -98,6 +98,9 @@ pub struct Summary {
     pub total_energy: f64,
     /// Σ r0^d over metal, m³ (m² in 2-D).
     pub metal_volume: f64,
+    /// Particles deleted for leaving the domain (`domain.on_exit: remove`), with
+    /// their mass (not in `total_mass`).
+    pub removed: crate::chain::Removed,
     pub dt: DtStats,
     /// Frames in the result file.
     pub frames: u64,
@@ -400,6 +403,7 @@ impl Runner {
             capacity: self.capacity,
             wall_seconds: wall,
             dt_stats: self.dt_stats,
+            removed: self.state.removed,
             stage_layouts: self
                 .setup
                 .stages
@@ -453,6 +457,7 @@ impl Runner {
                 time: 0.0,
                 table: crate::table::ParticleTable::new(cfg.dimension),
                 stage_states: vec![],
+                removed: Default::default(),
             });
             match self.setup.step(&self.state, &mut next, &mut self.workspace) {
                 Ok(dt) => {
@@ -592,6 +597,7 @@ impl Runner {
             total_mass: t.metal_mass(),
             total_energy: t.total_energy(),
             metal_volume: t.metal_volume(),
+            removed: self.state.removed,
             dt: DtStats {
                 min: self.dt_stats.0,
                 max: self.dt_stats.1,
@@ -743,6 +749,7 @@ pub fn restore_within(
         time: snap.time,
         table: std::mem::replace(&mut snap.table, crate::table::ParticleTable::new(dim)),
         stage_states,
+        removed: snap.removed,
     };
     // `snap` keeps everything but the table, which is the state's now
     Ok((setup, state, snap))

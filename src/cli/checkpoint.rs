@@ -100,6 +100,8 @@ pub struct Entry {
 #[derive(Serialize, Deserialize)]
 pub struct Migration {
     pub file: String,
+    /// The checkpoint format it was written in.
+    pub format: u32,
     /// The golden entry whose state it holds (written by the version named in
     /// `written_by`), so that it resumes to that entry's digest.
     pub same_as: String,

@@ -100,6 +100,14 @@ fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
                 s.particles_total,
                 runner.dir().display()
             );
+            if s.removed.particles > 0 {
+                eprintln!(
+                    "{what}: {} particles ({:.4e} kg{}) left the domain and were removed (domain.on_exit: remove)",
+                    s.removed.particles,
+                    s.removed.mass,
+                    if runner.setup.case.config.dimension == 2 { " per m" } else { "" }
+                );
+            }
             println!("{}", runner.dir().display());
             Ok(ExitCode::SUCCESS)
         }

@@ -30,9 +30,10 @@ pub struct Config {
     pub interfaces: Vec<InterfaceSpec>,
     /// Regions filled on the r0 lattice; a lattice point belongs to at most one.
     pub regions: Vec<RegionSpec>,
-    /// Box outside which a particle is an error (default: the regions' bounding box).
+    /// The box the particles live in (default: the regions' bounding box widened by
+    /// 4 r0) and what happens to one that leaves it.
     #[serde(default)]
-    pub domain: Option<BoxSpec>,
+    pub domain: Option<DomainSpec>,
     pub time: TimeConfig,
     /// The stage chain, in order: a list of one-key maps `- stage_name: {params}`.
     pub stages: Vec<BTreeMap<String, serde_json::Value>>,
@@ -169,6 +170,37 @@ pub struct RegionSpec {
 pub struct BoxSpec {
     pub min: Vec<f64>,
     pub max: Vec<f64>,
+}
+
+/// The domain: a box and what becomes of a particle that leaves it.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    #[serde(default)]
+    pub on_exit: OnExit,
+}
+
+impl DomainSpec {
+    pub fn bounds(&self) -> BoxSpec {
+        BoxSpec {
+            min: self.min.clone(),
+            max: self.max.clone(),
+        }
+    }
+}
+
+/// What becomes of a (non-air) particle that leaves the domain.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum OnExit {
+    /// The run stops with a diagnosis (a casting's metal has nowhere to go).
+    #[default]
+    Stop,
+    /// The particle is deleted at the end of the step, counted with its mass in the
+    /// log and the summary (spray over a tank wall).
+    Remove,
 }
 
 /// Geometry primitives. Cylinders stand on the vertical axis (the last one); in 2-D a

@@ -116,7 +116,11 @@ impl AirCoupling {
         if !(p.reserve >= 0.0) {
             return Err(("reserve".into(), "must be >= 0".into()));
         }
-        let region = match p.region.clone().or_else(|| c.domain.clone()) {
+        let region = match p
+            .region
+            .clone()
+            .or_else(|| c.domain.as_ref().map(|d| d.bounds()))
+        {
             Some(b) => b,
             None => {
                 return Err((
