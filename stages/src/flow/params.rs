@@ -77,6 +77,12 @@ pub struct FlowParams {
     /// Relative residual ‖r‖/‖b‖ at which the PCG stops. Default 1e-8.
     #[serde(default = "default::tolerance")]
     pub tolerance: f64,
+    /// The volume error at which the PCG stops as well: when no row's residual r_i
+    /// leaves more than this fraction of its volume uncorrected,
+    /// Δt² |r_i| / (ρ_i V_i) ≤ volume_tolerance (the number-density error eq. (10)'s
+    /// row would still remove). Default none: `tolerance` alone.
+    #[serde(default)]
+    pub volume_tolerance: Option<f64>,
     /// PCG iterations before a solve counts as failed. Default 2000.
     #[serde(default = "default::max_iterations")]
     pub max_iterations: usize,
@@ -158,6 +164,12 @@ impl FlowParams {
             return bad(
                 "tolerance",
                 format!("must lie in (0, 1), not {}", p.tolerance),
+            );
+        }
+        if p.volume_tolerance.is_some_and(|v| !(v > 0.0 && v < 1.0)) {
+            return bad(
+                "volume_tolerance",
+                format!("must lie in (0, 1), not {:?}", p.volume_tolerance),
             );
         }
         if p.max_iterations == 0 || p.corrections == 0 {

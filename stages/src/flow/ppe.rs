@@ -156,11 +156,11 @@ impl Ppe<'_> {
         self.vol[i] * self.p.source_scale * src
     }
 
-    /// The matrix of the solved `rows` into `csr`, with the right-hand side and each
-    /// row's anchoring. Rows are assembled in blocks, each into its own flat arrays,
+    /// The matrix of the solved `rows` into `csr`, with the right-hand side, each
+    /// row's anchoring and its ρ_i V_i. Rows are assembled in blocks, each into its own flat arrays,
     /// joined in order: no allocation per row, and the matrix does not depend on the
     /// thread count.
-    pub fn assemble(&self, rows: &[usize], csr: &mut Csr) -> (Vec<f64>, Vec<bool>) {
+    pub fn assemble(&self, rows: &[usize], csr: &mut Csr) -> (Vec<f64>, Vec<bool>, Vec<f64>) {
         struct Block {
             col: Vec<u32>,
             val: Vec<f64>,
@@ -168,6 +168,7 @@ impl Ppe<'_> {
             ends: Vec<usize>,
             b: Vec<f64>,
             anchored: Vec<bool>,
+            mass: Vec<f64>,
         }
         let dt = self.dt;
         let m = rows.len();
@@ -182,21 +183,23 @@ impl Ppe<'_> {
                     ends: Vec::with_capacity(chunk.len()),
                     b: Vec::with_capacity(chunk.len()),
                     anchored: Vec::with_capacity(chunk.len()),
+                    mass: Vec::with_capacity(chunk.len()),
                 };
                 for &i in chunk {
                     let first = bl.col.len();
-                    let (bi, an) = match self.ppe_row(i, &mut bl.col, &mut bl.val) {
+                    let (bi, an, rho) = match self.ppe_row(i, &mut bl.col, &mut bl.val) {
                         Some((lap, anchored)) => {
                             let rho = self.density(i);
                             bl.val[first] =
                                 lap + self.vol[i] * rho * self.p.compressibility / (dt * dt);
-                            (self.ppe_source(i, rho), anchored)
+                            (self.ppe_source(i, rho), anchored, rho)
                         }
-                        None => (0.0, false),
+                        None => (0.0, false, 0.0),
                     };
                     bl.ends.push(bl.col.len());
                     bl.b.push(bi);
                     bl.anchored.push(an);
+                    bl.mass.push(rho * self.vol[i]);
                 }
                 bl
             })
@@ -204,6 +207,7 @@ impl Ppe<'_> {
         csr.clear(m);
         let mut b = Vec::with_capacity(m);
         let mut anchored = Vec::with_capacity(m);
+        let mut mass = Vec::with_capacity(m);
         for bl in blocks {
             let base = csr.col.len();
             csr.col.extend_from_slice(&bl.col);
@@ -211,8 +215,9 @@ impl Ppe<'_> {
             csr.row_ptr.extend(bl.ends.iter().map(|e| base + e));
             b.extend_from_slice(&bl.b);
             anchored.extend_from_slice(&bl.anchored);
+            mass.extend_from_slice(&bl.mass);
         }
-        (b, anchored)
+        (b, anchored, mass)
     }
 }
 

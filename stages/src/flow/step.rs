@@ -23,6 +23,7 @@ use super::surface::{free_surface, number_density, pair_volumes, search, Kernels
 use super::{collision, corrector, pockets, ppe, predictor};
 use crate::neighbour::NeighbourList;
 use crate::operators::MixedKernel;
+use crate::solver::Stop;
 
 pub struct FlowStep {
     p: FlowParams,
@@ -218,7 +219,7 @@ impl FlowStep {
             index[i] = r as u32;
         }
         // 4. the PPE, with sealed pockets held at p = 0 at their top
-        let (mut b, anchored) = ppe::Ppe {
+        let (mut b, anchored, row_mass) = ppe::Ppe {
             t,
             pos,
             vel,
@@ -249,9 +250,23 @@ impl FlowStep {
         timer[1] += t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
         let (tol, max_it) = (self.p.tolerance, self.p.max_iterations);
+        // the volume error a residual r_i leaves: Δt² r_i / (ρ_i V_i) (a row with no
+        // stencil has ρ V = 0 and r = 0)
+        let dt2 = inp.ctx.dt * inp.ctx.dt;
+        let scale: Vec<f64> = match self.p.volume_tolerance {
+            Some(_) => row_mass
+                .iter()
+                .map(|&m| if m > 0.0 { dt2 / m } else { 0.0 })
+                .collect(),
+            None => vec![],
+        };
+        let stop = Stop {
+            relative: tol,
+            scaled: self.p.volume_tolerance.map(|v| (&scale[..], v)),
+        };
         let rep = sc
             .pcg
-            .solve(&sc.csr, &b, &mut x, tol, max_it, self.p.preconditioner);
+            .solve_until(&sc.csr, &b, &mut x, &stop, max_it, self.p.preconditioner);
         timer[2] += t2.elapsed().as_secs_f64();
         let m = rows.len();
         // A converged solve whose iterate is not finite, or (debug builds: one more

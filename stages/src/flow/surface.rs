@@ -107,25 +107,39 @@ pub fn pair_volumes(
     vol: &[f64],
 ) -> PairVolumes {
     let d = t.dim;
-    let eval = |kernel: &MixedKernel| {
-        let mut out = vec![0.0; nl.pairs()];
-        nl.pair_blocks(&mut out, 256)
-            .into_par_iter()
-            .for_each(|(rows, s)| {
-                let base = nl.start[rows.start];
-                for i in rows {
-                    for (e, &j) in (nl.start[i]..).zip(nl.of(i)) {
-                        let j = j as usize;
-                        let r = separation(pos, d, i, j).1.sqrt();
-                        s[e - base] = kernel.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
+    let two = k.lap != k.pnd;
+    let mut pnd = vec![0.0; nl.pairs()];
+    let mut lap = vec![0.0; if two { nl.pairs() } else { 0 }];
+    // both kernels in one pass over the pairs: one distance a pair
+    let blocks = nl.pair_blocks(&mut pnd, 256);
+    let lap_blocks: Vec<Option<&mut [f64]>> = if two {
+        nl.pair_blocks(&mut lap, 256)
+            .into_iter()
+            .map(|(_, s)| Some(s))
+            .collect()
+    } else {
+        blocks.iter().map(|_| None).collect()
+    };
+    blocks
+        .into_par_iter()
+        .zip(lap_blocks)
+        .for_each(|((rows, sp), mut sl)| {
+            let base = nl.start[rows.start];
+            for i in rows {
+                for (e, &j) in (nl.start[i]..).zip(nl.of(i)) {
+                    let j = j as usize;
+                    let r = separation(pos, d, i, j).1.sqrt();
+                    let (r0i, r0j, vi, vj) = (t.r0[i], t.r0[j], vol[i], vol[j]);
+                    sp[e - base] = k.pnd.pair_volume(r, r0i, r0j, vi, vj);
+                    if let Some(sl) = sl.as_deref_mut() {
+                        sl[e - base] = k.lap.pair_volume(r, r0i, r0j, vi, vj);
                     }
                 }
-            });
-        out
-    };
+            }
+        });
     PairVolumes {
-        pnd: eval(&k.pnd),
-        lap: (k.lap != k.pnd).then(|| eval(&k.lap)),
+        pnd,
+        lap: two.then_some(lap),
     }
 }
 

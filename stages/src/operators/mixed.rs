@@ -35,6 +35,11 @@ impl MixedKernel {
     /// S_ij = r0_i^d w_ij, given the particle volumes v = r0^d.
     #[inline]
     pub fn pair_volume(&self, r: f64, r0i: f64, r0j: f64, vi: f64, vj: f64) -> f64 {
+        if r0i == r0j && vi == vj {
+            // the two terms are the same number x, and 0.5 (x + x) is x to the bit:
+            // one weight instead of two for the pairs of equal sizes (most of them)
+            return vj * self.w(r, self.ratio * r0i);
+        }
         0.5 * (vj * self.w(r, self.ratio * r0i) + vi * self.w(r, self.ratio * r0j))
     }
 

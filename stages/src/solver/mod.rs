@@ -5,4 +5,4 @@ pub mod multigrid;
 pub mod pcg;
 pub mod reduce;
 
-pub use pcg::{Csr, Pcg, PcgReport, Preconditioner};
+pub use pcg::{Csr, Pcg, PcgReport, Preconditioner, Stop};

@@ -113,6 +113,21 @@ pub struct Pcg {
     mg: Multigrid,
 }
 
+/// When a solve has converged: at ‖r‖ ≤ `relative` ‖b‖, or, with `scaled` = (s, ε),
+/// as soon as every row has s_i |r_i| ≤ ε (a bound on what the residual means in
+/// the caller's units, such as the volume error a pressure leaves).
+pub struct Stop<'a> {
+    pub relative: f64,
+    pub scaled: Option<(&'a [f64], f64)>,
+}
+
+impl Stop<'_> {
+    fn scaled_holds(&self, r: &[f64]) -> bool {
+        self.scaled
+            .is_some_and(|(s, eps)| r.iter().zip(s).all(|(ri, si)| (ri * si).abs() <= eps))
+    }
+}
+
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PcgReport {
     pub iterations: usize,
@@ -226,6 +241,24 @@ impl Pcg {
         max_iter: usize,
         kind: Preconditioner,
     ) -> PcgReport {
+        let stop = Stop {
+            relative: tol,
+            scaled: None,
+        };
+        self.solve_until(a, b, x, &stop, max_iter, kind)
+    }
+
+    /// Solves A x = b from the initial guess in `x` until `stop` holds or `max_iter`.
+    pub fn solve_until(
+        &mut self,
+        a: &Csr,
+        b: &[f64],
+        x: &mut [f64],
+        stop: &Stop,
+        max_iter: usize,
+        kind: Preconditioner,
+    ) -> PcgReport {
+        let tol = stop.relative;
         let n = a.n;
         for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q] {
             v.clear();
@@ -254,7 +287,7 @@ impl Pcg {
             .enumerate()
             .for_each(|(i, ri)| *ri = b[i] - self.q[i]);
         let mut rnorm = dot(&self.r, &self.r).sqrt();
-        if rnorm <= tol * bnorm {
+        if rnorm <= tol * bnorm || stop.scaled_holds(&self.r) {
             return PcgReport {
                 iterations: 0,
                 relative_residual: rnorm / bnorm,
@@ -287,7 +320,7 @@ impl Pcg {
                     });
             }
             rnorm = dot(&self.r, &self.r).sqrt();
-            if rnorm <= tol * bnorm {
+            if rnorm <= tol * bnorm || stop.scaled_holds(&self.r) {
                 return PcgReport {
                     iterations: it,
                     relative_residual: rnorm / bnorm,
