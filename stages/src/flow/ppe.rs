@@ -123,8 +123,9 @@ impl Ppe<'_> {
             PpeSource::Mixed => {
                 // ∇·u*_i = d/n0 Σ_j (u_j − u_i)·r_ij / |r_ij|² w_ij (fixed: u = 0)
                 let mut div = 0.0;
-                let e0 = self.nl.start[i];
-                for (e, &j) in self.nl.of(i).iter().enumerate() {
+                let near = self.pv.near(self.nl);
+                let e0 = near.start[i];
+                for (e, &j) in near.of(i).iter().enumerate() {
                     let j = j as usize;
                     if !self.row_of(j) {
                         continue;

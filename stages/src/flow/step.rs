@@ -308,8 +308,21 @@ impl FlowStep {
         let corrected = self.p.corrected_gradient;
         let (vol, n0) = (&inp.vol, k.n0_pnd);
         corrector::correct(
-            t, liquid, row_of, &nl, &pv.pnd, vol, pressure, n0, corrected, inp.ctx.dt, pos, vel,
+            t,
+            liquid,
+            row_of,
+            pv.near(&nl),
+            &pv.pnd,
+            vol,
+            pressure,
+            n0,
+            corrected,
+            inp.ctx.dt,
+            pos,
+            vel,
         );
-        Ok(nl)
+        // the collision guard reaches α r0 < the PND radius: the near pairs hold all
+        // it can find
+        Ok(pv.near.unwrap_or(nl))
     }
 }

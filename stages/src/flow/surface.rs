@@ -83,19 +83,33 @@ pub fn search(
     (nl.merge(&nw), wall)
 }
 
-/// S_ij = r0_i^d w_ij (eq. (14)) of every entry of a neighbour list, for the PND and
-/// gradient kernel and, if its radius differs, the Laplacian's: evaluated once a pass
-/// for the number density, the matrix, the source and the corrector (each reads it
-/// once per pair; the same function of the same arguments, so the same bits).
+/// S_ij = r0_i^d w_ij (eq. (14)) of a pass's pairs, for the PND and gradient kernel
+/// and, if its radius differs, the Laplacian's: evaluated once a pass for the number
+/// density, the matrix, the source and the corrector (each reads it once per pair; the
+/// same function of the same arguments, so the same bits). With a Laplacian radius
+/// wider than the PND radius, the PND operators read only the `near` pairs, those
+/// with S_ij > 0, in list order: the others add exact zeros to their sums, so they
+/// give the same bits, and with radii 3.1 and 2.1 they are over half the list.
 pub struct PairVolumes {
+    /// The entries with a PND weight, in list order; None when the Laplacian kernel
+    /// is the PND kernel (then every entry of the list).
+    pub near: Option<NeighbourList>,
+    /// S_ij of the PND kernel, one per entry of `near` (or of the list).
     pub pnd: Vec<f64>,
-    /// None when the Laplacian kernel is the PND kernel.
+    /// S_ij of the Laplacian kernel, one per entry of the list; None when it is the
+    /// PND kernel.
     lap: Option<Vec<f64>>,
 }
 
 impl PairVolumes {
+    /// The Laplacian kernel's S_ij, one per entry of the pass's list.
     pub fn lap(&self) -> &[f64] {
         self.lap.as_deref().unwrap_or(&self.pnd)
+    }
+
+    /// The pairs `pnd` belongs to: the near pairs of the pass's list `nl`.
+    pub fn near<'a>(&'a self, nl: &'a NeighbourList) -> &'a NeighbourList {
+        self.near.as_ref().unwrap_or(nl)
     }
 }
 
@@ -107,39 +121,74 @@ pub fn pair_volumes(
     vol: &[f64],
 ) -> PairVolumes {
     let d = t.dim;
-    let two = k.lap != k.pnd;
-    let mut pnd = vec![0.0; nl.pairs()];
-    let mut lap = vec![0.0; if two { nl.pairs() } else { 0 }];
-    // both kernels in one pass over the pairs: one distance a pair
-    let blocks = nl.pair_blocks(&mut pnd, 256);
-    let lap_blocks: Vec<Option<&mut [f64]>> = if two {
-        nl.pair_blocks(&mut lap, 256)
-            .into_iter()
-            .map(|(_, s)| Some(s))
-            .collect()
-    } else {
-        blocks.iter().map(|_| None).collect()
-    };
-    blocks
-        .into_par_iter()
-        .zip(lap_blocks)
-        .for_each(|((rows, sp), mut sl)| {
-            let base = nl.start[rows.start];
-            for i in rows {
-                for (e, &j) in (nl.start[i]..).zip(nl.of(i)) {
-                    let j = j as usize;
-                    let r = separation(pos, d, i, j).1.sqrt();
-                    let (r0i, r0j, vi, vj) = (t.r0[i], t.r0[j], vol[i], vol[j]);
-                    sp[e - base] = k.pnd.pair_volume(r, r0i, r0j, vi, vj);
-                    if let Some(sl) = sl.as_deref_mut() {
-                        sl[e - base] = k.lap.pair_volume(r, r0i, r0j, vi, vj);
+    const ROWS: usize = 256;
+    if k.lap == k.pnd {
+        let mut pnd = vec![0.0; nl.pairs()];
+        nl.pair_blocks(&mut pnd, ROWS)
+            .into_par_iter()
+            .for_each(|(rows, sp)| {
+                let base = nl.start[rows.start];
+                for i in rows {
+                    for (e, &j) in (nl.start[i]..).zip(nl.of(i)) {
+                        let j = j as usize;
+                        let r = separation(pos, d, i, j).1.sqrt();
+                        sp[e - base] = k.pnd.pair_volume(r, t.r0[i], t.r0[j], vol[i], vol[j]);
                     }
                 }
+            });
+        return PairVolumes {
+            near: None,
+            pnd,
+            lap: None,
+        };
+    }
+    // both kernels in one pass over the pairs (one distance a pair), the near pairs
+    // gathered in blocks of rows joined in order
+    let mut lap = vec![0.0; nl.pairs()];
+    let blocks: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = nl
+        .pair_blocks(&mut lap, ROWS)
+        .into_par_iter()
+        .map(|(rows, sl)| {
+            let base = nl.start[rows.start];
+            let mut counts = Vec::with_capacity(rows.len());
+            let mut index = Vec::with_capacity(sl.len() / 2);
+            let mut pnd = Vec::with_capacity(sl.len() / 2);
+            for i in rows {
+                let before = index.len();
+                for (e, &j) in (nl.start[i]..).zip(nl.of(i)) {
+                    let ju = j as usize;
+                    let r = separation(pos, d, i, ju).1.sqrt();
+                    let (r0i, r0j, vi, vj) = (t.r0[i], t.r0[ju], vol[i], vol[ju]);
+                    sl[e - base] = k.lap.pair_volume(r, r0i, r0j, vi, vj);
+                    let s = k.pnd.pair_volume(r, r0i, r0j, vi, vj);
+                    if s > 0.0 {
+                        index.push(j);
+                        pnd.push(s);
+                    }
+                }
+                counts.push((index.len() - before) as u32);
             }
-        });
+            (counts, index, pnd)
+        })
+        .collect();
+    let total: usize = blocks.iter().map(|b| b.1.len()).sum();
+    let mut near = NeighbourList {
+        start: Vec::with_capacity(nl.len() + 1),
+        index: Vec::with_capacity(total),
+    };
+    let mut pnd = Vec::with_capacity(total);
+    near.start.push(0);
+    for (counts, index, s) in blocks {
+        for c in counts {
+            near.start.push(near.start.last().unwrap() + c as usize);
+        }
+        near.index.extend_from_slice(&index);
+        pnd.extend_from_slice(&s);
+    }
     PairVolumes {
+        near: Some(near),
         pnd,
-        lap: two.then_some(lap),
+        lap: Some(lap),
     }
 }
 
@@ -157,6 +206,7 @@ pub fn number_density(
     n0_pnd: f64,
     asymmetry_test: bool,
 ) -> Vec<(f64, f64)> {
+    let near = pv.near(nl);
     (0..vol.len())
         .into_par_iter()
         .with_min_len(256)
@@ -166,8 +216,8 @@ pub fn number_density(
             }
             let mut ni = 0.0;
             let mut c = [0.0; 3];
-            let e0 = nl.start[i];
-            for (e, &j) in nl.of(i).iter().enumerate() {
+            let e0 = near.start[i];
+            for (e, &j) in near.of(i).iter().enumerate() {
                 // w_ij of eq. (14): S_ij / r0_i^d, as MixedKernel::weight
                 let w = pv.pnd[e0 + e] / vol[i];
                 ni += w;
