@@ -90,3 +90,50 @@ fn dam_break_surge_front_after_the_clock_offset() {
         p["comparison"]
     );
 }
+
+/// The pressure solve stopped at a volume error (`volume_tolerance`, here 1e-5 of a
+/// particle's volume a step, with the multigrid preconditioner) instead of at a
+/// relative residual leaves the dam break's front where a converged solve puts it.
+/// Reference: the front Z(T) at each compared point of Martin & Moyce's table from
+/// the solve to a relative residual of 1e-10; tolerance 1 %, the bound the speed
+/// reference case (configs/bench/dam_break_4773.yaml) is held to (measured: at most
+/// 0.2 %; the default 1e-8 is up to 1.4 % from it at this resolution, where the
+/// front moves by a particle row between solves of round-off difference).
+#[test]
+fn a_solve_stopped_at_its_volume_error_keeps_the_front() {
+    let z = |set: &[&str]| -> Vec<[f64; 3]> {
+        let s = run_case("configs/validation/dam_break_2d.yaml", set);
+        s["stages"]["probe_surge_front"]["comparison"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                let p: Vec<f64> = p
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect();
+                [p[0], p[2], 0.0]
+            })
+            .collect()
+    };
+    let a = z(&["stages[0].flow_step.tolerance=1e-10"]);
+    let b = z(&[
+        "stages[0].flow_step.volume_tolerance=1e-5",
+        "stages[0].flow_step.preconditioner=multigrid",
+    ]);
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() >= 12);
+    for (p, q) in a.iter().zip(&b) {
+        let e = (q[1] / p[1] - 1.0).abs();
+        assert!(
+            e < 0.01,
+            "T = {}: Z {} against {} ({:.2} %)",
+            p[0],
+            q[1],
+            p[1],
+            100.0 * e
+        );
+    }
+}

@@ -30,6 +30,12 @@ regions:
 # the 0.6 m high left wall).
 domain: {min: [-0.1, -0.1], max: [1.1, 2.0], on_exit: remove}
 time: {end: 2.0, dt_max: 2.5e-4, courant: 0.2}
+# Pressure solve: MPS-Basic solves to machine precision; here the solve stops when no
+# particle is left with more than 1e-5 of its volume uncorrected a step
+# (volume_tolerance), with the multigrid preconditioner. Against the solve to a
+# relative residual of 1e-8 with IC(0) the front (t <= 0.36 s) moves by 0.4 % and the
+# column (t <= 0.4 s) by 1.0 %, as much as changing only the preconditioner moves
+# them (0.5 %, 1.2 %); docs/notes.md.
 stages:
-  - flow_step: {collision_distance: 0.8}
+  - flow_step: {collision_distance: 0.8, preconditioner: multigrid, volume_tolerance: 1.0e-5}
 output: {every: 0.04, format: [netcdf]}

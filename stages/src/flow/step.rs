@@ -276,7 +276,8 @@ impl FlowStep {
         #[cfg(debug_assertions)]
         let finite = finite && {
             let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-            sc.csr.true_residual(&x, &b) <= 10.0 * tol * bn.max(f64::MIN_POSITIVE)
+            let recursive = rep.relative_residual.max(tol);
+            sc.csr.true_residual(&x, &b) <= 10.0 * recursive * bn.max(f64::MIN_POSITIVE)
         };
         if rep.converged && !finite {
             return Err(StageError::new(format!(

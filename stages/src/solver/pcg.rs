@@ -371,6 +371,49 @@ mod tests {
         a
     }
 
+    /// Reference: the scaled stop's own definition. With s_i = 1/A_ii and ε = 1e-6, a
+    /// solve whose relative tolerance (1e-14) cannot stop it first ends at the first
+    /// iteration where max_i s_i |r_i| ≤ ε, for each preconditioner: the true residual
+    /// meets the bound (to the recurrence's drift, 1e-3 ε), one iteration fewer does
+    /// not, and it takes fewer iterations than the relative solve.
+    #[test]
+    fn the_scaled_stop_ends_the_solve_at_its_bound() {
+        let a = laplacian(40);
+        let b: Vec<f64> = (0..a.n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let s: Vec<f64> = a.diagonal().iter().map(|d| 1.0 / d).collect();
+        let eps = 1e-6;
+        let worst = |x: &[f64]| {
+            let mut ax = vec![0.0; a.n];
+            a.matvec(x, &mut ax);
+            (0..a.n)
+                .map(|i| (s[i] * (b[i] - ax[i])).abs())
+                .fold(0.0, f64::max)
+        };
+        for kind in [
+            Preconditioner::Jacobi,
+            Preconditioner::IncompleteCholesky,
+            Preconditioner::Multigrid,
+        ] {
+            let stop = Stop {
+                relative: 1e-14,
+                scaled: Some((&s, eps)),
+            };
+            let mut x = vec![0.0; a.n];
+            let rep = Pcg::default().solve_until(&a, &b, &mut x, &stop, 1000, kind);
+            assert!(rep.converged, "{kind:?}: {rep:?}");
+            assert!(worst(&x) <= eps * (1.0 + 1e-3), "{kind:?}: {}", worst(&x));
+            let mut y = vec![0.0; a.n];
+            Pcg::default().solve(&a, &b, &mut y, 1e-14, rep.iterations - 1, kind);
+            assert!(
+                worst(&y) > eps,
+                "{kind:?}: one iteration fewer meets the bound"
+            );
+            let mut z = vec![0.0; a.n];
+            let full = Pcg::default().solve(&a, &b, &mut z, 1e-14, 1000, kind);
+            assert!(full.iterations > rep.iterations, "{kind:?}");
+        }
+    }
+
     #[test]
     fn both_preconditioners_solve_to_tolerance() {
         let a = laplacian(30);
