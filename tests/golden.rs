@@ -197,7 +197,8 @@ stages:
     assert!(e.contains("written with state layout"), "{e}");
 }
 
-/// `mpscast checkpoint info` on the format-1 and a format-2 golden checkpoint: its
+/// `mpscast checkpoint info` on the format-1, the format-2 and a format-3 golden
+/// checkpoint: its
 /// format, step, time, particle count, stages with their state sizes and layouts, and
 /// that this build can resume it.
 #[test]
@@ -206,7 +207,7 @@ fn checkpoint_info_says_what_a_checkpoint_holds() {
     let o = common::run_ok(&["checkpoint", "info", v1.to_str().unwrap()]);
     let out = String::from_utf8_lossy(&o.stdout);
     for s in [
-        "format 1 (this build writes 2)",
+        "format 1 (this build writes 3)",
         "case Sn cylinder in sand, bridging (2-D section)",
         "step 8000, t = 160.00000000000804 s, 1234 particles (capacity 2044)",
         "flow_step                  62 B  (format 1)",
@@ -214,10 +215,15 @@ fn checkpoint_info_says_what_a_checkpoint_holds() {
     ] {
         assert!(out.contains(s), "`{s}` missing in\n{out}");
     }
-    let v2 = common::repo().join("checkpoints/al_pour_fast_2d.ckpt");
+    let v2 = common::repo().join("checkpoints/v2/sn_bridging_2d.ckpt");
     let o = common::run_ok(&["checkpoint", "info", v2.to_str().unwrap()]);
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("format 2 (this build writes 2)"), "{out}");
+    assert!(out.contains("format 2 (this build writes 3)"), "{out}");
+    assert!(out.contains("this build can resume it"), "{out}");
+    let v3 = common::repo().join("checkpoints/al_pour_fast_2d.ckpt");
+    let o = common::run_ok(&["checkpoint", "info", v3.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("format 3 (this build writes 3)"), "{out}");
     assert!(out.contains("fill_inflow"), "{out}");
     assert!(out.contains("this build can resume it"), "{out}");
 }
