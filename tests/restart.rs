@@ -295,15 +295,32 @@ fn summary_and_result_agree_however_the_run_ends() {
         let o = cmd.output().unwrap();
         (out, o)
     };
+    // the end of the run says why it stopped and what to run next
+    let told = |o: &std::process::Output, why: &str| {
+        let e = stderr(o);
+        assert!(e.contains(&format!("stopped because {why}")), "{e}");
+        assert!(
+            e.contains("next: mpscast report ") && e.contains("result.nc"),
+            "{e}"
+        );
+    };
     let (out, o) = go("finished", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     summary_agrees(&out, "finished");
+    told(&o, "it reached time.end = 400 s");
     let (out, o) = go("solid", &["time.until_solid=true"]);
     assert!(o.status.success(), "{}", stderr(&o));
     summary_agrees(&out, "solidified");
+    told(&o, "every metal particle is solid (time.until_solid)");
     let (out, o) = go("steps", &["time.max_steps=25"]);
     assert!(o.status.success(), "{}", stderr(&o));
     summary_agrees(&out, "max_steps");
+    told(&o, "it reached time.max_steps = 25");
+    assert!(
+        stderr(&o).contains("to go on: mpscast resume "),
+        "{}",
+        stderr(&o)
+    );
     let (out, o) = go(
         "failed",
         &["regions[1].velocity=[0.0, -1000.0]", "time.dt_min=1e-3"],

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use mpscast_pipeline::config::{load_str, parse_override, Case, Override};
-use mpscast_pipeline::{RunError, RunSetup, Runner};
+use mpscast_pipeline::{RunError, RunSetup, Runner, Status};
 
 use super::progress::Reporter;
 use super::{Caps, DEFAULT_CASE, DEFAULT_CASE_NAME};
@@ -99,6 +99,31 @@ fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
                 s.wall_seconds,
                 s.particles_total,
                 runner.dir().display()
+            );
+            let time = &runner.setup.case.config.time;
+            let why = match s.status {
+                Status::Solidified => {
+                    "every metal particle is solid (time.until_solid)".to_string()
+                }
+                Status::MaxSteps => format!(
+                    "it reached time.max_steps = {}",
+                    time.max_steps.unwrap_or(s.steps)
+                ),
+                _ => format!("it reached time.end = {} s", time.end),
+            };
+            eprintln!("{what}: stopped because {why}");
+            if s.status == Status::MaxSteps {
+                if let Some(ck) = &s.last_checkpoint {
+                    eprintln!(
+                        "to go on: mpscast resume {} --set time.max_steps=N",
+                        ck.display()
+                    );
+                }
+            }
+            let result = runner.dir().join("result.nc");
+            eprintln!(
+                "next: mpscast report {r}   (pipe, cavities, volume balance)\n      mpscast render {r} --field temperature",
+                r = result.display()
             );
             if s.removed.particles > 0 {
                 eprintln!(
