@@ -109,3 +109,59 @@ fn a_piped_log_has_no_colour_codes() {
     assert!(e.contains("INFO"), "{e}");
     assert!(!e.contains('\u{1b}'), "{e:?}");
 }
+
+/// `mpscast bench --after T` reaches T untimed and times the steps from there, with
+/// each stage's share; a T outside the case's time is refused. (What it prints, not
+/// how fast: speed is never asserted in tests.)
+#[test]
+fn bench_times_the_steps_after_a_given_time_by_stage() {
+    let o = common::bin()
+        .current_dir(common::repo())
+        .args([
+            "bench",
+            "configs/al_pour_fast_2d.yaml",
+            "--steps",
+            "5",
+            "--after",
+            "0.5",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("5 steps from t = 0.500000 s"), "{out}");
+    for stage in [
+        "fill_inflow",
+        "flow_step",
+        "air_coupling",
+        "thermal_step",
+        "shrinkage_update",
+    ] {
+        assert!(out.contains(&format!("{stage} ")), "{stage} missing: {out}");
+    }
+    // metal is in the mold by then: the solves are timed and counted
+    let its: f64 = out
+        .split("CG iterations per solve ")
+        .nth(1)
+        .and_then(|x| x.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(its > 0.0, "{out}");
+    let o = common::bin()
+        .current_dir(common::repo())
+        .args([
+            "bench",
+            "configs/default.yaml",
+            "--steps",
+            "5",
+            "--after",
+            "1e6",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        common::stderr(&o).contains("--after"),
+        "{}",
+        common::stderr(&o)
+    );
+}

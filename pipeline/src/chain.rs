@@ -67,6 +67,8 @@ pub struct Workspace {
     /// Whether stages see `shared` (false: each derives its own, for showing that
     /// sharing changes no bits).
     share: bool,
+    /// Wall seconds each stage's `apply` took over the steps so far.
+    seconds: Vec<f64>,
     /// What the audit keeps of the input of the stage it audits (debug builds).
     #[cfg(debug_assertions)]
     before: crate::audit::Before,
@@ -87,6 +89,11 @@ impl Workspace {
     /// How many shared entries (neighbour grids) the steps so far have built.
     pub fn shared_builds(&self) -> u64 {
         self.shared.builds()
+    }
+
+    /// Wall seconds each stage took over the steps so far, in chain order.
+    pub fn stage_seconds(&self) -> &[f64] {
+        &self.seconds
     }
 }
 
@@ -314,6 +321,7 @@ impl RunSetup {
             scratch: self.stages.iter().map(|s| s.new_scratch()).collect(),
             shared: Shared::default(),
             share: true,
+            seconds: vec![0.0; self.stages.len()],
             #[cfg(debug_assertions)]
             before: Default::default(),
         }
@@ -396,12 +404,14 @@ impl RunSetup {
         };
         // what the last step derived from its positions is stale
         ws.shared.clear();
-        for ((st, ss), sc) in self
+        for (k, ((st, ss), sc)) in self
             .stages
             .iter()
             .zip(to.stage_states.iter_mut())
             .zip(ws.scratch.iter_mut())
+            .enumerate()
         {
+            let clock = std::time::Instant::now();
             let rows = to.table.len();
             let ctx = StepContext {
                 shared: ws.share.then_some(&ws.shared),
@@ -415,6 +425,7 @@ impl RunSetup {
             }
             st.apply(&mut to.table, ss, sc, &ctx)
                 .map_err(|e| failed(st.as_ref(), e.message, e.particles))?;
+            ws.seconds[k] += clock.elapsed().as_secs_f64();
             #[cfg(debug_assertions)]
             if audited {
                 crate::audit::stage(st.as_ref(), &ws.before, (&to.table, ss), &ctx)

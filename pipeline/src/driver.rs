@@ -556,6 +556,16 @@ impl Runner {
         }
     }
 
+    /// Wall seconds each stage took in this session's steps, by name, in chain order.
+    pub fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
+        self.setup
+            .stages
+            .iter()
+            .map(|s| s.name())
+            .zip(self.workspace.stage_seconds().iter().copied())
+            .collect()
+    }
+
     /// The run's figures as they stand, with the frames its result file holds.
     pub fn summary(
         &self,

@@ -96,6 +96,10 @@ enum Command {
         set: Vec<String>,
         #[arg(long, default_value_t = 100)]
         steps: u64,
+        /// Time the steps from this simulated time on, s (reached first, untimed:
+        /// a pour's first steps have no metal in the mold).
+        #[arg(long)]
+        after: Option<f64>,
     },
     /// Shrinkage report of a result: pipe, internal cavities, freezing time, Niyama,
     /// and the volume balance.
@@ -204,7 +208,12 @@ pub fn main() -> ExitCode {
             CheckpointAction::Info { checkpoint } => checkpoint::info(&checkpoint),
             CheckpointAction::Regenerate { dir } => checkpoint::regenerate(&dir),
         },
-        Command::Bench { config, set, steps } => bench::bench(&config, &set, steps),
+        Command::Bench {
+            config,
+            set,
+            steps,
+            after,
+        } => bench::bench(&config, &set, steps, after),
         Command::Report {
             result,
             json,
