@@ -4,7 +4,7 @@
 use std::path::Path;
 
 mod common;
-use common::{assert_last_frames_identical, bin, frame_f64, newest_checkpoint, stderr};
+use common::{assert_last_frames_identical, bin, frame_f64, newest_checkpoint, run_ok, stderr};
 
 /// A water drop of 5 × 5 particles (0.1 kg/m each) moving right at 0.5 m/s over the
 /// end of a steel ledge: most of it falls past the ledge and out of the domain's
@@ -47,12 +47,8 @@ fn summary(dir: &Path) -> serde_json::Value {
 fn particles_that_leave_are_removed_and_counted() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
-    let o = bin()
-        .args(["run", case(tmp.path(), "remove").to_str().unwrap()])
-        .args(["--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let p = case(tmp.path(), "remove");
+    let o = run_ok(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     let err = stderr(&o);
     let s = summary(&out);
     assert_eq!(s["status"], "finished");
@@ -123,29 +119,22 @@ fn the_removed_count_survives_a_restart() {
     let tmp = tempfile::tempdir().unwrap();
     let p = case(tmp.path(), "remove");
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-    let run = |out: &Path, extra: &[&str]| {
-        let o = bin()
-            .args(["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()])
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
-    };
-    run(&a, &[]);
-    run(&b, &["--set", "time.max_steps=300"]);
+    let (p, a_out, b_out) = (
+        p.to_str().unwrap(),
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+    );
+    run_ok(&["run", p, "--out", a_out]);
+    run_ok(&["run", p, "--out", b_out, "--set", "time.max_steps=300"]);
     let part = summary(&b)["removed"]["particles"].as_u64().unwrap();
     assert!(part > 0, "some particles are gone by step 300");
     let ck = newest_checkpoint(&b);
-    let o = bin()
-        .args([
-            "resume",
-            ck.to_str().unwrap(),
-            "--set",
-            "time.max_steps=1000",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    run_ok(&[
+        "resume",
+        ck.to_str().unwrap(),
+        "--set",
+        "time.max_steps=1000",
+    ]);
     assert_eq!(summary(&a)["removed"], summary(&b)["removed"]);
     assert_last_frames_identical(&a.join("result.nc"), &b.join("result.nc"));
 }

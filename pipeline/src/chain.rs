@@ -437,9 +437,6 @@ impl RunSetup {
         }
         to.step = from.step + 1;
         to.time = from.time + dt;
-        if self.on_exit == OnExit::Remove {
-            self.remove_outside(to);
-        }
         self.check_state(to)?;
         Ok(dt)
     }
@@ -472,17 +469,13 @@ impl RunSetup {
                 .any(|a| t.position[i * d + a] < dom.min[a] || t.position[i * d + a] > dom.max[a])
     }
 
-    /// Deletes the particles outside the domain and counts them in `s.removed`.
-    fn remove_outside(&self, s: &mut RunState) {
+    /// Deletes the rows `gone` (ascending), outside the domain, and counts them in
+    /// `s.removed`.
+    fn remove(&self, s: &mut RunState, gone: &[usize]) {
         let t = &s.table;
-        let keep: Vec<bool> = (0..t.len())
-            .into_par_iter()
-            .with_min_len(4096)
-            .map(|i| !self.outside(t, i))
-            .collect();
-        let gone: Vec<usize> = (0..t.len()).filter(|&i| !keep[i]).collect();
-        if gone.is_empty() {
-            return;
+        let mut keep = vec![true; t.len()];
+        for &i in gone {
+            keep[i] = false;
         }
         let mass: f64 = gone.iter().map(|&i| t.mass[i]).sum();
         let ids: Vec<u32> = gone.iter().take(8).map(|&i| t.id[i]).collect();
@@ -500,8 +493,9 @@ impl RunSetup {
         s.table.retain(&keep);
     }
 
-    /// Non-finite values and particles outside the domain stop the run.
-    fn check_state(&self, s: &RunState) -> Result<(), StepError> {
+    /// Non-finite values stop the run; particles outside the domain stop it too, or
+    /// with `domain.on_exit: remove` are deleted.
+    fn check_state(&self, s: &mut RunState) -> Result<(), StepError> {
         let t = &s.table;
         let bad: Vec<u32> = (0..t.len())
             .into_par_iter()
@@ -522,12 +516,13 @@ impl RunSetup {
             });
         }
         let dom = &self.domain;
-        let out: Vec<u32> = (0..t.len())
+        let out: Vec<usize> = (0..t.len())
             .into_par_iter()
             .filter(|&i| self.outside(t, i))
-            .map(|i| t.id[i])
             .collect();
-        if !out.is_empty() {
+        if !out.is_empty() && self.on_exit == OnExit::Remove {
+            self.remove(s, &out);
+        } else if !out.is_empty() {
             return Err(StepError::Unstable {
                 step: s.step,
                 time: s.time,
@@ -535,7 +530,7 @@ impl RunSetup {
                     "particles left the domain {:?} .. {:?} (spray or splash that may leave: `domain: {{..., on_exit: remove}}`; a casting's metal that leaves: a domain too small, or a flow going unstable)",
                     dom.min, dom.max
                 ),
-                particles: out,
+                particles: out.iter().map(|&i| t.id[i]).collect(),
             });
         }
         Ok(())

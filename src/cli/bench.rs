@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use mpscast_pipeline::budget::Limits;
-use mpscast_pipeline::{RunSetup, Runner};
+use mpscast_pipeline::{RunSetup, Runner, Summary};
 
 use super::run::{load_case, overrides};
 
@@ -39,12 +39,10 @@ pub fn bench(config: &Path, set: &[String], steps: u64, after: Option<f64>) -> R
             let (setup, table) = RunSetup::prepare(load_case(Some(config), &first)?, &registry)?;
             let mut r = Runner::start(setup, table, &tmp, true)?;
             let s = r.run(&AtomicBool::new(false), &mut |_| {})?;
+            let solves = solve_counts(&s);
             let ck = s
                 .last_checkpoint
                 .context("the run to --after left no checkpoint")?;
-            let flow = s.stages.get("flow_step");
-            let count = |k: &str| flow.and_then(|f| f[k].as_f64()).unwrap_or(0.0);
-            let solves = (count("cg_iterations_total"), count("pressure_solves"));
             let more = overrides(&[
                 format!("time.end={end}"),
                 format!("time.max_steps={}", s.steps + steps),
@@ -81,9 +79,8 @@ pub fn bench(config: &Path, set: &[String], steps: u64, after: Option<f64>) -> R
         let sec = &f["seconds"];
         let g = |k: &str| sec[k].as_f64().unwrap_or(0.0);
         // this session's solves only: the counters run from t = 0
-        let count = |k: &str| f[k].as_f64().unwrap_or(0.0);
-        let its = count("cg_iterations_total") - solves.0;
-        let n = count("pressure_solves") - solves.1;
+        let (total, count) = solve_counts(&s);
+        let (its, n) = (total - solves.0, count - solves.1);
         println!(
             "  flow_step ms/step: neighbour search {:.3}, PPE assembly {:.3}, PPE solve {:.3}, rest {:.3}; CG iterations per solve {:.1}",
             per(g("neighbour_search")),
@@ -94,4 +91,15 @@ pub fn bench(config: &Path, set: &[String], steps: u64, after: Option<f64>) -> R
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The flow step's CG iterations and pressure solves since t = 0 (0 without one).
+fn solve_counts(s: &Summary) -> (f64, f64) {
+    let count = |k: &str| {
+        s.stages
+            .get("flow_step")
+            .and_then(|f| f[k].as_f64())
+            .unwrap_or(0.0)
+    };
+    (count("cg_iterations_total"), count("pressure_solves"))
 }

@@ -158,9 +158,9 @@ impl Ppe<'_> {
     }
 
     /// The matrix of the solved `rows` into `csr`, with the right-hand side, each
-    /// row's anchoring and its ρ_i V_i. Rows are assembled in blocks, each into its own flat arrays,
-    /// joined in order: no allocation per row, and the matrix does not depend on the
-    /// thread count.
+    /// row's anchoring and its ρ_i V_i. Rows are assembled in blocks, each into its
+    /// own flat arrays, joined in order: no allocation per row, and the matrix does
+    /// not depend on the thread count.
     pub fn assemble(&self, rows: &[usize], csr: &mut Csr) -> (Vec<f64>, Vec<bool>, Vec<f64>) {
         struct Block {
             col: Vec<u32>,

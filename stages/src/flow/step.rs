@@ -324,6 +324,6 @@ impl FlowStep {
         );
         // the collision guard reaches α r0 < the PND radius: the near pairs hold all
         // it can find
-        Ok(pv.near.unwrap_or(nl))
+        Ok(pv.into_near(nl))
     }
 }

@@ -93,7 +93,7 @@ pub fn search(
 pub struct PairVolumes {
     /// The entries with a PND weight, in list order; None when the Laplacian kernel
     /// is the PND kernel (then every entry of the list).
-    pub near: Option<NeighbourList>,
+    near: Option<NeighbourList>,
     /// S_ij of the PND kernel, one per entry of `near` (or of the list).
     pub pnd: Vec<f64>,
     /// S_ij of the Laplacian kernel, one per entry of the list; None when it is the
@@ -110,6 +110,11 @@ impl PairVolumes {
     /// The pairs `pnd` belongs to: the near pairs of the pass's list `nl`.
     pub fn near<'a>(&'a self, nl: &'a NeighbourList) -> &'a NeighbourList {
         self.near.as_ref().unwrap_or(nl)
+    }
+
+    /// [`PairVolumes::near`], kept after the pair volumes are dropped.
+    pub fn into_near(self, nl: NeighbourList) -> NeighbourList {
+        self.near.unwrap_or(nl)
     }
 }
 
@@ -171,20 +176,8 @@ pub fn pair_volumes(
             (counts, index, pnd)
         })
         .collect();
-    let total: usize = blocks.iter().map(|b| b.1.len()).sum();
-    let mut near = NeighbourList {
-        start: Vec::with_capacity(nl.len() + 1),
-        index: Vec::with_capacity(total),
-    };
-    let mut pnd = Vec::with_capacity(total);
-    near.start.push(0);
-    for (counts, index, s) in blocks {
-        for c in counts {
-            near.start.push(near.start.last().unwrap() + c as usize);
-        }
-        near.index.extend_from_slice(&index);
-        pnd.extend_from_slice(&s);
-    }
+    let near = NeighbourList::from_blocks(blocks.iter().map(|(c, idx, _)| (&idx[..], &c[..])));
+    let pnd = blocks.iter().flat_map(|b| b.2.iter().copied()).collect();
     PairVolumes {
         near: Some(near),
         pnd,

@@ -64,6 +64,22 @@ impl NeighbourList {
             .collect()
     }
 
+    /// The list of consecutive blocks of rows, each given as its entries and the
+    /// entry count of each of its rows, joined in order.
+    pub fn from_blocks<'a>(blocks: impl IntoIterator<Item = (&'a [u32], &'a [u32])>) -> Self {
+        let mut l = NeighbourList {
+            start: vec![0],
+            index: Vec::new(),
+        };
+        for (index, counts) in blocks {
+            for &c in counts {
+                l.start.push(l.start.last().unwrap() + c as usize);
+            }
+            l.index.extend_from_slice(index);
+        }
+        l
+    }
+
     /// Row by row, the entries of `self` then those of `other` (same row count).
     pub fn merge(&self, other: &NeighbourList) -> NeighbourList {
         let n = self.len();
@@ -270,19 +286,7 @@ impl CellList {
                 (idx, counts)
             })
             .collect();
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0);
-        let total: usize = blocks.iter().map(|b| b.0.len()).sum();
-        let mut index = Vec::with_capacity(total);
-        let mut acc = 0;
-        for (idx, counts) in blocks {
-            for c in counts {
-                acc += c as usize;
-                start.push(acc);
-            }
-            index.extend_from_slice(&idx);
-        }
-        NeighbourList { start, index }
+        NeighbourList::from_blocks(blocks.iter().map(|(idx, c)| (&idx[..], &c[..])))
     }
 
     /// Calls `f(s, e)` for the runs `sorted[s..e]` of the cells around `p`: the cells
