@@ -258,6 +258,62 @@ fn interrupted_by(signal: &str) {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// A result another program has open cannot be reopened (HDF5 locks it): the resume
+/// says so and changes nothing, and goes on once the file is closed. A reader of a
+/// result being written is told the same.
+#[test]
+fn a_result_open_elsewhere_is_named_and_left_as_it_is() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    run_ok(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.max_steps=3",
+        "--set",
+        "checkpoint.every_steps=1",
+    ]);
+    let nc = out.join("result.nc");
+    let before = std::fs::read(&nc).unwrap();
+    let ck = checkpoints(&out)[0].clone();
+    let n_ck = checkpoints(&out).len();
+    {
+        // as xarray holds it: a shared lock
+        let held = std::fs::File::open(&nc).unwrap();
+        held.lock_shared().unwrap();
+        let o = bin()
+            .args(["resume", ck.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let err = stderr(&o);
+        assert!(
+            err.contains("another program has it open") && err.contains("result.nc"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read(&nc).unwrap(), before, "the result changed");
+        assert_eq!(checkpoints(&out).len(), n_ck, "checkpoints were removed");
+    }
+    {
+        // as a run writing it holds it: an exclusive lock
+        let held = std::fs::File::open(&nc).unwrap();
+        held.lock().unwrap();
+        let o = bin()
+            .args(["report", nc.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let err = stderr(&o);
+        assert!(
+            err.contains("it is being written") && err.contains("HDF5_USE_FILE_LOCKING"),
+            "{err}"
+        );
+    }
+    run_ok(&["resume", ck.to_str().unwrap()]);
+    summary_agrees(&out, "max_steps");
+}
+
 /// The summary's status, frame count and end time, checked against the result file:
 /// as many frames as the summary says, the last at the summary's time when the run
 /// reached its end, at or before it when it stopped early.

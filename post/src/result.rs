@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use mpscast_pipeline::config::{load_str, parse_override, BoxSpec, Config};
-use mpscast_pipeline::sink::netcdf::{text_attribute, FILL_F64, FILL_I8};
+use mpscast_pipeline::sink::netcdf::{locked_by_another, text_attribute, FILL_F64, FILL_I8};
 use mpscast_pipeline::Kind;
 
 use crate::PostError;
@@ -64,8 +64,13 @@ fn read_err(path: &str, message: impl Into<String>) -> PostError {
 impl ResultFile {
     pub fn open(path: &Path) -> Result<Self, PostError> {
         let p = path.display().to_string();
-        let file = netcdf::open(path)
-            .map_err(|e| read_err(&p, format!("not a readable NetCDF file: {e}")))?;
+        let file = netcdf::open(path).map_err(|e| {
+            if locked_by_another(path, false) {
+                read_err(&p, "it is being written (a run under way, or another program that has it open to write): wait for that to end, or read it as it grows with HDF5_USE_FILE_LOCKING=FALSE set")
+            } else {
+                read_err(&p, format!("not a readable NetCDF file: {e}"))
+            }
+        })?;
         let text = text_attribute(&file, "config_yaml").ok_or_else(|| {
             read_err(
                 &p,

@@ -4,9 +4,28 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The binary, with the test process's open files kept from it. The tests run in
+/// threads of one process: a file another test has open at the moment of a spawn
+/// (a result its HDF5 has locked, say) would otherwise stay open, and locked, in
+/// the child for as long as that runs, and a third run reopening the file would be
+/// refused.
 pub fn bin() -> Command {
+    use std::os::unix::process::CommandExt;
     let mut c = Command::new(env!("CARGO_BIN_EXE_mpscast"));
     c.env("MPSCAST_LOG", "warn");
+    // SAFETY: between fork and exec this calls only fcntl, which is
+    // async-signal-safe, and allocates nothing.
+    unsafe {
+        c.pre_exec(|| {
+            for fd in 3..4096 {
+                let flags = libc::fcntl(fd, libc::F_GETFD);
+                if flags >= 0 {
+                    libc::fcntl(fd, libc::F_SETFD, flags | libc::FD_CLOEXEC);
+                }
+            }
+            Ok(())
+        });
+    }
     c
 }
 

@@ -19,6 +19,22 @@ pub enum SinkError {
     Mismatch { path: PathBuf, message: String },
 }
 
+/// Whether another process holds a lock on `path` that keeps this one from opening
+/// it (`for_writing`: any lock; else a write lock). HDF5 locks a file it opens
+/// (flock: shared to read, exclusive to write), and its own refusal says only "HDF
+/// error"; this test lets the caller say which program to close instead.
+pub fn locked_by_another(path: &Path, for_writing: bool) -> bool {
+    let Ok(f) = std::fs::File::open(path) else {
+        return false;
+    };
+    let r = if for_writing {
+        f.try_lock()
+    } else {
+        f.try_lock_shared()
+    };
+    matches!(r, Err(std::fs::TryLockError::WouldBlock))
+}
+
 /// Metadata written once when the file is created.
 pub struct FileInfo<'a> {
     pub capacity: usize,
@@ -252,6 +268,9 @@ impl NetcdfSink {
             path: path.to_path_buf(),
             message,
         };
+        if locked_by_another(path, true) {
+            return Err(mismatch("another program has it open (HDF5 locks a file it opens): close it there (xarray: `ds.close()`; ParaView: delete its reader), then resume".into()));
+        }
         let mut f = netcdf::append(path).map_err(err)?;
         let found = text_attribute(&f, "run_id").unwrap_or_default();
         if found != run_id {
