@@ -1,7 +1,5 @@
 //! The result file has the layout of design §7, read back with the
 //! netcdf library; a user-defined stage (examples/custom_stage.rs) runs from YAML.
-//! (This binary writes NetCDF in-process; tests that spawn processes live elsewhere,
-//! since a child inheriting an open HDF5 file keeps its lock.)
 
 mod common;
 
@@ -87,4 +85,24 @@ fn custom_stage_runs_and_unborn_particles_hold_fill_values() {
         assert!((tl[id] - 540.0).abs() < 1e-9, "{}", tl[id]);
         assert_eq!(kl[id], 0);
     }
+}
+
+/// Frames sit at the output grid's times, as the case writes them: the steps land on
+/// them, so `ds.sel(time=0.3)` finds a frame (a time like 0.29999999999999724,
+/// the sum of the steps, would not).
+#[test]
+fn frame_times_are_the_output_grid_s_decimals() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    common::run_ok(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.end=0.5",
+        "--set",
+        "output.every=0.1",
+    ]);
+    let t = common::times(&out.join("result.nc"));
+    assert_eq!(t, [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]);
 }

@@ -93,17 +93,21 @@ fn dam_break_surge_front_after_the_clock_offset() {
 
 /// The pressure solve stopped at a volume error (`volume_tolerance`, here 1e-5 of a
 /// particle's volume a step, with the multigrid preconditioner) instead of at a
-/// relative residual leaves the dam break's front where a converged solve puts it.
-/// Reference: the front Z(T) at each compared point of Martin & Moyce's table from
-/// the solve to a relative residual of 1e-10; tolerance 1 %, the bound the speed
-/// reference case (configs/bench/dam_break_4773.yaml) is held to (measured: at most
-/// 0.2 %; the default 1e-8 is up to 1.4 % from it at this resolution, where the
-/// front moves by a particle row between solves of round-off difference).
+/// relative residual keeps the dam break's front. References: Martin & Moyce's
+/// table, held to the bounds of `dam_break_surge_front_after_the_clock_offset`
+/// (best-fit clock offset ≤ 0.267, every point within 3 % after it); and the solve
+/// to a relative residual of 1e-10, within 1 % for T ≤ 2.2, while the surge is
+/// several particles thick. Later the front is a thin tongue whose leading particle
+/// moves with round-off: the default 1e-8 differs from 1e-10 by up to 2 % there,
+/// 1e-12 by 0.4 % (docs/notes.md, 2026-12-21), so no solver setting is held to it.
 #[test]
 fn a_solve_stopped_at_its_volume_error_keeps_the_front() {
-    let z = |set: &[&str]| -> Vec<[f64; 3]> {
+    let z = |set: &[&str]| -> (Vec<[f64; 3]>, f64, f64) {
         let s = run_case("configs/validation/dam_break_2d.yaml", set);
-        s["stages"]["probe_surge_front"]["comparison"]
+        let p = &s["stages"]["probe_surge_front"];
+        let off = p["clock_offset"]["offset_T"].as_f64().unwrap();
+        let e = p["clock_offset"]["max_error_relative"].as_f64().unwrap();
+        let z = p["comparison"]
             .as_array()
             .unwrap()
             .iter()
@@ -116,16 +120,19 @@ fn a_solve_stopped_at_its_volume_error_keeps_the_front() {
                     .collect();
                 [p[0], p[2], 0.0]
             })
-            .collect()
+            .collect();
+        (z, off, e)
     };
-    let a = z(&["stages[0].flow_step.tolerance=1e-10"]);
-    let b = z(&[
+    let a = z(&["stages[0].flow_step.tolerance=1e-10"]).0;
+    let (b, off, e) = z(&[
         "stages[0].flow_step.volume_tolerance=1e-5",
         "stages[0].flow_step.preconditioner=multigrid",
     ]);
+    assert!(off <= 0.267, "clock offset ΔT = {off} above MPS-Basic's 0.267");
+    assert!(e < 0.03, "front error {e} after the offset ΔT = {off}");
     assert_eq!(a.len(), b.len());
-    assert!(a.len() >= 12);
-    for (p, q) in a.iter().zip(&b) {
+    assert!(a.iter().filter(|p| p[0] <= 2.2).count() >= 6);
+    for (p, q) in a.iter().zip(&b).filter(|(p, _)| p[0] <= 2.2) {
         let e = (q[1] / p[1] - 1.0).abs();
         assert!(
             e < 0.01,

@@ -39,6 +39,25 @@ pub struct RunSetup {
     pub stages: Vec<Box<dyn DynStage>>,
 }
 
+/// Time of output frame `k`: k·every rounded to 12 significant digits, which is the
+/// double nearest the decimal a case writes (k·0.1 is 0.30000000000000004 for k = 3;
+/// this gives 0.3).
+pub fn grid_time(k: u64, every: f64) -> f64 {
+    let t = k as f64 * every;
+    format!("{t:.12e}").parse().unwrap_or(t)
+}
+
+/// The first output time after `time` by more than 1e-9 of `every` (a frame time
+/// the run has reached, give or take round-off, is behind it).
+pub fn next_grid_time(time: f64, every: f64) -> f64 {
+    let eps = 1e-9 * every;
+    let mut k = ((time + eps) / every).floor().max(0.0) as u64;
+    while grid_time(k, every) <= time + eps {
+        k += 1;
+    }
+    grid_time(k, every)
+}
+
 /// The state of a run: plain data, checkpointed whole.
 #[derive(Debug)]
 pub struct RunState {
@@ -376,7 +395,25 @@ impl RunSetup {
                 particles: fastest(&s.table, umax),
             });
         }
-        Ok(dt.min(t.end - s.time))
+        Ok(dt)
+    }
+
+    /// The step from `time` with Δt at most `dt`: it ends exactly on the next output
+    /// time or the end time when it would pass one, so that frames sit at the
+    /// output grid's times (`ds.sel(time=0.5)` finds them). A step that would leave
+    /// less than itself before that time takes half the gap instead, so no sliver of
+    /// a step follows. Returns Δt and the time at its end.
+    pub fn landing(&self, time: f64, dt: f64) -> (f64, f64) {
+        let c = &self.case.config;
+        let target = next_grid_time(time, c.output.every).min(c.time.end);
+        let gap = target - time;
+        if gap <= dt {
+            (gap, target)
+        } else if gap < 2.0 * dt {
+            (0.5 * gap, time + 0.5 * gap)
+        } else {
+            (dt, time + dt)
+        }
     }
 
     /// One step from `from` into `to` (whose buffers are reused), with the stages'
@@ -387,7 +424,7 @@ impl RunSetup {
         to: &mut RunState,
         ws: &mut Workspace,
     ) -> Result<f64, StepError> {
-        let dt = self.next_dt(from)?;
+        let (dt, end) = self.landing(from.time, self.next_dt(from)?);
         to.table.clone_from(&from.table);
         to.stage_states.clear();
         to.removed = from.removed;
@@ -436,7 +473,7 @@ impl RunSetup {
             }
         }
         to.step = from.step + 1;
-        to.time = from.time + dt;
+        to.time = end;
         self.check_state(to)?;
         Ok(dt)
     }
@@ -610,4 +647,21 @@ fn outside_domain(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_times_are_the_decimals_a_case_writes() {
+        assert_eq!(grid_time(3, 0.1), 0.3);
+        assert_eq!(grid_time(7, 0.1), 0.7);
+        assert_eq!(grid_time(0, 0.25), 0.0);
+        // a time at a frame, give or take round-off, looks to the next one
+        assert_eq!(next_grid_time(0.3, 0.1), 0.4);
+        assert_eq!(next_grid_time(0.29999999999999, 0.1), 0.4);
+        assert_eq!(next_grid_time(0.2999, 0.1), 0.3);
+        assert_eq!(next_grid_time(0.0, 0.5), 0.5);
+    }
 }

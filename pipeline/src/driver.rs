@@ -473,7 +473,7 @@ impl Runner {
                     });
                 }
             }
-            if self.state.time + eps >= self.frames_on_grid as f64 * every {
+            if self.state.time + eps >= crate::chain::grid_time(self.frames_on_grid, every) {
                 if let Err(e) = self.write_frame(self.frames_on_grid) {
                     break Err(e);
                 }
