@@ -128,7 +128,10 @@ fn a_solve_stopped_at_its_volume_error_keeps_the_front() {
         "stages[0].flow_step.volume_tolerance=1e-5",
         "stages[0].flow_step.preconditioner=multigrid",
     ]);
-    assert!(off <= 0.267, "clock offset ΔT = {off} above MPS-Basic's 0.267");
+    assert!(
+        off <= 0.267,
+        "clock offset ΔT = {off} above MPS-Basic's 0.267"
+    );
     assert!(e < 0.03, "front error {e} after the offset ΔT = {off}");
     assert_eq!(a.len(), b.len());
     assert!(a.iter().filter(|p| p[0] <= 2.2).count() >= 6);

@@ -635,6 +635,17 @@ fn outside_domain(
             ));
         }
     }
+    for (i, pr) in c.probes.iter().enumerate() {
+        if pr.at.len() == d && !inside(&pr.at) {
+            out.push((
+                format!("probes[{i}].at"),
+                format!(
+                    "{:?} m is outside the domain {:?} to {:?} m",
+                    pr.at, domain.min, domain.max
+                ),
+            ));
+        }
+    }
     for (i, s) in stages.iter().enumerate() {
         if let Some((key, p)) = s.places().into_iter().find(|(_, p)| !inside(p)) {
             out.push((

@@ -131,6 +131,10 @@ pub struct Runner {
     sink: Option<NetcdfSink>,
     vtu: Option<VtuSink>,
     frames_on_grid: u64,
+    /// Probe samples in the result, and the time of the next one (with
+    /// `output.probes_every`; without, every step takes one).
+    probe_samples: usize,
+    next_probe_time: f64,
     next_checkpoint_time: f64,
     wall_before: f64,
     dt_stats: (f64, f64, f64),
@@ -255,6 +259,7 @@ impl Runner {
             .iter()
             .map(|m| m.name.clone())
             .collect();
+        let state = setup.initial_state(table);
         let sink = NetcdfSink::create(
             &result_path(dir),
             &FileInfo {
@@ -266,10 +271,11 @@ impl Runner {
                 run_id: &run_id,
                 title: &case.config.name,
                 materials: &materials,
+                series: &crate::series::sample(&setup, &state),
+                probes: &case.config.probes,
             },
         )?;
         let vtu = vtu_sink(&setup, dir)?;
-        let state = setup.initial_state(table);
         let mut r = Runner {
             next_checkpoint_time: setup
                 .case
@@ -287,6 +293,8 @@ impl Runner {
             sink: Some(sink),
             vtu,
             frames_on_grid: 0,
+            probe_samples: 0,
+            next_probe_time: 0.0,
             wall_before: 0.0,
             dt_stats: (f64::INFINITY, 0.0, 0.0),
             last_checkpoint: None,
@@ -294,6 +302,7 @@ impl Runner {
         };
         r.write_frame(0)?;
         r.frames_on_grid = 1;
+        r.sample_probes()?;
         Ok(r)
     }
 
@@ -329,7 +338,13 @@ impl Runner {
             snap.capacity,
             snap.table.dim,
             keep,
+            snap.time,
         )?;
+        let probe_samples = sink.probe_samples();
+        let next_probe_time = match setup.case.config.output.probes_every {
+            Some(every) => crate::chain::next_grid_time(snap.time, every),
+            None => 0.0,
+        };
         for p in checkpoint::list(ckdir) {
             if checkpoint_step(&p).is_some_and(|s| s > snap.step) {
                 fs::remove_file(&p).map_err(io(&p, "cannot remove a later checkpoint"))?;
@@ -355,6 +370,8 @@ impl Runner {
             sink: Some(sink),
             vtu,
             frames_on_grid: snap.frames_on_grid,
+            probe_samples,
+            next_probe_time,
             next_checkpoint_time,
             wall_before: snap.wall_seconds,
             dt_stats: snap.dt_stats,
@@ -373,7 +390,8 @@ impl Runner {
 
     fn write_frame(&mut self, index: u64) -> Result<(), RunError> {
         let sink = self.sink.as_mut().expect("sink open");
-        sink.write_frame(index as usize, self.state.time, &self.state.table)?;
+        let series = crate::series::sample(&self.setup, &self.state);
+        sink.write_frame(index as usize, self.state.time, &self.state.table, &series)?;
         if let Some(v) = self.vtu.as_mut() {
             v.write_frame(index as usize, self.state.time, &self.state.table)
                 .map_err(io(&self.dir, "cannot write the VTU frame"))?;
@@ -415,7 +433,31 @@ impl Runner {
     }
 
     /// Writes a checkpoint of the current state.
+    /// Reads the probes into the result when a sample is due: every step, or at
+    /// the first step at or past each multiple of `output.probes_every`.
+    fn sample_probes(&mut self) -> Result<(), RunError> {
+        let c = &self.setup.case.config;
+        if c.probes.is_empty() {
+            return Ok(());
+        }
+        if let Some(every) = c.output.probes_every {
+            if self.state.time + 1e-9 * every < self.next_probe_time {
+                return Ok(());
+            }
+            self.next_probe_time = crate::chain::next_grid_time(self.state.time, every);
+        }
+        let readings = crate::probes::read(&self.state.table, &c.probes);
+        let sink = self.sink.as_mut().expect("sink open");
+        sink.write_probes(self.probe_samples, self.state.time, &readings)?;
+        self.probe_samples += 1;
+        Ok(())
+    }
+
     pub fn checkpoint(&mut self, wall: f64) -> Result<PathBuf, RunError> {
+        // the result holds everything up to the checkpoint before it is written
+        if let Some(s) = self.sink.as_mut() {
+            s.sync()?;
+        }
         let p = checkpoint::write(
             &checkpoint_dir(&self.dir),
             &self.snapshot(wall),
@@ -473,6 +515,9 @@ impl Runner {
                     });
                 }
             }
+            if let Err(e) = self.sample_probes() {
+                break Err(e);
+            }
             if self.state.time + eps >= crate::chain::grid_time(self.frames_on_grid, every) {
                 if let Err(e) = self.write_frame(self.frames_on_grid) {
                     break Err(e);
@@ -519,6 +564,25 @@ impl Runner {
             extra_frame = Some(self.write_frame(self.frames_on_grid));
         }
         let ck = self.checkpoint(wall(self));
+        // series.csv from the file's series, so that it holds a resumed run's
+        // earlier frames too
+        let series_write = self.sink.as_ref().map(|s| {
+            let path = self.dir.join("series.csv");
+            s.series().map_err(RunError::from).and_then(|c| {
+                checkpoint::write_atomic(&path, crate::series::to_csv(&c).as_bytes())
+                    .map_err(io(&path, "cannot write the time series"))
+            })
+        });
+        let probes_write = self.sink.as_ref().map(|s| {
+            let path = self.dir.join("probes.csv");
+            s.probes_csv()
+                .map_err(RunError::from)
+                .and_then(|c| match c {
+                    Some(text) => checkpoint::write_atomic(&path, text.as_bytes())
+                        .map_err(io(&path, "cannot write the probe samples")),
+                    None => Ok(()),
+                })
+        });
         let close = self.sink.take().map(|s| s.close()).unwrap_or(Ok(()));
         let error = outcome.as_ref().err().map(|e| match (e, &ck) {
             (RunError::Failed { error, .. }, Ok(p)) => {
@@ -537,6 +601,8 @@ impl Runner {
             return Err(e);
         }
         close?;
+        series_write.unwrap_or(Ok(()))?;
+        probes_write.unwrap_or(Ok(()))?;
         summary_write.map_err(io(
             &self.dir.join("summary.json"),
             "cannot write the summary",

@@ -228,6 +228,12 @@ pub trait Stage: Send + Sync + 'static {
         Figures::new()
     }
 
+    /// Whole-run quantities the stage adds to the time series (series.rs), at every
+    /// frame: the same names, in the same order, at every call.
+    fn series(&self, _state: &Self::State) -> Vec<crate::series::SeriesValue> {
+        vec![]
+    }
+
     /// This build's encoding of a state that a checkpoint of format `from` holds as
     /// `bytes` (checkpoint.rs, format policy). Format 1 recorded no layouts; a stage
     /// whose state's layout is the same as then keeps its bytes (the default), one
@@ -348,6 +354,7 @@ pub trait DynStage: Send + Sync {
         ctx: &StepContext,
     ) -> Result<(), StageError>;
     fn figures(&self, state: &StageState, scratch: &StageScratch) -> Figures;
+    fn series(&self, state: &StageState) -> Vec<crate::series::SeriesValue>;
     fn pending(&self, state: &StageState) -> bool;
     fn clone_state(&self, state: &StageState) -> StageState;
     fn encode_state(&self, state: &StageState) -> Vec<u8>;
@@ -416,6 +423,9 @@ impl<S: Stage> DynStage for S {
             .downcast_ref()
             .expect("stage scratch of another stage");
         Stage::figures(self, typed::<S>(state), sc)
+    }
+    fn series(&self, state: &StageState) -> Vec<crate::series::SeriesValue> {
+        Stage::series(self, typed::<S>(state))
     }
     fn pending(&self, state: &StageState) -> bool {
         Stage::pending(self, typed::<S>(state))

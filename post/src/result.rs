@@ -199,12 +199,17 @@ impl ResultFile {
         let kinds = kind_v
             .get_values::<i8, _>([(frame..frame + 1).into(), netcdf::Extent::from(..)])
             .map_err(|e| read_err(&self.path, format!("kind: {e}")))?;
-        let mats = self
+        let mat_v = self
             .file
             .variable("material")
-            .ok_or_else(|| read_err(&self.path, "no `material` variable"))?
-            .get_values::<i8, _>([(frame..frame + 1).into(), netcdf::Extent::from(..)])
-            .map_err(|e| read_err(&self.path, format!("material: {e}")))?;
+            .ok_or_else(|| read_err(&self.path, "no `material` variable"))?;
+        // a record over `particle`; earlier results stored it per frame
+        let mats = if mat_v.dimensions().len() == 1 {
+            mat_v.get_values::<i8, _>(..)
+        } else {
+            mat_v.get_values::<i8, _>([(frame..frame + 1).into(), netcdf::Extent::from(..)])
+        }
+        .map_err(|e| read_err(&self.path, format!("material: {e}")))?;
         let pos = self.f64_frame("position", frame, d)?;
         let r0 = self.f64_frame("r0", frame, 1)?;
         let temp = self.f64_frame("temperature", frame, 1)?;

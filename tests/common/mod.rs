@@ -65,9 +65,14 @@ pub fn frame_f64(path: &Path, var: &str, frame: usize) -> Vec<f64> {
     v.get_values::<f64, _>(ext).unwrap()
 }
 
+/// The i8 values of a variable at one frame (of a record over `particle`, such as
+/// `material`, all of them).
 pub fn frame_i8(path: &Path, var: &str, frame: usize) -> Vec<i8> {
     let f = netcdf::open(path).unwrap();
     let v = f.variable(var).unwrap();
+    if v.dimensions().len() == 1 {
+        return v.get_values::<i8, _>(..).unwrap();
+    }
     v.get_values::<i8, _>([(frame..frame + 1).into(), netcdf::Extent::from(..)])
         .unwrap()
 }

@@ -40,6 +40,20 @@ pub struct Config {
     pub output: OutputConfig,
     #[serde(default)]
     pub checkpoint: CheckpointConfig,
+    /// Thermocouples: points where the temperature and solid fraction are sampled
+    /// (every step, or every `output.probes_every` seconds).
+    #[serde(default)]
+    pub probes: Vec<ProbeSpec>,
+}
+
+/// One probe point.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeSpec {
+    /// Its label in the result and the CSV (letters, digits, `_`, `-`).
+    pub name: String,
+    /// Where it is, m.
+    pub at: Vec<f64>,
 }
 
 /// MPS kernel choices (design §2).
@@ -284,6 +298,9 @@ pub struct OutputConfig {
     pub every: f64,
     #[serde(default = "default_formats")]
     pub format: Vec<Format>,
+    /// Simulated seconds between probe samples (default: every step).
+    #[serde(default)]
+    pub probes_every: Option<f64>,
 }
 
 fn default_formats() -> Vec<Format> {

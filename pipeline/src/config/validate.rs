@@ -274,6 +274,28 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
             "name at least one format (netcdf, vtu)".into(),
         );
     }
+    if let Some(t) = c.output.probes_every {
+        positive(&mut bad, "output.probes_every", t);
+    }
+    for (i, pr) in c.probes.iter().enumerate() {
+        let ok = !pr.name.is_empty()
+            && pr
+                .name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-');
+        if !ok {
+            bad(
+                format!("probes[{i}].name"),
+                format!("`{}`: use letters, digits, `_` and `-` only", pr.name),
+            );
+        } else if let Some(j) = c.probes[..i].iter().position(|q| q.name == pr.name) {
+            bad(
+                format!("probes[{i}].name"),
+                format!("`{}` is already the name of probes[{j}]", pr.name),
+            );
+        }
+        vector(&mut bad, &format!("probes[{i}].at"), &pr.at, c.dimension);
+    }
     if c.checkpoint.every_steps == Some(0) {
         bad("checkpoint.every_steps".into(), "must be at least 1".into());
     }

@@ -5,6 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::config::ProbeSpec;
+use crate::probes::Reading;
+use crate::series::SeriesValue;
 use crate::table::{Kind, ParticleTable};
 
 /// NetCDF's default fill values (NC_FILL_DOUBLE, NC_FILL_BYTE).
@@ -35,6 +38,26 @@ pub fn locked_by_another(path: &Path, for_writing: bool) -> bool {
     matches!(r, Err(std::fs::TryLockError::WouldBlock))
 }
 
+/// Deflate (level 1, with shuffle) in chunks of one frame for a variable over
+/// `time`: fill values and slowly varying fields pack to a fraction, and a frame
+/// reads as one chunk.
+fn compress(v: &mut netcdf::VariableMut, capacity: usize, dim: usize) -> Result<(), netcdf::Error> {
+    let dims: Vec<String> = v.dimensions().iter().map(|d| d.name()).collect();
+    if dims.first().map(String::as_str) != Some("time") {
+        return Ok(());
+    }
+    let chunk: Vec<usize> = dims
+        .iter()
+        .map(|d| match d.as_str() {
+            "time" => 1,
+            "spatial" => dim,
+            _ => capacity.max(1),
+        })
+        .collect();
+    v.set_chunking(&chunk)?;
+    v.set_compression(1, true)
+}
+
 /// Metadata written once when the file is created.
 pub struct FileInfo<'a> {
     pub capacity: usize,
@@ -45,6 +68,9 @@ pub struct FileInfo<'a> {
     pub run_id: &'a str,
     pub title: &'a str,
     pub materials: &'a [String],
+    /// The time series' columns (their values are the initial state's).
+    pub series: &'a [SeriesValue],
+    pub probes: &'a [ProbeSpec],
 }
 
 /// An open result file.
@@ -58,6 +84,15 @@ pub struct NetcdfSink {
 /// A text attribute of the root group, stored as NC_CHAR or as a single NC_STRING.
 pub fn text_attribute(file: &netcdf::File, name: &str) -> Option<String> {
     match file.attribute(name)?.value().ok()? {
+        netcdf::AttributeValue::Str(s) => Some(s),
+        netcdf::AttributeValue::Strs(mut v) if v.len() == 1 => v.pop(),
+        _ => None,
+    }
+}
+
+/// A text attribute of a variable.
+fn text_attr_of(v: &netcdf::Variable, name: &str) -> Option<String> {
+    match v.attribute(name)?.value().ok()? {
         netcdf::AttributeValue::Str(s) => Some(s),
         netcdf::AttributeValue::Strs(mut v) if v.len() == 1 => v.pop(),
         _ => None,
@@ -153,16 +188,15 @@ impl NetcdfSink {
         let ids: Vec<i32> = (0..info.capacity as i32).collect();
         v.put_values(&ids, ..).map_err(err)?;
 
+        // `spatial` labelled x, y (, z): position.sel(spatial="x")
         let mut v = f
-            .add_variable::<i32>("spatial", &["spatial"])
+            .add_string_variable("spatial", &["spatial"])
             .map_err(err)?;
-        v.put_attribute(
-            "long_name",
-            "spatial axis (0 = x, 1 = y, 2 = z; the last is vertical)",
-        )
-        .map_err(err)?;
-        let ax: Vec<i32> = (0..info.dim as i32).collect();
-        v.put_values(&ax, ..).map_err(err)?;
+        v.put_attribute("long_name", "spatial axis (the last is vertical)")
+            .map_err(err)?;
+        for (a, name) in ["x", "y", "z"].iter().take(info.dim).enumerate() {
+            v.put_string(name, [a]).map_err(err)?;
+        }
 
         for (name, units, long) in [
             ("position", "m", "particle position"),
@@ -172,6 +206,7 @@ impl NetcdfSink {
                 .add_variable::<f64>(name, &["time", "particle", "spatial"])
                 .map_err(err)?;
             v.set_fill_value(FILL_F64).map_err(err)?;
+            compress(&mut v, info.capacity, info.dim).map_err(err)?;
             v.put_attribute("units", units).map_err(err)?;
             v.put_attribute("long_name", long).map_err(err)?;
         }
@@ -180,6 +215,7 @@ impl NetcdfSink {
                 .add_variable::<f64>(name, &["time", "particle"])
                 .map_err(err)?;
             v.set_fill_value(FILL_F64).map_err(err)?;
+            compress(&mut v, info.capacity, info.dim).map_err(err)?;
             v.put_attribute("units", *units).map_err(err)?;
             v.put_attribute("long_name", *long).map_err(err)?;
             if let Some(s) = std {
@@ -190,6 +226,7 @@ impl NetcdfSink {
             .add_variable::<i8>("kind", &["time", "particle"])
             .map_err(err)?;
         v.set_fill_value(FILL_I8).map_err(err)?;
+        compress(&mut v, info.capacity, info.dim).map_err(err)?;
         v.put_attribute("long_name", "particle kind").map_err(err)?;
         v.put_attribute(
             "flag_values",
@@ -202,7 +239,7 @@ impl NetcdfSink {
         )
         .map_err(err)?;
         let mut v = f
-            .add_variable::<i8>("material", &["time", "particle"])
+            .add_variable::<i8>("material", &["particle"])
             .map_err(err)?;
         v.set_fill_value(FILL_I8).map_err(err)?;
         v.put_attribute("long_name", "material index")
@@ -239,6 +276,61 @@ impl NetcdfSink {
             v.put_attribute("units", *units).map_err(err)?;
             v.put_attribute("long_name", *long).map_err(err)?;
         }
+        if !info.probes.is_empty() {
+            f.add_dimension("probe", info.probes.len()).map_err(err)?;
+            f.add_unlimited_dimension("probe_time").map_err(err)?;
+            let mut v = f
+                .add_variable::<f64>("probe_time", &["probe_time"])
+                .map_err(err)?;
+            v.put_attribute("units", "s").map_err(err)?;
+            v.put_attribute("long_name", "simulated time of the probe samples")
+                .map_err(err)?;
+            let mut v = f.add_string_variable("probe", &["probe"]).map_err(err)?;
+            v.put_attribute("long_name", "probe name").map_err(err)?;
+            for (i, p) in info.probes.iter().enumerate() {
+                v.put_string(&p.name, [i]).map_err(err)?;
+            }
+            let mut v = f
+                .add_variable::<f64>("probe_position", &["probe", "spatial"])
+                .map_err(err)?;
+            v.put_attribute("units", "m").map_err(err)?;
+            v.put_attribute("long_name", "probe position")
+                .map_err(err)?;
+            let at: Vec<f64> = info.probes.iter().flat_map(|p| p.at.clone()).collect();
+            v.put_values(&at, ..).map_err(err)?;
+            for (name, units, long) in [
+                ("probe_temperature", "K", "temperature at the probe"),
+                ("probe_solid_fraction", "1", "solid fraction at the probe"),
+            ] {
+                let mut v = f
+                    .add_variable::<f64>(name, &["probe_time", "probe"])
+                    .map_err(err)?;
+                v.set_fill_value(FILL_F64).map_err(err)?;
+                v.put_attribute("units", units).map_err(err)?;
+                v.put_attribute("long_name", long).map_err(err)?;
+            }
+            let mut v = f
+                .add_variable::<i32>("probe_particle", &["probe_time", "probe"])
+                .map_err(err)?;
+            v.set_fill_value(-1i32).map_err(err)?;
+            v.put_attribute("long_name", "id of the particle nearest to the probe")
+                .map_err(err)?;
+        }
+        for c in info.series {
+            if f.variable(c.name).is_some() {
+                return Err(SinkError::Mismatch {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "two variables named `{}` (a time series column and another)",
+                        c.name
+                    ),
+                });
+            }
+            let mut v = f.add_variable::<f64>(c.name, &["time"]).map_err(err)?;
+            v.put_attribute("units", c.units.as_str()).map_err(err)?;
+            v.put_attribute("long_name", c.long_name).map_err(err)?;
+            v.put_attribute("mpscast_role", "series").map_err(err)?;
+        }
         f.sync().map_err(err)?;
         Ok(NetcdfSink {
             file: f,
@@ -259,6 +351,7 @@ impl NetcdfSink {
         capacity: usize,
         dim: usize,
         frames: usize,
+        time: f64,
     ) -> Result<Self, SinkError> {
         let err = |source| SinkError::Netcdf {
             path: path.to_path_buf(),
@@ -287,9 +380,19 @@ impl NetcdfSink {
                 "particle or spatial dimension differs from the checkpoint".into(),
             ));
         }
-        if f.dimension_len("time").unwrap_or(0) > frames {
+        // the probe samples up to the checkpoint's time, which is a sample's time
+        let samples = match f.variable("probe_time") {
+            Some(v) => {
+                let t: Vec<f64> = v.get_values(..).map_err(err)?;
+                t.iter().take_while(|&&x| x <= time).count()
+            }
+            None => 0,
+        };
+        if f.dimension_len("time").unwrap_or(0) > frames
+            || f.dimension_len("probe_time").unwrap_or(0) > samples
+        {
             f.close().map_err(err)?;
-            Self::keep_frames(path, frames)?;
+            Self::keep_frames(path, frames, samples)?;
             f = netcdf::append(path).map_err(err)?;
         }
         Ok(NetcdfSink {
@@ -316,6 +419,7 @@ impl NetcdfSink {
         index: usize,
         time: f64,
         t: &ParticleTable,
+        series: &[SeriesValue],
     ) -> Result<(), SinkError> {
         let path = self.path.clone();
         let err = |source| SinkError::Netcdf {
@@ -370,6 +474,17 @@ impl NetcdfSink {
             .expect("time")
             .put_values(&[time], [index..index + 1])
             .map_err(err)?;
+        for c in series {
+            let v = f.variable_mut(c.name).ok_or_else(|| SinkError::Mismatch {
+                path: path.clone(),
+                message: format!(
+                    "no time series variable `{}` (the file was made by another build)",
+                    c.name
+                ),
+            })?;
+            let mut v = v;
+            v.put_values(&[c.value], [index..index + 1]).map_err(err)?;
+        }
         put_vec(f, "position", &t.position).map_err(err)?;
         put_vec(f, "velocity", &t.velocity).map_err(err)?;
         put(f, "pressure", &t.pressure).map_err(err)?;
@@ -379,7 +494,16 @@ impl NetcdfSink {
         put(f, "enthalpy", &t.enthalpy).map_err(err)?;
         put(f, "r0", &t.r0).map_err(err)?;
         put_i8(f, "kind", &|r| t.kind[r] as i8).map_err(err)?;
-        put_i8(f, "material", &|r| t.material[r] as i8).map_err(err)?;
+        // a particle's material is set at its birth: a record like its mass
+        let v = f.variable("material").expect("material");
+        let mut mat: Vec<i8> = v.get_values(0..cap).map_err(err)?;
+        for (row, id) in rows() {
+            mat[id] = t.material[row] as i8;
+        }
+        f.variable_mut("material")
+            .expect("material")
+            .put_values(&mat, 0..cap)
+            .map_err(err)?;
         // Per-particle records: kept up to date at every frame, so they are complete
         // in an interrupted run's file too. Removed particles keep their last values.
         let mut per = |name: &str, value: &dyn Fn(usize) -> f64| -> Result<(), netcdf::Error> {
@@ -405,18 +529,20 @@ impl NetcdfSink {
         Ok(())
     }
 
-    /// Keeps the first `frames` frames of the result at `path` and drops the later
-    /// ones (a run resumed from an earlier checkpoint; the frames after it belong to
-    /// the run it replaces). NetCDF cannot shorten a dimension, so the file is copied
+    /// Keeps the first `frames` frames (and `samples` probe samples) of the result
+    /// at `path` and drops the later ones (a run resumed from an earlier checkpoint;
+    /// the frames after it belong to the run it replaces). NetCDF cannot shorten a dimension, so the file is copied
     /// with the time dimension cut to a file beside it, which then replaces it: an
     /// interruption at any moment leaves the old file or the new one, whole.
-    fn keep_frames(path: &Path, frames: usize) -> Result<(), SinkError> {
+    fn keep_frames(path: &Path, frames: usize, samples: usize) -> Result<(), SinkError> {
         let err = |source| SinkError::Netcdf {
             path: path.to_path_buf(),
             cause: source,
         };
         let old = netcdf::open(path).map_err(err)?;
-        if old.dimension_len("time").unwrap_or(0) <= frames {
+        if old.dimension_len("time").unwrap_or(0) <= frames
+            && old.dimension_len("probe_time").unwrap_or(0) <= samples
+        {
             return Ok(());
         }
         let tmp = path.with_extension("nc.cut");
@@ -441,6 +567,11 @@ impl NetcdfSink {
             let mut nv = new
                 .add_variable_with_type(&v.name(), &names, &v.vartype())
                 .map_err(err)?;
+            let (cap, d) = (
+                old.dimension_len("particle").unwrap_or(1),
+                old.dimension_len("spatial").unwrap_or(1),
+            );
+            compress(&mut nv, cap, d).map_err(err)?;
             for a in v.attributes() {
                 nv.put_attribute(a.name(), a.value().map_err(err)?)
                     .map_err(err)?;
@@ -451,7 +582,9 @@ impl NetcdfSink {
                 .dimensions()
                 .iter()
                 .map(|d| {
-                    if d.is_unlimited() {
+                    if d.name() == "probe_time" {
+                        (0..samples).into()
+                    } else if d.is_unlimited() {
                         (0..frames).into()
                     } else {
                         (0..d.len()).into()
@@ -473,6 +606,12 @@ impl NetcdfSink {
                     let x: Vec<i8> = v.get_values(ext.as_slice()).map_err(err)?;
                     nv.put_values(&x, ext.as_slice()).map_err(err)?;
                 }
+                T::String if ext.len() == 1 => {
+                    for i in 0..v.len() {
+                        let x = v.get_string([i]).map_err(err)?;
+                        nv.put_string(&x, [i]).map_err(err)?;
+                    }
+                }
                 other => {
                     return Err(SinkError::Mismatch {
                         path: path.to_path_buf(),
@@ -489,6 +628,137 @@ impl NetcdfSink {
         std::fs::rename(&tmp, path).map_err(|e| SinkError::Mismatch {
             path: path.to_path_buf(),
             message: format!("cannot replace it with its first {frames} frames: {e}"),
+        })
+    }
+
+    /// Writes probe sample `index` (overwriting one already there).
+    pub fn write_probes(
+        &mut self,
+        index: usize,
+        time: f64,
+        readings: &[Reading],
+    ) -> Result<(), SinkError> {
+        let path = self.path.clone();
+        let err = |source| SinkError::Netcdf {
+            path: path.clone(),
+            cause: source,
+        };
+        let n = readings.len();
+        let f = &mut self.file;
+        let fin = |x: f64| if x.is_finite() { x } else { FILL_F64 };
+        f.variable_mut("probe_time")
+            .expect("probe_time")
+            .put_values(&[time], [index..index + 1])
+            .map_err(err)?;
+        let temp: Vec<f64> = readings.iter().map(|r| fin(r.temperature)).collect();
+        let fs: Vec<f64> = readings.iter().map(|r| fin(r.solid_fraction)).collect();
+        let id: Vec<i32> = readings.iter().map(|r| r.particle).collect();
+        f.variable_mut("probe_temperature")
+            .expect("probe_temperature")
+            .put_values(&temp, [index..index + 1, 0..n])
+            .map_err(err)?;
+        f.variable_mut("probe_solid_fraction")
+            .expect("probe_solid_fraction")
+            .put_values(&fs, [index..index + 1, 0..n])
+            .map_err(err)?;
+        f.variable_mut("probe_particle")
+            .expect("probe_particle")
+            .put_values(&id, [index..index + 1, 0..n])
+            .map_err(err)?;
+        Ok(())
+    }
+
+    /// Number of probe samples in the file.
+    pub fn probe_samples(&self) -> usize {
+        self.file.dimension_len("probe_time").unwrap_or(0)
+    }
+
+    /// The probe samples as CSV: time, then each probe's temperature, solid
+    /// fraction and nearest particle; empty cells where a probe read nothing.
+    pub fn probes_csv(&self) -> Result<Option<String>, SinkError> {
+        let err = |source| SinkError::Netcdf {
+            path: self.path.clone(),
+            cause: source,
+        };
+        let Some(names_v) = self.file.variable("probe") else {
+            return Ok(None);
+        };
+        let names: Vec<String> = (0..names_v.len())
+            .map(|i| names_v.get_string([i]))
+            .collect::<Result<_, _>>()
+            .map_err(err)?;
+        let get = |name: &str| -> Result<Vec<f64>, SinkError> {
+            self.file
+                .variable(name)
+                .expect("probe variable")
+                .get_values(..)
+                .map_err(err)
+        };
+        let time = get("probe_time")?;
+        let temp = get("probe_temperature")?;
+        let fs = get("probe_solid_fraction")?;
+        let id: Vec<i32> = self
+            .file
+            .variable("probe_particle")
+            .expect("probe_particle")
+            .get_values(..)
+            .map_err(err)?;
+        let mut s = String::from("time [s]");
+        for n in &names {
+            s.push_str(&format!(
+                ",{n} temperature [K],{n} solid_fraction [1],{n} particle"
+            ));
+        }
+        s.push('\n');
+        let cell = |x: f64| {
+            if x == FILL_F64 {
+                String::new()
+            } else {
+                format!("{x}")
+            }
+        };
+        let k = names.len();
+        for (r, t) in time.iter().enumerate() {
+            s.push_str(&format!("{t}"));
+            for p in 0..k {
+                let i = r * k + p;
+                let idc = if id[i] < 0 {
+                    String::new()
+                } else {
+                    id[i].to_string()
+                };
+                s.push_str(&format!(",{},{},{idc}", cell(temp[i]), cell(fs[i])));
+            }
+            s.push('\n');
+        }
+        Ok(Some(s))
+    }
+
+    /// The time series in the file, every frame: `time`, then the columns in the
+    /// order they were made (name, units, values).
+    pub fn series(&self) -> Result<Vec<(String, String, Vec<f64>)>, SinkError> {
+        let err = |source| SinkError::Netcdf {
+            path: self.path.clone(),
+            cause: source,
+        };
+        let mut out = vec![];
+        for v in self.file.variables() {
+            let role = text_attr_of(&v, "mpscast_role");
+            if v.name() != "time" && role.as_deref() != Some("series") {
+                continue;
+            }
+            let units = text_attr_of(&v, "units").unwrap_or_default();
+            let x: Vec<f64> = v.get_values(..).map_err(err)?;
+            out.push((v.name(), units, x));
+        }
+        Ok(out)
+    }
+
+    /// Flushes what is written to disk.
+    pub fn sync(&mut self) -> Result<(), SinkError> {
+        self.file.sync().map_err(|source| SinkError::Netcdf {
+            path: self.path.clone(),
+            cause: source,
         })
     }
 

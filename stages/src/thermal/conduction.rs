@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use mpscast_pipeline::series::{per_depth, SeriesValue};
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
@@ -40,6 +41,7 @@ fn default_safety() -> f64 {
 }
 
 pub struct ThermalStep {
+    dim: usize,
     safety: f64,
     held: Vec<bool>,
     /// (material index, name) of each held material, in the order given.
@@ -103,6 +105,7 @@ impl ThermalStep {
             surface.insert(held_name.clone(), faces);
         }
         Ok(ThermalStep {
+            dim: ctx.config.dimension,
             surface,
             safety: p.safety,
             held,
@@ -486,6 +489,16 @@ impl Stage for ThermalStep {
             tracing::debug!(step = ctx.step, nsub, "thermal_step sub-cycles");
         }
         Ok(())
+    }
+
+    fn series(&self, s: &ThermalState) -> Vec<SeriesValue> {
+        let held: f64 = s.held_heat.values().sum();
+        vec![SeriesValue::new(
+            "held_heat",
+            per_depth("J", self.dim),
+            "heat that flowed into the held (fixed-temperature) materials since the start",
+            held,
+        )]
     }
 
     fn figures(&self, s: &ThermalState, _cache: &MoldPairs) -> Figures {
