@@ -42,5 +42,10 @@ stages:
   - shrinkage_update: {}
 output:
   every: 10
+  probes_every: 1.0
+probes:                     # thermocouples: `mpscast render RESULT --probes` draws them
+  - {name: centre, at: [0.018, 0.018]}
+  - {name: near_wall, at: [0.003, 0.018]}
+  - {name: mold, at: [-0.006, 0.018]}
 checkpoint:
   every_steps: 100

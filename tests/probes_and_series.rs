@@ -194,7 +194,8 @@ fn probes_and_series_are_the_same_across_a_resume() {
 #[test]
 fn bad_probes_are_refused_by_key() {
     let tmp = tempfile::tempdir().unwrap();
-    let base = std::fs::read_to_string(repo().join("configs/default.yaml")).unwrap();
+    let base =
+        std::fs::read_to_string(repo().join("configs/validation/conduction_1d.yaml")).unwrap();
     for (probes, key, says) in [
         (
             "[{name: a, at: [0.01, 0.01, 0.0]}]",
@@ -235,4 +236,86 @@ fn bad_probes_are_refused_by_key() {
         assert!(err.contains("case.yaml:"), "no line: {err}");
         assert!(!out.exists());
     }
+}
+
+fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let dec = png::Decoder::new(std::fs::File::open(path).unwrap());
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    (info.width, info.height, buf)
+}
+
+/// `render --probes` draws the cooling curves: a PNG of the asked size in which each
+/// probe's line colour is drawn, and the wall's probe, held at 400 K all along, is a
+/// level line across most of the plot. A result without probes is refused.
+#[test]
+fn render_probes_draws_the_cooling_curves() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = conduction_with_probes(tmp.path());
+    let out = tmp.path().join("r");
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let nc = out.join("result.nc");
+    let png = tmp.path().join("curves.png");
+    run_ok(&[
+        "render",
+        nc.to_str().unwrap(),
+        "--probes",
+        "-o",
+        png.to_str().unwrap(),
+        "--size",
+        "800x600",
+    ]);
+    let (w, h, px) = decode_png(&png);
+    assert_eq!((w, h), (800, 600));
+    let at = |x: u32, y: u32| {
+        let k = 3 * (y * w + x) as usize;
+        [px[k], px[k + 1], px[k + 2]]
+    };
+    // tab10 blue, orange, green: tc5, tc10, wall
+    let colours = [[31, 119, 180], [255, 127, 14], [44, 160, 44]];
+    for c in colours {
+        let n = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| at(x, y) == c)
+            .count();
+        assert!(n > 200, "colour {c:?}: {n} pixels");
+    }
+    let longest_green_row = (0..h)
+        .map(|y| (0..w).filter(|&x| at(x, y) == colours[2]).count())
+        .max()
+        .unwrap();
+    assert!(
+        longest_green_row as f64 > 0.7 * w as f64,
+        "{longest_green_row}"
+    );
+    // without probes: a clear refusal
+    let plain = tmp.path().join("plain");
+    run_ok(&[
+        "run",
+        repo()
+            .join("configs/validation/conduction_1d.yaml")
+            .to_str()
+            .unwrap(),
+        "--out",
+        plain.to_str().unwrap(),
+        "--set",
+        "time.end=1",
+    ]);
+    let o = bin()
+        .args([
+            "render",
+            plain.join("result.nc").to_str().unwrap(),
+            "--probes",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no probes"), "{}", stderr(&o));
 }

@@ -220,7 +220,16 @@ fn claim_dir(dir: &Path, force: bool) -> Result<RunLock, RunError> {
 fn vtu_sink(setup: &RunSetup, dir: &Path) -> Result<Option<VtuSink>, RunError> {
     if setup.case.config.output.format.contains(&Format::Vtu) {
         Ok(Some(
-            VtuSink::open(dir).map_err(io(dir, "cannot create the vtu folder"))?,
+            VtuSink::open(
+                dir,
+                &setup
+                    .materials
+                    .list
+                    .iter()
+                    .map(|m| m.name.clone())
+                    .collect::<Vec<_>>(),
+            )
+            .map_err(io(dir, "cannot create the vtu folder"))?,
         ))
     } else {
         Ok(None)

@@ -41,6 +41,16 @@ impl Frame {
 /// label: 2^27 of them about 1.5 GB).
 pub const MAX_VOXELS: usize = 1 << 27;
 
+/// The probes' samples: sample k of probe p at `[k * names.len() + p]`; NaN where
+/// a probe read nothing.
+#[derive(Clone, Debug)]
+pub struct Probes {
+    pub names: Vec<String>,
+    pub time: Vec<f64>,
+    pub temperature: Vec<f64>,
+    pub solid_fraction: Vec<f64>,
+}
+
 /// An open result file.
 pub struct ResultFile {
     file: netcdf::File,
@@ -167,6 +177,44 @@ impl ResultFile {
         }
         v.get_values::<f64, _>(ext)
             .map_err(|e| read_err(&self.path, format!("{name}: {e}")))
+    }
+
+    /// The probe samples (`probes:` in the case), or None if the run had none.
+    pub fn probes(&self) -> Result<Option<Probes>, PostError> {
+        let Some(names_v) = self.file.variable("probe") else {
+            return Ok(None);
+        };
+        let e = |what: &str, err: netcdf::Error| read_err(&self.path, format!("{what}: {err}"));
+        let names: Vec<String> = (0..names_v.len())
+            .map(|i| names_v.get_string([i]))
+            .collect::<Result<_, _>>()
+            .map_err(|x| e("probe", x))?;
+        let get = |name: &str| -> Result<Vec<f64>, PostError> {
+            let v = self
+                .file
+                .variable(name)
+                .ok_or_else(|| read_err(&self.path, format!("no `{name}` variable")))?;
+            let x: Vec<f64> = v.get_values(..).map_err(|x| e(name, x))?;
+            Ok(x.into_iter()
+                .map(|v| if v == FILL_F64 { f64::NAN } else { v })
+                .collect())
+        };
+        let time = get("probe_time")?;
+        let temperature = get("probe_temperature")?;
+        let solid_fraction = get("probe_solid_fraction")?;
+        let n = names.len();
+        if temperature.len() != time.len() * n || solid_fraction.len() != time.len() * n {
+            return Err(read_err(
+                &self.path,
+                "probe variables do not match the probe and probe_time dimensions",
+            ));
+        }
+        Ok(Some(Probes {
+            names,
+            time,
+            temperature,
+            solid_fraction,
+        }))
     }
 
     /// Per-particle values (freezing records), indexed by id; NaN where unset.

@@ -127,7 +127,7 @@ enum Command {
         #[arg(long, default_value = "solid_fraction")]
         field: String,
         /// Size of each panel, pixels.
-        #[arg(long, default_value = "360x360")]
+        #[arg(long, default_value = render::DEFAULT_SIZE)]
         size: String,
         /// Where to write the surface mesh (default: surface.ply next to the result).
         #[arg(long)]
@@ -135,6 +135,10 @@ enum Command {
         /// Do not write the surface mesh.
         #[arg(long)]
         no_mesh: bool,
+        /// Draw the cooling curves at the case's probes instead (temperature and
+        /// solid fraction over time; default file: probes.png next to the result).
+        #[arg(long)]
+        probes: bool,
     },
     /// Inspect a checkpoint, or write the golden checkpoints anew.
     Checkpoint {
@@ -227,6 +231,7 @@ pub fn main() -> ExitCode {
             size,
             mesh,
             no_mesh,
+            probes,
         } => render::render(render::RenderArgs {
             result,
             out,
@@ -235,6 +240,7 @@ pub fn main() -> ExitCode {
             size,
             mesh,
             no_mesh,
+            probes,
         }),
     });
     match result {

@@ -8,6 +8,9 @@ use mpscast_post::render::mesh::casting_surface;
 use mpscast_post::render::{montage, Quantity, SectionOptions};
 use mpscast_post::result::ResultFile;
 
+/// `--size`'s default (a section panel's size).
+pub const DEFAULT_SIZE: &str = "360x360";
+
 /// Panels of one montage at most.
 const MAX_PANELS: usize = 64;
 
@@ -19,6 +22,7 @@ pub struct RenderArgs {
     pub size: String,
     pub mesh: Option<PathBuf>,
     pub no_mesh: bool,
+    pub probes: bool,
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize)> {
@@ -63,6 +67,9 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
         }
     }
     let file = ResultFile::open(&a.result)?;
+    if a.probes {
+        return cooling_curves(&a, &file);
+    }
     let n = file.times.len();
     // a time outside the frames by more than a frame's spacing is a mistake, not a
     // request for the nearest end frame
@@ -135,5 +142,52 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
             last.time
         );
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `render --probes`: the cooling curves at the case's probes.
+fn cooling_curves(a: &RenderArgs, file: &ResultFile) -> Result<ExitCode> {
+    let Some(p) = file.probes()? else {
+        bail!(
+            "{}: the run had no probes; add `probes: [{{name: tc1, at: [x, y(, z)]}}]` to its case",
+            a.result.display()
+        );
+    };
+    let dir = a.result.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let out = a.out.clone().unwrap_or_else(|| dir.join("probes.png"));
+    let (w, h) = if a.size == DEFAULT_SIZE {
+        (900, 640)
+    } else {
+        parse_size(&a.size)?
+    };
+    let name = if file.config.name.is_empty() {
+        "mpscast".to_string()
+    } else {
+        file.config.name.clone()
+    };
+    let img = mpscast_post::render::chart::cooling_curves(
+        &p,
+        &format!("{name}: cooling curves at the probes"),
+        w,
+        h,
+    )?;
+    img.write_png(
+        &out,
+        &[
+            ("Title", "mpscast cooling curves".to_string()),
+            ("Source", a.result.display().to_string()),
+            ("Probes", p.names.join(" ")),
+        ],
+    )?;
+    println!(
+        "wrote {} ({}×{} px, {} probe(s), {} samples from t = {} to {} s)",
+        out.display(),
+        w,
+        h,
+        p.names.len(),
+        p.time.len(),
+        p.time.first().copied().unwrap_or(0.0),
+        p.time.last().copied().unwrap_or(0.0)
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -34,7 +34,7 @@ pvd_times = np.array([float(s.get("timestep")) for s in sets])
 ds = xr.open_dataset(run / "result.nc")
 check("pvd lists one dataset per NetCDF frame", len(sets) == ds.sizes["time"], f"{len(sets)} vs {ds.sizes['time']}")
 check("pvd times equal the NetCDF times", np.allclose(pvd_times, ds.time.values, rtol=1e-12, atol=0), f"{pvd_times} vs {ds.time.values}")
-expected_arrays = {"velocity", "pressure", "temperature", "solid_fraction", "density", "enthalpy", "r0", "kind", "material", "id"}
+expected_arrays = {"velocity", "pressure", "temperature", "solid_fraction", "density", "enthalpy", "r0", "kind", "material", "id", "niyama"}
 frames = []
 for s in sets:
     r = vtk.vtkXMLUnstructuredGridReader()
@@ -47,6 +47,10 @@ for s in sets:
 check("every VTU opens in VTK with points", all(g.GetNumberOfPoints() > 0 for g, _, _ in frames))
 check("every VTU has the per-particle arrays", all(expected_arrays <= n for _, _, n in frames), str(frames[0][2]))
 check("vertex cells, one per point", all(g.GetNumberOfCells() == g.GetNumberOfPoints() for g, _, _ in frames))
+fd = frames[0][0].GetFieldData().GetAbstractArray("material_names")
+vtk_names = [fd.GetValue(i) for i in range(fd.GetNumberOfValues())] if fd else None
+nc_names = ds.material.attrs.get("flag_meanings", "").split()
+check("VTU field data names the materials as the NetCDF flags do", vtk_names == nc_names, f"{vtk_names} vs {nc_names}")
 
 # --- xarray: named dimensions, units, one particle through time
 check("dimensions time, particle, spatial", set(ds.position.dims) == {"time", "particle", "spatial"}, str(ds.position.dims))
@@ -58,6 +62,13 @@ one = ds.temperature.sel(particle=100)
 check("ds.temperature.sel(particle=i) follows one particle", one.dims == ("time",) and np.isfinite(one.values).all())
 check("kind decodes with flag_meanings", ds.kind.attrs.get("flag_meanings") == "liquid solid mold air")
 check("freezing records over particle", ds.freezing_time.dims == ("particle",) and ds.niyama.dims == ("particle",))
+check("material is a record over particle", ds.material.dims == ("particle",))
+check("spatial is labelled x, y", list(ds.spatial.values) == ["x", "y"], str(ds.spatial.values))
+check("ds.sel(time=...) finds a frame at an output time", float(ds.sel(time=20.0).time) == 20.0)
+check("the time series is over time", ds.metal_solid_fraction.dims == ("time",) and "units" in ds.metal_solid_fraction.attrs)
+check("frames are deflated", ds.temperature.encoding.get("zlib") is True or ds.temperature.encoding.get("compression") == "zlib", str(ds.temperature.encoding))
+series = (run / "series.csv").read_text().splitlines()
+check("series.csv has a row per frame", len(series) == ds.sizes["time"] + 1, str(len(series)))
 
 # --- the same values in both files for the last frame
 grid, pd, _ = frames[-1]

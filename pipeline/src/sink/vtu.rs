@@ -15,6 +15,8 @@ use crate::table::ParticleTable;
 /// The run's VTU frames and their collection file.
 pub struct VtuSink {
     dir: PathBuf,
+    /// The case's material names, by index (field data `material_names`).
+    materials: Vec<String>,
     /// (frame index, time) of the frames listed in the collection.
     entries: Vec<(usize, f64)>,
 }
@@ -44,7 +46,7 @@ fn array(out: &mut String, name: &str, ty: &str, comps: usize, data: String) {
 impl VtuSink {
     /// A sink writing into `dir` (`dir/vtu/`, `dir/result.pvd`); on resume, the
     /// collection's existing entries are kept.
-    pub fn open(dir: &Path) -> std::io::Result<Self> {
+    pub fn open(dir: &Path, materials: &[String]) -> std::io::Result<Self> {
         std::fs::create_dir_all(dir.join("vtu"))?;
         let mut entries = vec![];
         if let Ok(text) = std::fs::read_to_string(dir.join("result.pvd")) {
@@ -69,6 +71,7 @@ impl VtuSink {
         }
         Ok(VtuSink {
             dir: dir.to_path_buf(),
+            materials: materials.to_vec(),
             entries,
         })
     }
@@ -103,6 +106,18 @@ impl VtuSink {
         let _ = writeln!(
             s,
             r#"      <DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" format="ascii">{time:e}</DataArray>"#
+        );
+        // a string array in VTK's ascii form: each name's bytes, then a 0
+        let codes: Vec<String> = self
+            .materials
+            .iter()
+            .flat_map(|m| m.bytes().chain([0]).map(|b| b.to_string()))
+            .collect();
+        let _ = writeln!(
+            s,
+            r#"      <Array type="String" Name="material_names" NumberOfTuples="{}" format="ascii">{}</Array>"#,
+            self.materials.len(),
+            codes.join(" ")
         );
         let _ = writeln!(s, "    </FieldData>");
         let _ = writeln!(
@@ -147,6 +162,13 @@ impl VtuSink {
         ] {
             array(&mut s, name, "Float64", 1, f64s(col));
         }
+        let niyama: Vec<f64> = t
+            .freeze_gradient
+            .iter()
+            .zip(&t.freeze_cooling_rate)
+            .map(|(g, r)| g / r.sqrt())
+            .collect();
+        array(&mut s, "niyama", "Float64", 1, f64s(&niyama));
         let kind: Vec<i8> = t.kind.iter().map(|k| *k as i8).collect();
         let mat: Vec<i8> = t.material.iter().map(|m| *m as i8).collect();
         let id: Vec<i32> = t.id.iter().map(|i| *i as i32).collect();

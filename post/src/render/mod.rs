@@ -7,6 +7,7 @@
 //! metal (φ_metal ≥ ½, coloured by the field-weighted mean of the chosen quantity),
 //! mold (grey), air (pale blue) or nothing (white: the pipe and the cavities).
 
+pub mod chart;
 pub mod colour;
 pub mod font;
 pub mod mesh;
