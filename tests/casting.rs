@@ -385,15 +385,29 @@ fn render_panel(
     run_ok(&cmd);
     let dec = png::Decoder::new(std::fs::File::open(png_path).unwrap());
     let mut reader = dec.read_info().unwrap();
+    let panels = reader
+        .info()
+        .uncompressed_latin1_text
+        .iter()
+        .find(|c| c.keyword == "Panels")
+        .expect("the figure says where its panels are")
+        .text
+        .clone();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
-    assert_eq!((info.width, info.height), (260, 230));
+    let width = info.width as usize;
+    // "frame=K px=x,y,w,h world=x0,z0,x1,z1": the one panel
+    let field = |key: &str| -> Vec<f64> {
+        let v = panels.split(' ').find_map(|p| p.strip_prefix(key)).unwrap();
+        v.split(',').map(|x| x.parse().unwrap()).collect()
+    };
+    let px = field("px=");
+    let w = field("world=");
+    assert_eq!((px[2], px[3]), (260.0, 230.0), "{panels}");
     move |x: f64, y: f64| {
-        let scale = 1e-4;
-        let (cx, cy) = (0.010, 0.0085);
-        let i = ((x - cx) / scale + 130.0) as usize;
-        let j = (115.0 - (y - cy) / scale) as usize;
-        let k = 3 * (j * 260 + i);
+        let i = (px[0] + (x - w[0]) / (w[2] - w[0]) * px[2]) as usize;
+        let j = (px[1] + (w[3] - y) / (w[3] - w[1]) * px[3]) as usize;
+        let k = 3 * (j * width + i);
         [buf[k], buf[k + 1], buf[k + 2]]
     }
 }
@@ -418,6 +432,26 @@ fn render_shows_the_metal_where_the_particles_are() {
     );
     assert_eq!(px(0.010, 0.008), [255, 255, 255], "the hole is not empty");
     assert_eq!(px(-0.0015, 0.010), [150, 150, 150], "the mold is not grey");
+    // in a temperature view the mold has the scale's colours: at t = 0 it is the
+    // coldest (the scale's low end, 298 K) and the metal the hottest (400 K)
+    let tpx = render_panel(
+        &nc,
+        &tmp.path().join("t.png"),
+        "0",
+        &["--field", "temperature", "--no-mesh"],
+    );
+    let near =
+        |c: [u8; 3], want: [u8; 3]| (0..3).all(|k| (c[k] as i32 - want[k] as i32).abs() <= 3);
+    let mold = tpx(-0.0015, 0.010);
+    assert!(
+        near(mold, [13, 8, 51]),
+        "mold {mold:?} is not the scale's cold end"
+    );
+    let hot = tpx(0.003, 0.003);
+    assert!(
+        near(hot, [252, 242, 140]),
+        "metal {hot:?} is not the scale's hot end"
+    );
     let mesh = std::fs::read_to_string(&ply).unwrap();
     assert!(mesh.starts_with("ply\nformat ascii 1.0"));
     assert!(mesh.contains("element face "));
@@ -898,4 +932,140 @@ fn al_pour_fast_2d_bridges_and_split_cavity() {
     let (_tmp, _, r) = case_and_report("al_pour_fast_2d.yaml");
     let cav = r["internal_cavities"].as_array().unwrap();
     assert!(cav.len() >= 2, "{} internal cavities", cav.len());
+}
+
+/// The figure of the known-voids case's last frame outlines the report's cavity
+/// (8 × 4 mm, x 6–14 mm, y 6–10 mm) and pipe (the notch, x 8–12 mm, from y = 16 mm
+/// up): going out from the cavity's centre along y = 8 mm, the first pixel that is
+/// not void is the outline's, within 0.6 mm (the metaball surface's rounding) of
+/// x = 6 and 14 mm; along y = 18 mm from the notch's centre, within 0.6 mm of x = 8
+/// and 12 mm. Its colour bar runs from the solid colour at the top to the liquid
+/// colour at the bottom.
+#[test]
+fn render_outlines_the_known_voids_and_shows_its_scale() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = voids_result(tmp.path());
+    let png_path = tmp.path().join("o.png");
+    run_ok(&[
+        "render",
+        nc.to_str().unwrap(),
+        "-o",
+        png_path.to_str().unwrap(),
+        "--time",
+        "0.01",
+        "--size",
+        "400x400",
+        "--no-mesh",
+    ]);
+    let dec = png::Decoder::new(std::fs::File::open(&png_path).unwrap());
+    let mut reader = dec.read_info().unwrap();
+    let chunk = |key: &str| -> String {
+        reader
+            .info()
+            .uncompressed_latin1_text
+            .iter()
+            .find(|c| c.keyword == key)
+            .unwrap_or_else(|| panic!("no {key} chunk"))
+            .text
+            .clone()
+    };
+    let (panels, bar) = (chunk("Panels"), chunk("ColourBar"));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let width = info.width as usize;
+    let field = |s: &str, key: &str| -> Vec<f64> {
+        let v = s.split(' ').find_map(|p| p.strip_prefix(key)).unwrap();
+        v.split(',').map(|x| x.parse().unwrap()).collect()
+    };
+    let (px, w) = (field(&panels, "px="), field(&panels, "world="));
+    let at = |i: usize, j: usize| {
+        let k = 3 * (j * width + i);
+        [buf[k], buf[k + 1], buf[k + 2]]
+    };
+    let to_px = |x: f64, y: f64| {
+        (
+            (px[0] + (x - w[0]) / (w[2] - w[0]) * px[2]) as usize,
+            (px[1] + (w[3] - y) / (w[3] - w[1]) * px[3]) as usize,
+        )
+    };
+    let metres_per_px = (w[2] - w[0]) / px[2];
+    let outline = [20, 20, 20];
+    for (y, centre, edges) in [
+        (0.008, 0.010, [0.006, 0.014]),
+        (0.018, 0.010, [0.008, 0.012]),
+    ] {
+        let (i0, j) = to_px(centre, y);
+        assert_eq!(
+            at(i0, j),
+            [255, 255, 255],
+            "the void at y = {y} is not empty"
+        );
+        for (dir, edge) in [(-1i64, edges[0]), (1, edges[1])] {
+            let mut i = i0 as i64;
+            while at(i as usize, j) == [255, 255, 255] {
+                i += dir;
+            }
+            let x = w[0] + (i as f64 + 0.5 - px[0]) * metres_per_px;
+            assert_eq!(at(i as usize, j), outline, "y = {y}: no outline at x = {x}");
+            assert!(
+                (x - edge).abs() < 6e-4,
+                "y = {y}: outline at x = {x}, the void's edge at {edge}"
+            );
+        }
+    }
+    // the colour bar: solid at the top, liquid at the bottom
+    let b = field(&bar, "px=");
+    let (bx, by, bh) = (
+        b[0] as usize + b[2] as usize / 2,
+        b[1] as usize,
+        b[3] as usize,
+    );
+    let near =
+        |c: [u8; 3], want: [u8; 3]| (0..3).all(|k| (c[k] as i32 - want[k] as i32).abs() <= 3);
+    assert!(near(at(bx, by), [31, 56, 158]), "top {:?}", at(bx, by));
+    assert!(
+        near(at(bx, by + bh - 1), [191, 26, 26]),
+        "bottom {:?}",
+        at(bx, by + bh - 1)
+    );
+    assert_eq!(field(&bar, "range="), [0.0, 1.0]);
+}
+
+/// `render --animate` writes an animated GIF of every frame, each the figure's size,
+/// looping; `-o` must name a .gif.
+#[test]
+fn render_animate_writes_every_frame_as_a_gif() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = voids_result(tmp.path());
+    let gif_path = tmp.path().join("a.gif");
+    run_ok(&[
+        "render",
+        nc.to_str().unwrap(),
+        "--animate",
+        "-o",
+        gif_path.to_str().unwrap(),
+        "--size",
+        "200x200",
+    ]);
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::RGBA);
+    let mut dec = opts
+        .read_info(std::fs::File::open(&gif_path).unwrap())
+        .unwrap();
+    let (w, h) = (dec.width(), dec.height());
+    assert!(w > 200 && h > 200, "{w}×{h}");
+    let mut frames = 0;
+    while let Some(f) = dec.read_next_frame().unwrap() {
+        assert_eq!((f.width, f.height), (w, h));
+        assert_eq!(f.delay, 20);
+        frames += 1;
+    }
+    assert_eq!(frames, common::times(&nc).len());
+    let o = bin()
+        .args(["render", nc.to_str().unwrap(), "--animate", "-o", "x.png"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = common::stderr(&o);
+    assert!(err.contains("*.gif"), "{err}");
 }

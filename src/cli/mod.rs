@@ -122,8 +122,8 @@ enum Command {
         /// Times to show, s (the nearest frames); default six from first to last.
         #[arg(long = "time", num_args = 1..)]
         times: Vec<f64>,
-        /// solid_fraction, temperature or feeding (solid blue, liquid open to a free
-        /// surface red, liquid cut off from every free surface magenta).
+        /// solid_fraction, temperature, feeding (solid blue, liquid open to a free
+        /// surface red, liquid cut off from every free surface magenta) or kind.
         #[arg(long, default_value = "solid_fraction")]
         field: String,
         /// Size of each panel, pixels.
@@ -139,6 +139,20 @@ enum Command {
         /// solid fraction over time; default file: probes.png next to the result).
         #[arg(long)]
         probes: bool,
+        /// Colour range LOW HIGH (K for temperature; default: solid fraction 0 1,
+        /// temperature from the coldest particle at t = 0 to the pour temperature).
+        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], allow_negative_numbers = true)]
+        range: Option<Vec<f64>>,
+        /// Show every particle, not the casting and a margin.
+        #[arg(long)]
+        whole: bool,
+        /// Do not outline the report's pipe and cavities on the last frame.
+        #[arg(long)]
+        no_outline: bool,
+        /// An animated GIF of the field over all frames (default file:
+        /// animation_<field>.gif next to the result).
+        #[arg(long)]
+        animate: bool,
     },
     /// Inspect a checkpoint, or write the golden checkpoints anew.
     Checkpoint {
@@ -232,6 +246,10 @@ pub fn main() -> ExitCode {
             mesh,
             no_mesh,
             probes,
+            range,
+            whole,
+            no_outline,
+            animate,
         } => render::render(render::RenderArgs {
             result,
             out,
@@ -241,6 +259,10 @@ pub fn main() -> ExitCode {
             mesh,
             no_mesh,
             probes,
+            range,
+            whole,
+            no_outline,
+            animate,
         }),
     });
     match result {

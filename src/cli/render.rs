@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use mpscast_post::render::mesh::casting_surface;
-use mpscast_post::render::{montage, Quantity, SectionOptions};
+use mpscast_post::render::section::fmt_time;
+use mpscast_post::render::{figure, FigureOptions, Quantity};
+use mpscast_post::report::{analyse, ReportOptions};
 use mpscast_post::result::ResultFile;
 
 /// `--size`'s default (a section panel's size).
@@ -23,6 +25,10 @@ pub struct RenderArgs {
     pub mesh: Option<PathBuf>,
     pub no_mesh: bool,
     pub probes: bool,
+    pub range: Option<Vec<f64>>,
+    pub whole: bool,
+    pub no_outline: bool,
+    pub animate: bool,
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize)> {
@@ -41,31 +47,55 @@ fn parse_size(s: &str) -> Result<(usize, usize)> {
     Ok((w, h))
 }
 
-pub fn render(a: RenderArgs) -> Result<ExitCode> {
-    let quantity = match a.field.as_str() {
+fn quantity(field: &str) -> Result<Quantity> {
+    Ok(match field {
         "solid_fraction" => Quantity::SolidFraction,
         "temperature" => Quantity::Temperature,
         "feeding" => Quantity::Feeding,
-        f => bail!("--field `{f}`: expected solid_fraction, temperature or feeding"),
-    };
-    let (width, height) = parse_size(&a.size)?;
+        "kind" => Quantity::Kind,
+        f => bail!("--field `{f}`: expected solid_fraction, temperature, feeding or kind"),
+    })
+}
+
+pub fn render(a: RenderArgs) -> Result<ExitCode> {
+    let q = quantity(&a.field)?;
     if let Some(t) = a.times.iter().find(|t| !t.is_finite()) {
         bail!("--time {t}: not a time");
     }
     if a.times.len() > MAX_PANELS {
         bail!(
-            "--time: {} times, more than the {MAX_PANELS} panels a montage holds",
+            "--time: {} times, more than the {MAX_PANELS} panels a figure holds",
             a.times.len()
         );
     }
+    if let Some(r) = &a.range {
+        if !(r.len() == 2 && r[0].is_finite() && r[1].is_finite() && r[1] > r[0]) {
+            bail!("--range {r:?}: give two numbers, low then high");
+        }
+    }
+    let want = if a.animate { "gif" } else { "png" };
     if let Some(o) = &a.out {
-        if !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+        if !a.probes && !o.extension().is_some_and(|e| e.eq_ignore_ascii_case(want)) {
             bail!(
-                "-o {}: montages are written as PNG; name the file *.png",
-                o.display()
+                "-o {}: {} written as {}; name the file *.{want}",
+                o.display(),
+                if a.animate {
+                    "animations are"
+                } else {
+                    "figures are"
+                },
+                want.to_uppercase()
             );
         }
     }
+    if a.probes
+        && a.out
+            .as_ref()
+            .is_some_and(|o| !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")))
+    {
+        bail!("-o: cooling curves are written as PNG; name the file *.png");
+    }
+    let (width, height) = parse_size(&a.size)?;
     let file = ResultFile::open(&a.result)?;
     if a.probes {
         return cooling_curves(&a, &file);
@@ -86,7 +116,9 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
     {
         bail!("--time {t}: the result's frames run from t = {first} to {last} s");
     }
-    let frames: Vec<usize> = if a.times.is_empty() {
+    let frames: Vec<usize> = if a.animate {
+        (0..n).collect()
+    } else if a.times.is_empty() {
         // six times from the first frame to the last
         let k = n.min(6);
         let mut v: Vec<usize> = (0..k)
@@ -98,39 +130,97 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
         a.times.iter().map(|&t| file.nearest_frame(t)).collect()
     };
     let dir = a.result.parent().unwrap_or(Path::new(".")).to_path_buf();
+    // the report's pipe and cavities, outlined on the last frame's panel
+    let voids = if a.no_outline || !frames.contains(&(n - 1)) || a.animate {
+        vec![]
+    } else {
+        let opt = ReportOptions {
+            isolated: false,
+            ..Default::default()
+        };
+        match analyse(&file, &opt) {
+            Ok(r) => r.outlines,
+            // a frame with no metal has no voids to outline
+            Err(_) => vec![],
+        }
+    };
+    let opt = FigureOptions {
+        quantity: q,
+        width,
+        height,
+        range: a.range.as_ref().map(|r| (r[0], r[1])),
+        whole: a.whole,
+        title: None,
+        voids,
+        world: None,
+    };
+    if a.animate {
+        let out = a
+            .out
+            .clone()
+            .unwrap_or_else(|| dir.join(format!("animation_{}.gif", a.field)));
+        let size = animate(&file, &frames, &opt, &out)?;
+        println!(
+            "wrote {} ({}×{} px, {} frames from t = {} to {} s)",
+            out.display(),
+            size.0,
+            size.1,
+            frames.len(),
+            fmt_time(first),
+            fmt_time(last)
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| dir.join(format!("montage_{}.png", a.field)));
-    let opt = SectionOptions {
-        quantity,
-        width,
-        height,
-        range: None,
-    };
-    let img = montage(&file, &frames, &opt)?;
-    let times: Vec<String> = frames
-        .iter()
-        .map(|&i| format!("{:.4}", file.times[i]))
-        .collect();
-    img.write_png(
-        &out,
-        &[
-            ("Title", format!("mpscast {} section", a.field)),
-            ("Source", a.result.display().to_string()),
-            ("Times", times.join(" ")),
-        ],
-    )?;
+    let fig = figure(&file, &frames, &opt)?;
+    let times: Vec<String> = frames.iter().map(|&i| fmt_time(file.times[i])).collect();
+    let mut text = vec![
+        ("Title", format!("mpscast {} section", a.field)),
+        ("Source", a.result.display().to_string()),
+        ("Times", times.join(" ")),
+    ];
+    for (k, v) in fig.text_chunks() {
+        text.push((k, v));
+    }
+    fig.image.write_png(&out, &text)?;
     println!(
-        "wrote {} ({}×{} px, {} panel(s) at t = {} s)",
+        "wrote {} ({}×{} px, {} panel(s) at t = {} s{})",
         out.display(),
-        img.width,
-        img.height,
+        fig.image.width,
+        fig.image.height,
         frames.len(),
-        times.join(", ")
+        times.join(", "),
+        if opt.voids.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; outlined: {}",
+                opt.voids
+                    .iter()
+                    .map(|v| v.label.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
     );
     if !a.no_mesh {
-        let path = a.mesh.clone().unwrap_or_else(|| dir.join("surface.ply"));
+        // beside the picture: a `-o` elsewhere takes the mesh with it
+        let path = a.mesh.clone().unwrap_or_else(|| {
+            out.parent().unwrap_or(Path::new(".")).join(format!(
+                "{}.ply",
+                out.file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("surface")
+            ))
+        });
+        let path = if a.out.is_none() && a.mesh.is_none() {
+            dir.join("surface.ply")
+        } else {
+            path
+        };
         let last = file.frame(*frames.last().expect("frames"))?;
         let mesh = casting_surface(&last, file.config.r0, 0.25);
         mesh.write_ply(&path)?;
@@ -143,6 +233,42 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// An animated GIF of the field over `frames`, a figure each, 0.2 s apart, all in
+/// the world rectangle of the whole set.
+fn animate(
+    file: &ResultFile,
+    frames: &[usize],
+    opt: &FigureOptions,
+    out: &Path,
+) -> Result<(u16, u16)> {
+    let mut o = opt.clone();
+    o.world = Some(mpscast_post::render::figure::world_of(
+        file, frames, opt.whole,
+    )?);
+    let cannot = || format!("cannot write {}", out.display());
+    let mut enc = None;
+    let mut size = (0u16, 0u16);
+    for &i in frames {
+        let fig = figure(file, &[i], &o)?;
+        let (w, h) = (fig.image.width as u16, fig.image.height as u16);
+        let e = match enc.as_mut() {
+            Some(e) => e,
+            None => {
+                size = (w, h);
+                let f = std::fs::File::create(out).with_context(cannot)?;
+                let mut e = gif::Encoder::new(std::io::BufWriter::new(f), w, h, &[])
+                    .with_context(cannot)?;
+                e.set_repeat(gif::Repeat::Infinite).with_context(cannot)?;
+                enc.insert(e)
+            }
+        };
+        let mut frame = gif::Frame::from_rgb_speed(w, h, &fig.image.rgb, 10);
+        frame.delay = 20;
+        e.write_frame(&frame).with_context(cannot)?;
+    }
+    Ok(size)
 }
 
 /// `render --probes`: the cooling curves at the case's probes.

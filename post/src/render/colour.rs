@@ -51,3 +51,5 @@ pub const ISOLATED: [u8; 3] = [200, 40, 200];
 pub const AIR: [u8; 3] = [220, 236, 248];
 pub const VOID: [u8; 3] = [255, 255, 255];
 pub const TEXT: [u8; 3] = [0, 0, 0];
+/// The line between metal and mold.
+pub const BOUNDARY: [u8; 3] = [40, 40, 40];

@@ -9,11 +9,12 @@
 
 pub mod chart;
 pub mod colour;
-pub mod font;
+pub mod figure;
 pub mod mesh;
 pub mod section;
 
-pub use section::{montage, section, Quantity, SectionOptions};
+pub use figure::{figure, Figure, FigureOptions, Outline};
+pub use section::{section, Quantity, SectionOptions};
 
 use std::path::Path;
 

@@ -3,7 +3,7 @@
 use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::Kind;
 
-use super::{colour, font, Image};
+use super::{colour, Image};
 use crate::field::{wendland, SMOOTHING};
 use crate::result::{Frame, ResultFile};
 use crate::PostError;
@@ -17,6 +17,15 @@ pub enum Quantity {
     /// free surface (magenta; [`crate::report::isolated`]), each pixel the one of the
     /// three with the largest share of the metal's field.
     Feeding,
+    /// Liquid (red), solid (blue) metal by the particles' kind.
+    Kind,
+}
+
+impl Quantity {
+    /// A continuous field, drawn with a colour bar; else categorical, with a legend.
+    pub fn continuous(self) -> bool {
+        matches!(self, Quantity::SolidFraction | Quantity::Temperature)
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -25,7 +34,8 @@ pub struct SectionOptions {
     /// Size of one panel, pixels.
     pub width: usize,
     pub height: usize,
-    /// Temperature scale, K (default: the range over the frames shown).
+    /// Colour scale's range (K for temperature): default, solid fraction 0–1 and
+    /// temperature from the coldest particle at t = 0 to the pour temperature.
     pub range: Option<(f64, f64)>,
 }
 
@@ -97,24 +107,8 @@ impl Bins {
     }
 }
 
-/// The world rectangle a frame is drawn in: every particle's extent in the plane.
-fn extent(f: &Frame) -> ([f64; 2], [f64; 2]) {
-    let d = f.dim;
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    for i in 0..f.len() {
-        let x = f.pos(i);
-        let p = [x[0], x[d - 1]];
-        for a in 0..2 {
-            lo[a] = lo[a].min(p[a] - 0.5 * f.r0[i]);
-            hi[a] = hi[a].max(p[a] + 0.5 * f.r0[i]);
-        }
-    }
-    (lo, hi)
-}
-
 /// The mid-plane of a 3-D frame: the centre of the metal (or of everything) along y.
-fn plane(f: &Frame) -> f64 {
+pub(crate) fn plane(f: &Frame) -> f64 {
     let metal: Vec<f64> = (0..f.len())
         .filter(|&i| f.kind[i].is_metal())
         .map(|i| f.pos(i)[1])
@@ -170,6 +164,8 @@ pub fn section(
     let cx = 0.5 * (lo[0] + hi[0]);
     let cy = 0.5 * (lo[1] + hi[1]);
     let mut img = Image::new(opt.width, opt.height, colour::VOID);
+    // 1 metal, 2 mold, 0 other, per pixel
+    let mut class = vec![0u8; opt.width * opt.height];
     for py in 0..opt.height {
         for px in 0..opt.width {
             let p = [
@@ -178,6 +174,8 @@ pub fn section(
             ];
             let mut phi = [0.0f64; 3]; // metal, mold, air
             let mut q = 0.0;
+            let mut q_mold = 0.0;
+            let mut solid = 0.0;
             let mut feed = [0.0f64; 3]; // solid, open liquid, cut-off liquid
             bins.near(p, |r| {
                 let dx = bins.xy[r][0] - p[0];
@@ -193,10 +191,18 @@ pub fn section(
                     Kind::Air => 2,
                 };
                 phi[k] += w;
+                if k == 1 {
+                    q_mold += w * f.temperature[r];
+                }
                 if k == 0 {
                     match opt.quantity {
                         Quantity::SolidFraction => q += w * f.solid_fraction[r],
                         Quantity::Temperature => q += w * f.temperature[r],
+                        Quantity::Kind => {
+                            if f.kind[r] == Kind::Solid {
+                                solid += w;
+                            }
+                        }
                         Quantity::Feeding => {
                             let c = match (f.kind[r], cut_off[r]) {
                                 (Kind::Solid, _) => 0,
@@ -215,6 +221,13 @@ pub fn section(
                     Quantity::Temperature => {
                         colour::temperature((v - range.0) / (range.1 - range.0).max(1e-12))
                     }
+                    Quantity::Kind => {
+                        if solid >= 0.5 * phi[0] {
+                            colour::solid_fraction(1.0)
+                        } else {
+                            colour::solid_fraction(0.0)
+                        }
+                    }
                     Quantity::Feeding => {
                         let c = (0..3).fold(0, |b, c| if feed[c] > feed[b] { c } else { b });
                         [
@@ -225,88 +238,56 @@ pub fn section(
                     }
                 }
             } else if phi[1] >= 0.5 {
-                colour::MOLD
+                if opt.quantity == Quantity::Temperature {
+                    // the heat that went into the mold is seen on the same scale
+                    let v = q_mold / phi[1];
+                    colour::temperature((v - range.0) / (range.1 - range.0).max(1e-12))
+                } else {
+                    colour::MOLD
+                }
             } else if phi[2] >= 0.5 {
                 colour::AIR
             } else {
                 colour::VOID
             };
             img.set(px, py, c);
+            class[py * opt.width + px] = if phi[0] >= 0.5 && phi[0] >= phi[1] {
+                1
+            } else if phi[1] >= 0.5 {
+                2
+            } else {
+                0
+            };
         }
     }
-    let label_scale = (opt.width / 120).max(1);
-    font::draw(
-        &mut img,
-        &format!("t={}s", fmt_time(f.time)),
-        2 * label_scale,
-        2 * label_scale,
-        label_scale,
-        colour::TEXT,
-    );
-    Ok(img)
-}
-
-fn fmt_time(t: f64) -> String {
-    if t >= 100.0 {
-        format!("{t:.0}")
-    } else if t >= 1.0 {
-        format!("{t:.1}")
-    } else {
-        format!("{t:.3}")
-    }
-}
-
-/// The world rectangle over all `frames` and the temperature range of their metal.
-pub fn frame_bounds(
-    file: &ResultFile,
-    frames: &[usize],
-) -> Result<(([f64; 2], [f64; 2]), (f64, f64)), PostError> {
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    let mut tr = (f64::INFINITY, f64::NEG_INFINITY);
-    for &i in frames {
-        let f = file.frame(i)?;
-        let (l, h) = extent(&f);
-        for a in 0..2 {
-            lo[a] = lo[a].min(l[a]);
-            hi[a] = hi[a].max(h[a]);
-        }
-        for r in 0..f.len() {
-            if f.kind[r].is_metal() || f.kind[r] == Kind::Mold {
-                tr.0 = tr.0.min(f.temperature[r]);
-                tr.1 = tr.1.max(f.temperature[r]);
+    // the metal's boundary with the mold, a dark line: in a temperature view both
+    // sides have the scale's colours
+    for py in 0..opt.height {
+        for px in 0..opt.width {
+            let c = class[py * opt.width + px];
+            let right = (px + 1 < opt.width).then(|| class[py * opt.width + px + 1]);
+            let below = (py + 1 < opt.height).then(|| class[(py + 1) * opt.width + px]);
+            if c == 1 && (right == Some(2) || below == Some(2))
+                || c == 2 && (right == Some(1) || below == Some(1))
+            {
+                img.set(px, py, colour::BOUNDARY);
             }
         }
     }
-    if !lo[0].is_finite() {
-        return Err(PostError::Invalid(format!(
-            "{}: the frames are empty",
-            file.path
-        )));
-    }
-    if !tr.0.is_finite() {
-        tr = (0.0, 1.0);
-    }
-    Ok(((lo, hi), tr))
+    Ok(img)
 }
 
-/// Panels of `frames` side by side, up to four per row, on a common scale.
-pub fn montage(
-    file: &ResultFile,
-    frames: &[usize],
-    opt: &SectionOptions,
-) -> Result<Image, PostError> {
-    if frames.is_empty() {
-        return Err(PostError::Invalid("no frame to draw".into()));
+/// A time for a label: four significant digits at most, trailing zeros dropped
+/// (429.8 s, 85 s, 0.0125 s).
+pub fn fmt_time(t: f64) -> String {
+    if t == 0.0 || !t.is_finite() {
+        return format!("{t}");
     }
-    let (world, tr) = frame_bounds(file, frames)?;
-    let range = opt.range.unwrap_or(tr);
-    let cols = frames.len().min(4);
-    let rows = frames.len().div_ceil(cols);
-    let mut img = Image::new(cols * opt.width, rows * opt.height, colour::VOID);
-    for (k, &i) in frames.iter().enumerate() {
-        let panel = section(file, i, opt, world, range)?;
-        img.blit(&panel, (k % cols) * opt.width, (k / cols) * opt.height);
+    let digits = (3 - t.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{t:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
     }
-    Ok(img)
 }

@@ -66,7 +66,7 @@ pub struct Pocket {
 }
 
 /// All pockets of a result, largest shrinkage first.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct IsolatedLiquid {
     pub pockets: Vec<Pocket>,
     /// Σ of the pockets' shrinkage.

@@ -41,6 +41,9 @@ pub struct ReportOptions {
     pub voxel: f64,
     /// Voids smaller than this × r0^d are counted as dispersed, not as cavities.
     pub min_cavity: f64,
+    /// Follow the isolated liquid through the frames (the slow part; a picture's
+    /// outlines do without).
+    pub isolated: bool,
 }
 
 impl Default for ReportOptions {
@@ -48,6 +51,7 @@ impl Default for ReportOptions {
         ReportOptions {
             voxel: 0.25,
             min_cavity: 1.0,
+            isolated: true,
         }
     }
 }
@@ -136,6 +140,10 @@ pub struct Report {
     /// count up to the higher of it and `top_height`.
     pub fill_level: f64,
     pub voxel_size: f64,
+    /// The pipe and the internal cavities (numbered as listed, from 1) on the
+    /// section a picture shows (the mid-plane in 3-D): for outlining them.
+    #[serde(skip)]
+    pub outlines: Vec<crate::render::Outline>,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
@@ -218,6 +226,12 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
     let voxels = Voxels::of(grid, &frame, r0, false);
     let (grid, label, count) = (&voxels.grid, &voxels.label, voxels.count);
     let top_layer = ((reference - grid.origin[up]) / h).floor() as usize;
+    // the voxel layer of the section a picture shows (3-D: its mid-plane)
+    let plane_layer = (d == 3).then(|| {
+        let y = crate::render::section::plane(&frame);
+        ((y - grid.origin[1]) / h).floor().max(0.0) as usize
+    });
+    let mut in_plane: Vec<Vec<[f64; 2]>> = vec![Vec::new(); count];
     struct Acc {
         n: usize,
         sum: [f64; 3],
@@ -247,6 +261,9 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         if x[up] >= reference {
             continue; // above the metal: not a void of the casting
         }
+        if plane_layer.is_none_or(|j| grid.ijk(c)[1] == j) {
+            in_plane[l as usize].push([x[0], x[up]]);
+        }
         a.n += 1;
         for k in 0..3 {
             a.sum[k] += x[k];
@@ -263,12 +280,15 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
     let mut dispersed = 0.0;
     let mut cavities = Vec::new();
     let open: Vec<bool> = acc.iter().map(|a| a.open).collect();
-    for a in &acc {
+    let mut pipe_cells: Vec<[f64; 2]> = Vec::new();
+    let mut cavity_cells: Vec<Vec<[f64; 2]>> = Vec::new();
+    for (l, a) in acc.iter().enumerate() {
         let vol = a.n as f64 * vv;
         if a.n == 0 {
             continue;
         }
         if a.open {
+            pipe_cells.extend_from_slice(&in_plane[l]);
             pipe.volume += vol;
             let b = pipe.bottom.map_or(a.zmin, |z: f64| z.min(a.zmin));
             pipe.bottom = Some(b);
@@ -284,9 +304,30 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
                 bottom: a.zmin,
                 top: a.zmax,
             });
+            cavity_cells.push(std::mem::take(&mut in_plane[l]));
         }
     }
-    cavities.sort_by(|a, b| b.volume.total_cmp(&a.volume));
+    // largest first, the cells in the same order (a stable sort of the indices)
+    let mut order: Vec<usize> = (0..cavities.len()).collect();
+    order.sort_by(|&a, &b| cavities[b].volume.total_cmp(&cavities[a].volume));
+    let cavities: Vec<Cavity> = order.iter().map(|&k| cavities[k].clone()).collect();
+    let mut outlines = vec![];
+    if !pipe_cells.is_empty() {
+        outlines.push(crate::render::Outline {
+            label: "pipe".into(),
+            cells: pipe_cells,
+            cell: h,
+        });
+    }
+    for (n, &k) in order.iter().enumerate() {
+        if !cavity_cells[k].is_empty() {
+            outlines.push(crate::render::Outline {
+                label: format!("cavity {}", n + 1),
+                cells: std::mem::take(&mut cavity_cells[k]),
+                cell: h,
+            });
+        }
+    }
     let cavity_volume = pipe.volume + cavities.iter().map(|c| c.volume).sum::<f64>() + dispersed;
     // freezing
     let ft = file.per_particle("freezing_time")?;
@@ -321,7 +362,11 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         liquid_particles: liquid,
         pipe,
         internal_cavities: cavities,
-        isolated_liquid: isolated::isolated_liquid(file, opt.voxel)?,
+        isolated_liquid: if opt.isolated {
+            isolated::isolated_liquid(file, opt.voxel)?
+        } else {
+            isolated::IsolatedLiquid::default()
+        },
         freezing_time: if liquid == 0 { last.map(|l| l.0) } else { None },
         last_to_freeze: last.map(|(_, i)| frame.pos(i).to_vec()),
         niyama: Niyama {
@@ -343,6 +388,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         top_height,
         fill_level,
         voxel_size: h,
+        outlines,
     })
 }
 
