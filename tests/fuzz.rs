@@ -199,14 +199,18 @@ proptest! {
         }
         if let Ok(file) = mpscast_post::result::ResultFile::open(&p) {
             let _ = mpscast_post::report::analyse(&file, &Default::default());
-            let opt = mpscast_post::render::SectionOptions {
+            let opt = mpscast_post::render::FigureOptions {
                 quantity: mpscast_post::render::Quantity::Temperature,
                 width: 64,
                 height: 64,
                 range: None,
+                whole: false,
+                title: None,
+                voids: vec![],
+                world: None,
             };
-            let frames: Vec<usize> = (0..file.times.len()).collect();
-            let _ = mpscast_post::render::montage(&file, &frames, &opt);
+            let frames: Vec<usize> = (0..file.times.len().min(4)).collect();
+            let _ = mpscast_post::render::figure(&file, &frames, &opt);
             if let Ok(last) = file.frame(file.times.len() - 1) {
                 let _ = mpscast_post::render::mesh::casting_surface(&last, file.config.r0, 0.25);
             }

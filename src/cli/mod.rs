@@ -4,6 +4,7 @@
 mod bench;
 mod check;
 mod checkpoint;
+mod new;
 mod progress;
 mod render;
 mod report;
@@ -159,6 +160,16 @@ enum Command {
         #[command(subcommand)]
         action: CheckpointAction,
     },
+    /// Write a new case from a template, commented, that runs as written:
+    /// sand-casting, pour-2d, pour-3d or die-casting.
+    New {
+        template: String,
+        /// The case file to write (FILE.yaml).
+        file: PathBuf,
+        /// Write over FILE if it exists.
+        #[arg(long)]
+        force: bool,
+    },
     /// Validate a case and print what it would run.
     Check {
         config: PathBuf,
@@ -222,6 +233,11 @@ pub fn main() -> ExitCode {
         } => run::run(config, out, &set, force, &caps),
         Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set, &caps),
         Command::Check { config, set } => check::check(&config, &set, &caps),
+        Command::New {
+            template,
+            file,
+            force,
+        } => new::new(&template, &file, force),
         Command::Checkpoint { action } => match action {
             CheckpointAction::Info { checkpoint } => checkpoint::info(&checkpoint),
             CheckpointAction::Regenerate { dir } => checkpoint::regenerate(&dir),

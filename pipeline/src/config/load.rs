@@ -169,6 +169,9 @@ pub fn load_str(text: &str, file: &str, overrides: &[Override]) -> Result<Case, 
             .map_err(|m| one(Origin::Override(o.to_string()), &o.path, m))?;
     }
     let index = LocationIndex::build(text);
+    super::presets::expand(&mut tree).map_err(|(key, message)| {
+        ConfigErrors(vec![error_at(file, &index, overrides, &key, message)])
+    })?;
     let config: Config = deserialize_with_path(&tree).map_err(|(key, message)| {
         ConfigErrors(vec![error_at(file, &index, overrides, &key, message)])
     })?;

@@ -4,6 +4,7 @@
 
 mod load;
 mod locate;
+pub mod presets;
 mod schema;
 mod validate;
 

@@ -1,0 +1,125 @@
+//! `mpscast new`: each template writes a commented case that checks and runs as
+//! written, with material presets; the 2-D pour runs to full solidification.
+
+mod common;
+
+use common::*;
+
+const TEMPLATES: [&str; 4] = ["sand-casting", "pour-2d", "pour-3d", "die-casting"];
+
+/// Every template: written, commented, accepted by `check`, and a few steps run.
+#[test]
+fn every_template_checks_and_runs_as_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    for t in TEMPLATES {
+        let case = tmp.path().join(format!("{t}.yaml"));
+        run_ok(&["new", t, case.to_str().unwrap()]);
+        let text = std::fs::read_to_string(&case).unwrap();
+        assert!(
+            text.lines()
+                .filter(|l| l.trim_start().starts_with('#'))
+                .count()
+                >= 3,
+            "{t}: not commented"
+        );
+        assert!(text.contains("preset:"), "{t}: no presets");
+        run_ok(&["check", case.to_str().unwrap()]);
+        let out = tmp.path().join(format!("run_{t}"));
+        let steps = if t == "pour-3d" {
+            "time.max_steps=2"
+        } else {
+            "time.max_steps=20"
+        };
+        run_ok(&[
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            steps,
+        ]);
+        assert!(out.join("probes.csv").exists(), "{t}: no probes.csv");
+    }
+}
+
+/// The 2-D pour as `mpscast new pour-2d` writes it (an Al plate 60 × 20 mm in a steel
+/// mold 16 mm thick, poured from the top) runs to full solidification: status
+/// `solidified`, the poured metal all in the domain, the report's voids within 10 %
+/// of the shrinkage deficit (the bound the article's castings are held to; measured
+/// −6.3 %).
+#[test]
+fn the_2d_pour_template_runs_to_full_solidification() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("plate.yaml");
+    run_ok(&["new", "pour-2d", case.to_str().unwrap()]);
+    let out = tmp.path().join("r");
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "solidified", "{s}");
+    // 1.2 s × 0.25 m/s × 4 mm of Al at 2377 kg/m³ (the preset's liquid density)
+    let poured = 1.2 * 0.25 * 0.004 * 2377.0;
+    let mass = s["total_mass"].as_f64().unwrap() + s["removed"]["mass"].as_f64().unwrap();
+    assert!(
+        (mass / poured - 1.0).abs() < 0.02,
+        "mass {mass} against {poured}"
+    );
+    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let e = r["balance"]["relative_error"].as_f64().unwrap();
+    assert!(e.abs() < 0.10, "voids {:.1} % from the deficit", 100.0 * e);
+}
+
+/// An unknown template lists the templates; an existing file is kept unless
+/// `--force`.
+#[test]
+fn new_refuses_an_unknown_template_and_an_existing_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("c.yaml");
+    let o = bin()
+        .args(["new", "sandcast", case.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(TEMPLATES.iter().all(|t| err.contains(t)), "{err}");
+    std::fs::write(&case, "mine").unwrap();
+    let o = bin()
+        .args(["new", "pour-2d", case.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&case).unwrap(), "mine");
+    run_ok(&["new", "pour-2d", case.to_str().unwrap(), "--force"]);
+    assert_ne!(std::fs::read_to_string(&case).unwrap(), "mine");
+}
+
+/// An unknown preset is refused at its line, with the presets named (a key beside
+/// a preset replacing its value: the unit test `config::presets`).
+#[test]
+fn an_unknown_preset_is_refused_at_its_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("c.yaml");
+    run_ok(&["new", "pour-2d", case.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&case).unwrap();
+    let bad = text.replace("{preset: Al}", "{preset: Aluminium}");
+    std::fs::write(&case, &bad).unwrap();
+    let o = bin()
+        .args(["check", case.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    let line = bad.lines().position(|l| l.contains("Aluminium")).unwrap() + 1;
+    assert!(err.contains(&format!("c.yaml:{line}:")), "{err}");
+    assert!(
+        err.contains("materials.aluminium.preset") && err.contains("A356"),
+        "{err}"
+    );
+}
