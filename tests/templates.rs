@@ -123,3 +123,50 @@ fn an_unknown_preset_is_refused_at_its_line() {
         "{err}"
     );
 }
+
+/// `check` prints the planned pour against the mold's cavity and a first-order heat
+/// budget, and warns when the mold cannot take the heat the metal must give to
+/// freeze. References for the 2-D pour template: 1.2 s × 0.25 m/s × 4 mm = 1.2e-3 m²
+/// poured into a cavity of 60 × 28 mm below the mold's top (1.68e-3 m²); the heat
+/// m (c_l · 40 K + L) = 1.2e-3 m² × 2377 kg/m³ × (1180 · 40 + 396 000) J/kg, within
+/// 1 % (the inflow's density is at its own temperature). A 2 mm wall takes less than
+/// that warming to the solidus: a warning; 16 mm takes more: none.
+#[test]
+fn check_weighs_the_pour_and_the_heat() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("plate.yaml");
+    run_ok(&["new", "pour-2d", case.to_str().unwrap()]);
+    let o = run_ok(&["check", case.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let number_after = |what: &str| -> f64 {
+        let i = text
+            .find(what)
+            .unwrap_or_else(|| panic!("no `{what}` in {text}"))
+            + what.len();
+        text[i..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(
+        (number_after("pour: ") / 1.2e-3 - 1.0).abs() < 1e-9,
+        "{text}"
+    );
+    assert!(
+        (number_after("below its top ") / 1.68e-3 - 1.0).abs() < 1e-9,
+        "{text}"
+    );
+    let heat = 1.2e-3 * 2377.0 * (1180.0 * 40.0 + 396_000.0);
+    let got = number_after("the metal gives ");
+    assert!((got / heat - 1.0).abs() < 0.01, "{got} against {heat}");
+    assert!(!text.contains("warning"), "{text}");
+    let thin = std::fs::read_to_string(&case)
+        .unwrap()
+        .replace("thickness: 0.016", "thickness: 0.002");
+    std::fs::write(&case, thin).unwrap();
+    let o = run_ok(&["check", case.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(text.contains("warning: the mold can take only"), "{text}");
+}

@@ -116,6 +116,7 @@ pub fn report(setup: &RunSetup, table: &ParticleTable) -> String {
         c.output.every,
         formats.join(", ")
     );
+    s.push_str(&pour_and_heat(setup, table));
     let mib = |b: f64| b / (1024.0 * 1024.0);
     let _ = writeln!(
         s,
@@ -127,4 +128,161 @@ pub fn report(setup: &RunSetup, table: &ParticleTable) -> String {
         mib(e.checkpoint_bytes),
     );
     s
+}
+
+/// The planned pour against the mold's cavity, and a first-order heat budget: the
+/// heat the metal (in place and to be poured) must give to be solid at its solidus,
+/// against what the mold takes warming from its start to that solidus. A mold that
+/// cannot take it leaves the rest to the held materials (a free surface's air), which
+/// take it slowly: the metal may not freeze in the run's time.
+fn pour_and_heat(setup: &RunSetup, table: &ParticleTable) -> String {
+    let c = &setup.case.config;
+    let d = c.dimension;
+    let mut s = String::new();
+    let (vol_units, heat_units) = if d == 2 {
+        ("m² (per unit depth)", "J/m")
+    } else {
+        ("m³", "J")
+    };
+    let mats = &setup.materials;
+    // metal to be poured: each inflow's particles × r0^d, at its temperature
+    let mut pour_volume = 0.0;
+    let mut pour_heat = 0.0;
+    let mut pour_mass = 0.0;
+    let mut solidus = f64::INFINITY;
+    for (st, spec) in setup.stages.iter().zip(&c.stages) {
+        let Some(p) = spec.get("fill_inflow") else {
+            continue;
+        };
+        let v = st.capacity() as f64 * c.r0.powi(d as i32);
+        let (Some(mi), Some(t)) = (
+            p.get("material")
+                .and_then(|m| m.as_str())
+                .and_then(|m| c.material_index(m)),
+            p.get("temperature").and_then(|t| t.as_f64()),
+        ) else {
+            continue;
+        };
+        let m = mats.get(mi);
+        let (ts, _) = m.melting.unwrap_or((t, t));
+        solidus = solidus.min(ts);
+        let mass = v * m.density(t, 0.0);
+        pour_volume += v;
+        pour_mass += mass;
+        pour_heat += mass * (m.enthalpy(t, false) - m.enthalpy(ts, true));
+    }
+    let mut metal_heat = pour_heat;
+    for i in (0..table.len()).filter(|&i| table.kind[i].is_metal()) {
+        let m = mats.get(table.material[i]);
+        if let Some((ts, _)) = m.melting {
+            solidus = solidus.min(ts);
+            metal_heat += table.mass[i] * (table.enthalpy[i] - m.enthalpy(ts, true)).max(0.0);
+        }
+    }
+    if pour_volume > 0.0 {
+        let cavity = cavity_volume(table, c.r0);
+        let _ = writeln!(
+            s,
+            "pour: {pour_volume:.4e} {vol_units} of metal planned ({pour_mass:.4e} {}); the mold's cavity below its top {cavity:.4e} {vol_units}{}",
+            if d == 2 { "kg/m" } else { "kg" },
+            if cavity > 0.0 {
+                format!(" ({:.0} % of it)", 100.0 * pour_volume / cavity)
+            } else {
+                String::new()
+            }
+        );
+        if cavity > 0.0 && pour_volume > 1.05 * cavity {
+            let _ = writeln!(
+                s,
+                "warning: the pour is {:.0} % of the cavity: metal will stand above the mold or spill",
+                100.0 * pour_volume / cavity
+            );
+        }
+    }
+    if solidus.is_finite() && metal_heat > 0.0 {
+        let mold_heat: f64 = (0..table.len())
+            .filter(|&i| table.kind[i] == Kind::Mold)
+            .map(|i| {
+                let m = mats.get(table.material[i]);
+                table.mass[i] * (m.enthalpy(solidus, true) - table.enthalpy[i]).max(0.0)
+            })
+            .sum();
+        let _ = writeln!(
+            s,
+            "heat: the metal gives {metal_heat:.4e} {heat_units} to be solid at {solidus} K; the mold takes {mold_heat:.4e} {heat_units} warming to it ({:.2}×)",
+            mold_heat / metal_heat
+        );
+        if mold_heat < metal_heat {
+            let _ = writeln!(
+                s,
+                "warning: the mold can take only {:.0} % of the heat the metal must give to freeze; the rest must leave through held materials (a free surface's air), slowly: the metal may not freeze by time.end = {} s (a first-order estimate: a thicker or colder mold, or a chill, takes more)",
+                100.0 * mold_heat / metal_heat,
+                c.time.end
+            );
+        }
+    }
+    s
+}
+
+/// The volume enclosed by the mold below its top: lattice cells of side r0 holding
+/// no mold particle whose rays along every horizontal axis, both ways, meet a mold
+/// cell in their layer.
+fn cavity_volume(t: &ParticleTable, r0: f64) -> f64 {
+    use std::collections::HashSet;
+    let d = t.dim;
+    let cell = |i: usize| -> Vec<i64> {
+        (0..d)
+            .map(|a| (t.position[i * d + a] / r0).floor() as i64)
+            .collect()
+    };
+    let mold: HashSet<Vec<i64>> = (0..t.len())
+        .filter(|&i| t.kind[i] == Kind::Mold)
+        .map(cell)
+        .collect();
+    if mold.is_empty() {
+        return 0.0;
+    }
+    let mut lo = vec![i64::MAX; d];
+    let mut hi = vec![i64::MIN; d];
+    for c in &mold {
+        for a in 0..d {
+            lo[a] = lo[a].min(c[a]);
+            hi[a] = hi[a].max(c[a]);
+        }
+    }
+    let mut count = 0u64;
+    let ny = if d == 3 { hi[1] - lo[1] + 1 } else { 1 };
+    for z in lo[d - 1]..=hi[d - 1] {
+        for y in 0..ny {
+            for x in lo[0]..=hi[0] {
+                let at = |x: i64, y: i64| -> Vec<i64> {
+                    if d == 3 {
+                        vec![x, y, z]
+                    } else {
+                        vec![x, z]
+                    }
+                };
+                let y = lo[1] + y;
+                if mold.contains(&at(x, y)) {
+                    continue;
+                }
+                let hit = |dx: i64, dy: i64| {
+                    let (mut a, mut b) = (x + dx, y + dy);
+                    while a >= lo[0] && a <= hi[0] && (d == 2 || (b >= lo[1] && b <= hi[1])) {
+                        if mold.contains(&at(a, b)) {
+                            return true;
+                        }
+                        a += dx;
+                        b += dy;
+                    }
+                    false
+                };
+                let enclosed = hit(-1, 0) && hit(1, 0) && (d == 2 || (hit(0, -1) && hit(0, 1)));
+                if enclosed {
+                    count += 1;
+                }
+            }
+        }
+    }
+    count as f64 * r0.powi(d as i32)
 }
