@@ -65,6 +65,23 @@ pub struct Progress {
     pub end: f64,
     pub dt: f64,
     pub wall_seconds: f64,
+    /// With `time.until_solid`: the metal's mass-weighted solid fraction, the run's
+    /// progress towards its end (which comes before `time.end`).
+    pub solid_fraction: Option<f64>,
+}
+
+/// Σ m f_s / Σ m over the metal (0 with no metal yet).
+fn metal_solid_fraction(t: &crate::table::ParticleTable) -> f64 {
+    let (mut m, mut ms) = (0.0, 0.0);
+    for i in (0..t.len()).filter(|&i| t.kind[i].is_metal()) {
+        m += t.mass[i];
+        ms += t.mass[i] * t.solid_fraction[i];
+    }
+    if m > 0.0 {
+        ms / m
+    } else {
+        0.0
+    }
 }
 
 /// How the run ended.
@@ -556,6 +573,10 @@ impl Runner {
                 end: cfg.time.end,
                 dt: self.dt_stats.2,
                 wall_seconds: wall(self),
+                solid_fraction: cfg
+                    .time
+                    .until_solid
+                    .then(|| metal_solid_fraction(&self.state.table)),
             });
         };
         // Whatever happened, the current state is a good one: save it and close the file.
