@@ -1069,3 +1069,77 @@ fn render_animate_writes_every_frame_as_a_gif() {
     let err = common::stderr(&o);
     assert!(err.contains("*.gif"), "{err}");
 }
+
+/// The surface of a 2-D section (the known voids: a notch and a hole) is a closed
+/// slab: every edge of the PLY shared by two triangles, no vertex twice, z from
+/// −r0/2 to r0/2. `-o` elsewhere puts the mesh beside the picture, named as it, and
+/// leaves the result's folder alone; `--mesh x.stl` writes STL.
+#[test]
+fn the_2d_surface_is_a_closed_slab_beside_the_picture() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = voids_result(tmp.path());
+    let pics = tmp.path().join("pics");
+    std::fs::create_dir(&pics).unwrap();
+    run_ok(&[
+        "render",
+        nc.to_str().unwrap(),
+        "--time",
+        "0.01",
+        "-o",
+        pics.join("last.png").to_str().unwrap(),
+    ]);
+    assert!(!nc.parent().unwrap().join("surface.ply").exists());
+    let ply = std::fs::read_to_string(pics.join("last.ply")).unwrap();
+    let count = |what: &str| -> usize {
+        let l = ply.lines().find(|l| l.starts_with(what)).unwrap();
+        l.rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    let (nv, nf) = (count("element vertex"), count("element face"));
+    let body: Vec<&str> = ply
+        .lines()
+        .skip_while(|l| *l != "end_header")
+        .skip(1)
+        .collect();
+    let verts: Vec<[f64; 3]> = body[..nv]
+        .iter()
+        .map(|l| {
+            let v: Vec<f64> = l.split(' ').map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    let mut edges = std::collections::HashMap::new();
+    for l in &body[nv..nv + nf] {
+        let f: Vec<usize> = l.split(' ').skip(1).map(|x| x.parse().unwrap()).collect();
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let open = edges.values().filter(|&&c| c != 2).count();
+    assert_eq!(open, 0, "{open} edges not shared by two triangles");
+    let distinct: std::collections::HashSet<[u64; 3]> =
+        verts.iter().map(|v| v.map(f64::to_bits)).collect();
+    assert_eq!(distinct.len(), nv, "vertices repeated");
+    let z = verts
+        .iter()
+        .map(|v| v[2])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
+            (a.min(z), b.max(z))
+        });
+    assert!(
+        (z.0 + 0.0005).abs() < 1e-9 && (z.1 - 0.0005).abs() < 1e-9,
+        "{z:?}"
+    );
+    let stl = tmp.path().join("s.stl");
+    run_ok(&[
+        "render",
+        nc.to_str().unwrap(),
+        "--mesh",
+        stl.to_str().unwrap(),
+        "-o",
+        pics.join("x.png").to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&stl).unwrap();
+    assert!(text.starts_with("solid "), "not STL");
+    assert_eq!(text.matches("facet normal").count(), nf);
+}

@@ -130,7 +130,8 @@ enum Command {
         /// Size of each panel, pixels.
         #[arg(long, default_value = render::DEFAULT_SIZE)]
         size: String,
-        /// Where to write the surface mesh (default: surface.ply next to the result).
+        /// Where to write the surface mesh, .ply or .stl (default: beside the picture,
+        /// named as it; surface.ply next to the result without -o).
         #[arg(long)]
         mesh: Option<PathBuf>,
         /// Do not write the surface mesh.

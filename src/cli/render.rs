@@ -223,7 +223,7 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
         };
         let last = file.frame(*frames.last().expect("frames"))?;
         let mesh = casting_surface(&last, file.config.r0, 0.25);
-        mesh.write_ply(&path)?;
+        mesh.write(&path)?;
         println!(
             "wrote {} ({} vertices, {} triangles, t = {} s)",
             path.display(),

@@ -62,58 +62,10 @@ pub(crate) fn due(at: &[f64], done: usize, t_end_of_step: f64) -> Vec<usize> {
         .collect()
 }
 
-/// erf(x), Abramowitz & Stegun 7.1.26 is too coarse (1.5e-7) near the 1 % checks'
-/// small differences; this is the continued-fraction / series pair accurate to ~1e-15.
+/// erf(x), from libm (musl's, within an ulp): the 1 % checks compare small
+/// differences, which a coarse approximation (A&S 7.1.26, 1.5e-7) would blur.
 pub fn erf(x: f64) -> f64 {
-    if x < 0.0 {
-        return -erf(-x);
-    }
-    if x < 2.5 {
-        // Maclaurin series: erf x = 2/√π Σ (−1)^n x^(2n+1) / (n! (2n+1))
-        let mut term = x;
-        let mut sum = x;
-        let x2 = x * x;
-        let mut n = 0.0;
-        loop {
-            n += 1.0;
-            term *= -x2 / n;
-            let add = term / (2.0 * n + 1.0);
-            sum += add;
-            if add.abs() < 1e-17 * sum.abs() {
-                break;
-            }
-        }
-        2.0 / std::f64::consts::PI.sqrt() * sum
-    } else {
-        1.0 - erfc_cf(x)
-    }
-}
-
-/// erfc(x) for x ≥ 2.5 by its continued fraction (Lentz).
-fn erfc_cf(x: f64) -> f64 {
-    // erfc x = exp(−x²)/√π · 1/(x + 1/2/(x + 1/(x + 3/2/(x + 2/(x + ...)))))
-    let mut f = x;
-    let tiny = 1e-300;
-    let mut c = x;
-    let mut d = 0.0;
-    for k in 1..200 {
-        let a = k as f64 * 0.5;
-        d = x + a * d;
-        if d.abs() < tiny {
-            d = tiny;
-        }
-        c = x + a / c;
-        if c.abs() < tiny {
-            c = tiny;
-        }
-        d = 1.0 / d;
-        let delta = c * d;
-        f *= delta;
-        if (delta - 1.0).abs() < 1e-16 {
-            break;
-        }
-    }
-    (-x * x).exp() / std::f64::consts::PI.sqrt() / f
+    libm::erf(x)
 }
 
 #[cfg(test)]
