@@ -3,6 +3,8 @@
 
 mod common;
 
+use mpscast_post::render::colour;
+
 use std::path::Path;
 
 use common::{bin, run_ok};
@@ -426,8 +428,9 @@ fn render_shows_the_metal_where_the_particles_are() {
         &["--mesh", ply.to_str().unwrap()],
     );
     let metal = px(0.003, 0.003);
-    assert!(
-        metal[2] > 120 && metal[0] < 80,
+    assert_eq!(
+        metal,
+        colour::solid_fraction(1.0),
         "metal pixel {metal:?} is not the solid colour"
     );
     assert_eq!(px(0.010, 0.008), [255, 255, 255], "the hole is not empty");
@@ -444,12 +447,12 @@ fn render_shows_the_metal_where_the_particles_are() {
         |c: [u8; 3], want: [u8; 3]| (0..3).all(|k| (c[k] as i32 - want[k] as i32).abs() <= 3);
     let mold = tpx(-0.0015, 0.010);
     assert!(
-        near(mold, [13, 8, 51]),
+        near(mold, colour::temperature(0.0)),
         "mold {mold:?} is not the scale's cold end"
     );
     let hot = tpx(0.003, 0.003);
     assert!(
-        near(hot, [252, 242, 140]),
+        near(hot, colour::temperature(1.0)),
         "metal {hot:?} is not the scale's hot end"
     );
     let mesh = std::fs::read_to_string(&ply).unwrap();
@@ -476,13 +479,15 @@ fn render_feeding_shows_the_liquid_shut_in() {
         "the core is not shown cut off"
     );
     let puddle = px(0.002, 0.017);
-    assert!(
-        puddle[0] > 150 && puddle[1] < 80 && puddle[2] < 80,
+    assert_eq!(
+        puddle,
+        colour::solid_fraction(0.0),
         "the puddle {puddle:?} is not shown as open liquid"
     );
     let lid = px(0.010, 0.014);
-    assert!(
-        lid[2] > 120 && lid[0] < 80,
+    assert_eq!(
+        lid,
+        colour::solid_fraction(1.0),
         "the lid {lid:?} is not solid blue"
     );
 }
@@ -1022,9 +1027,13 @@ fn render_outlines_the_known_voids_and_shows_its_scale() {
     );
     let near =
         |c: [u8; 3], want: [u8; 3]| (0..3).all(|k| (c[k] as i32 - want[k] as i32).abs() <= 3);
-    assert!(near(at(bx, by), [31, 56, 158]), "top {:?}", at(bx, by));
     assert!(
-        near(at(bx, by + bh - 1), [191, 26, 26]),
+        near(at(bx, by), colour::solid_fraction(1.0)),
+        "top {:?}",
+        at(bx, by)
+    );
+    assert!(
+        near(at(bx, by + bh - 1), colour::solid_fraction(0.0)),
         "bottom {:?}",
         at(bx, by + bh - 1)
     );
