@@ -24,6 +24,19 @@ fn conduction_with_probes(dir: &Path) -> std::path::PathBuf {
     p
 }
 
+/// Runs `conduction_with_probes` into `dir`/r, which it returns.
+fn run_conduction_with_probes(dir: &Path) -> std::path::PathBuf {
+    let case = conduction_with_probes(dir);
+    let out = dir.join("r");
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    out
+}
+
 fn csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
@@ -42,14 +55,7 @@ fn csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
 #[test]
 fn a_thermocouple_in_the_slab_follows_the_exact_solution() {
     let tmp = tempfile::tempdir().unwrap();
-    let case = conduction_with_probes(tmp.path());
-    let out = tmp.path().join("r");
-    run_ok(&[
-        "run",
-        case.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let out = run_conduction_with_probes(tmp.path());
     let (head, rows) = csv(&out.join("probes.csv"));
     assert_eq!(head[0], "time [s]");
     assert_eq!(head[1], "tc5 temperature [K]");
@@ -253,14 +259,7 @@ fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
 #[test]
 fn render_probes_draws_the_cooling_curves() {
     let tmp = tempfile::tempdir().unwrap();
-    let case = conduction_with_probes(tmp.path());
-    let out = tmp.path().join("r");
-    run_ok(&[
-        "run",
-        case.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let out = run_conduction_with_probes(tmp.path());
     let nc = out.join("result.nc");
     let png = tmp.path().join("curves.png");
     run_ok(&[
