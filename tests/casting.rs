@@ -1152,3 +1152,27 @@ fn the_2d_surface_is_a_closed_slab_beside_the_picture() {
     assert!(text.starts_with("solid "), "not STL");
     assert_eq!(text.matches("facet normal").count(), nf);
 }
+
+/// The figure's last frame outlines where liquid was shut in until it froze (the
+/// report's pocket, in magenta): on the case of `pocket_result`, going out from the
+/// core's centre (10, 9) mm along y = 9 mm, the first magenta pixel (the pocket's
+/// outline) lies within 0.6 mm of the core's sides at x = 6 and 14 mm.
+#[test]
+fn render_outlines_the_liquid_shut_in() {
+    let tmp = tempfile::tempdir().unwrap();
+    let nc = pocket_result(tmp.path());
+    let px = render_panel(&nc, &tmp.path().join("p.png"), "0.02", &["--no-mesh"]);
+    let liquid = colour::solid_fraction(0.0);
+    assert_eq!(px(0.010, 0.009), liquid, "the core is not liquid");
+    for (dir, edge) in [(-1.0, 0.006), (1.0, 0.014)] {
+        let mut x = 0.010;
+        while px(x, 0.009) != colour::ISOLATED && (x - 0.010).abs() < 0.006 {
+            x += dir * 1e-5;
+        }
+        assert_eq!(px(x, 0.009), colour::ISOLATED, "no outline out to x = {x}");
+        assert!(
+            (x - edge).abs() < 6e-4,
+            "outline at x = {x}, the core's side at {edge}"
+        );
+    }
+}

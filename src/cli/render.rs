@@ -134,10 +134,7 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
     let voids = if a.no_outline || !frames.contains(&(n - 1)) || a.animate {
         vec![]
     } else {
-        let opt = ReportOptions {
-            isolated: false,
-            ..Default::default()
-        };
+        let opt = ReportOptions::default();
         match analyse(&file, &opt) {
             Ok(r) => r.outlines,
             // a frame with no metal has no voids to outline

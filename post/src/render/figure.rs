@@ -45,6 +45,7 @@ pub struct FigureOptions {
 #[derive(Clone, Debug)]
 pub struct Outline {
     pub label: String,
+    pub colour: [u8; 3],
     /// Centres of the void's cells in the plane (horizontal, vertical), m.
     pub cells: Vec<[f64; 2]>,
     pub cell: f64,
@@ -462,12 +463,22 @@ pub fn figure(
             y += 22;
         }
         if !opt.voids.is_empty() {
-            root.draw_text(
-                "outlined: the report's voids",
-                &(FAMILY, 12).into_font().color(&BLACK),
-                ((side_x + 16) as i32, (y + 6) as i32),
-            )
-            .map_err(draw_err)?;
+            for (k, line) in [
+                "outlined (last frame):",
+                "pipe, cavities: dark",
+                "liquid shut in until",
+                "it froze: magenta",
+            ]
+            .iter()
+            .enumerate()
+            {
+                root.draw_text(
+                    line,
+                    &(FAMILY, 12).into_font().color(&BLACK),
+                    ((side_x + 16) as i32, (y + 6 + 15 * k) as i32),
+                )
+                .map_err(draw_err)?;
+            }
         }
         root.present().map_err(draw_err)?;
     }
@@ -498,7 +509,7 @@ pub fn figure(
     })
 }
 
-/// The colour of void outlines and their numbers.
+/// The colour of the outlines of voids (pipe, cavities) and their labels.
 pub const OUTLINE: [u8; 3] = [20, 20, 20];
 
 /// Draws each void's boundary (cells of it next to a cell that is not) on panel `p`,
@@ -537,7 +548,7 @@ fn outline_voids(image: &mut Image, p: &Placement, voids: &[Outline]) -> Result<
                 }
                 let (a, b) = (px as i64, py as i64);
                 if !(inside(a - 1, b) && inside(a + 1, b) && inside(a, b - 1) && inside(a, b + 1)) {
-                    image.set(x0 + px, y0 + py, OUTLINE);
+                    image.set(x0 + px, y0 + py, v.colour);
                     if top.is_none() {
                         top = Some((px, py));
                     }
@@ -545,21 +556,25 @@ fn outline_voids(image: &mut Image, p: &Placement, voids: &[Outline]) -> Result<
             }
         }
         if let Some((px, py)) = top {
-            label(image, &v.label, x0 + px + 4, (y0 + py).saturating_sub(16))?;
+            label(
+                image,
+                &v.label,
+                v.colour,
+                x0 + px + 4,
+                (y0 + py).saturating_sub(16),
+            )?;
         }
     }
     Ok(())
 }
 
 /// Text drawn onto an image already made (a void's number).
-fn label(image: &mut Image, text: &str, x: usize, y: usize) -> Result<(), PostError> {
+fn label(image: &mut Image, text: &str, c: [u8; 3], x: usize, y: usize) -> Result<(), PostError> {
     let (w, h) = (image.width, image.height);
     let root = BitMapBackend::with_buffer(&mut image.rgb, (w as u32, h as u32)).into_drawing_area();
     root.draw_text(
         text,
-        &(FAMILY, 14)
-            .into_font()
-            .color(&RGBColor(OUTLINE[0], OUTLINE[1], OUTLINE[2])),
+        &(FAMILY, 14).into_font().color(&RGBColor(c[0], c[1], c[2])),
         (x as i32, y as i32),
     )
     .map_err(draw_err)?;

@@ -63,10 +63,13 @@ pub struct Pocket {
     /// highest particle; `above` is "pipe", "top", "cavity", "mold" or "liquid" (metal
     /// that is not solid there: φ_solid < ½ ≤ φ_metal).
     pub bridge: Option<Bridge>,
+    /// Ids of its particles (for outlining where it froze).
+    #[serde(skip)]
+    pub ids: Vec<usize>,
 }
 
 /// All pockets of a result, largest shrinkage first.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct IsolatedLiquid {
     pub pockets: Vec<Pocket>,
     /// Σ of the pockets' shrinkage.
@@ -352,6 +355,7 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
             bottom,
             top,
             bridge,
+            ids: rows.iter().map(|&q| l.id[q]).collect(),
         });
     }
     pockets.sort_by(|a, b| b.shrinkage.total_cmp(&a.shrinkage));

@@ -41,9 +41,6 @@ pub struct ReportOptions {
     pub voxel: f64,
     /// Voids smaller than this × r0^d are counted as dispersed, not as cavities.
     pub min_cavity: f64,
-    /// Follow the isolated liquid through the frames (the slow part; a picture's
-    /// outlines do without).
-    pub isolated: bool,
 }
 
 impl Default for ReportOptions {
@@ -51,7 +48,6 @@ impl Default for ReportOptions {
         ReportOptions {
             voxel: 0.25,
             min_cavity: 1.0,
-            isolated: true,
         }
     }
 }
@@ -227,10 +223,8 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
     let (grid, label, count) = (&voxels.grid, &voxels.label, voxels.count);
     let top_layer = ((reference - grid.origin[up]) / h).floor() as usize;
     // the voxel layer of the section a picture shows (3-D: its mid-plane)
-    let plane_layer = (d == 3).then(|| {
-        let y = crate::render::section::plane(&frame);
-        ((y - grid.origin[1]) / h).floor().max(0.0) as usize
-    });
+    let plane_y = (d == 3).then(|| crate::render::section::plane(&frame));
+    let plane_layer = plane_y.map(|y| ((y - grid.origin[1]) / h).floor().max(0.0) as usize);
     let mut in_plane: Vec<Vec<[f64; 2]>> = vec![Vec::new(); count];
     struct Acc {
         n: usize,
@@ -315,6 +309,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
     if !pipe_cells.is_empty() {
         outlines.push(crate::render::Outline {
             label: "pipe".into(),
+            colour: crate::render::figure::OUTLINE,
             cells: pipe_cells,
             cell: h,
         });
@@ -323,6 +318,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         if !cavity_cells[k].is_empty() {
             outlines.push(crate::render::Outline {
                 label: format!("cavity {}", n + 1),
+                colour: crate::render::figure::OUTLINE,
                 cells: std::mem::take(&mut cavity_cells[k]),
                 cell: h,
             });
@@ -349,6 +345,27 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         .filter(|v| v.is_finite())
         .collect();
     nys.sort_by(f64::total_cmp);
+    let isolated_liquid = isolated::isolated_liquid(file, opt.voxel)?;
+    // where each pocket's particles are at the end, on the section
+    let by_id: std::collections::HashMap<usize, usize> =
+        (0..frame.len()).map(|i| (frame.id[i], i)).collect();
+    for (n, p) in isolated_liquid.pockets.iter().enumerate() {
+        let cells: Vec<[f64; 2]> = p
+            .ids
+            .iter()
+            .filter_map(|id| by_id.get(id))
+            .filter(|&&i| plane_y.is_none_or(|y| (frame.pos(i)[1] - y).abs() < 0.5 * frame.r0[i]))
+            .map(|&i| [frame.pos(i)[0], frame.pos(i)[up]])
+            .collect();
+        if !cells.is_empty() {
+            outlines.push(crate::render::Outline {
+                label: format!("shut in {}", n + 1),
+                colour: crate::render::colour::ISOLATED,
+                cells,
+                cell: r0,
+            });
+        }
+    }
     Ok(Report {
         result: file.path.clone(),
         time: frame.time,
@@ -362,11 +379,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         liquid_particles: liquid,
         pipe,
         internal_cavities: cavities,
-        isolated_liquid: if opt.isolated {
-            isolated::isolated_liquid(file, opt.voxel)?
-        } else {
-            isolated::IsolatedLiquid::default()
-        },
+        isolated_liquid,
         freezing_time: if liquid == 0 { last.map(|l| l.0) } else { None },
         last_to_freeze: last.map(|(_, i)| frame.pos(i).to_vec()),
         niyama: Niyama {
