@@ -170,3 +170,63 @@ fn check_weighs_the_pour_and_the_heat() {
     let text = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(text.contains("warning: the mold can take only"), "{text}");
 }
+
+/// The issue's plain top pour: the 2-D Al plate of `pour-2d` (60 × 20 mm, steel mold
+/// 16 mm thick) with every flow option left at its default (no `kernel` line, the
+/// inlet's `nozzle` unset, `flow_step: {}`): the pour defaults take over, and it
+/// runs to full solidification with the poured mass kept (metal in the domain plus
+/// what left it, to 1e-9 of the 300 particles' emitted mass) and the voids within 10 % of
+/// the shrinkage deficit (measured −6.0 %).
+#[test]
+fn a_plain_top_pour_runs_to_full_solidification_on_the_defaults() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("plate.yaml");
+    run_ok(&["new", "pour-2d", case.to_str().unwrap()]);
+    let t = std::fs::read_to_string(&case).unwrap();
+    let kernel = t.lines().find(|l| l.starts_with("kernel:")).unwrap();
+    let i = t.find("  - flow_step: {").unwrap();
+    let j = t.find("  - air_coupling").unwrap();
+    let plain = format!("{}  - flow_step: {{}}\n{}", &t[..i], &t[j..])
+        .replace(&format!("{kernel}\n"), "")
+        .replace(", nozzle: 0}", "}");
+    let code: String = plain
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n");
+    for k in [
+        "nozzle",
+        "re_laplacian",
+        "creep",
+        "ppe_source",
+        "relaxation",
+    ] {
+        assert!(!code.contains(k), "{k} is set");
+    }
+    std::fs::write(&case, &plain).unwrap();
+    let out = tmp.path().join("r");
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "solidified", "{s}");
+    // each emitted particle: r0² of the preset's liquid Al, 2377 kg/m³
+    let n = s["stages"]["fill_inflow"]["particles_emitted"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(n, 300.0, "1.2e-3 m² at r0 = 2 mm");
+    let emitted = n * 2377.0 * 0.002 * 0.002;
+    let mass = s["total_mass"].as_f64().unwrap() + s["removed"]["mass"].as_f64().unwrap();
+    assert!(
+        (mass / emitted - 1.0).abs() < 1e-9,
+        "mass {mass} against {emitted}"
+    );
+    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let e = r["balance"]["relative_error"].as_f64().unwrap();
+    assert!(e.abs() < 0.10, "voids {:.1} % from the deficit", 100.0 * e);
+}

@@ -59,7 +59,10 @@ pub fn register_all(r: &mut StageRegistry) {
     );
     r.register("air_coupling", factory(coupling::air::AirCoupling::build));
     r.register("fill_inflow", factory(fill::inflow::FillInflow::build));
-    r.register("flow_step", factory(flow::step::FlowStep::build));
+    let flow = factory(flow::step::FlowStep::build);
+    r.register("flow_step", move |v, ctx| {
+        flow(&flow::pour_defaults::with_pour_defaults(v, ctx.config), ctx)
+    });
     r.register(
         "thermal_step",
         factory(thermal::conduction::ThermalStep::build),

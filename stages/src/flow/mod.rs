@@ -1,7 +1,8 @@
 //! `flow_step`: one semi-implicit MPS step of the liquid metal (design §3, eqs. 9–12),
 //! one file a phase:
 //!
-//! - [`params`]: the stage's parameters and their defaults;
+//! - [`params`]: the stage's parameters and their defaults; [`pour_defaults`] those
+//!   of a chain that pours;
 //! - [`predictor`]: explicit viscosity and gravity, u*, r* (eq. 9);
 //! - [`surface`]: neighbours, walls, number density n*, free surface;
 //! - [`ppe`]: the pressure Poisson equation's rows and source (eq. 10);
@@ -14,6 +15,7 @@ pub mod collision;
 pub mod corrector;
 pub mod params;
 pub mod pockets;
+pub mod pour_defaults;
 pub mod ppe;
 pub mod predictor;
 pub mod state;
