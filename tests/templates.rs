@@ -225,6 +225,19 @@ fn a_plain_top_pour_runs_to_full_solidification_on_the_defaults() {
         (mass / emitted - 1.0).abs() < 1e-9,
         "mass {mass} against {emitted}"
     );
+    // the series' poured mass rises to it, the metal's solid fraction to 1
+    let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let head: Vec<&str> = series.lines().next().unwrap().split(',').collect();
+    let last: Vec<f64> = series
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let col = |name: &str| last[head.iter().position(|h| h.starts_with(name)).unwrap()];
+    assert!((col("poured_mass [") / emitted - 1.0).abs() < 1e-9);
+    assert_eq!(col("metal_solid_fraction ["), 1.0);
     let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
     let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
     let e = r["balance"]["relative_error"].as_f64().unwrap();

@@ -51,6 +51,12 @@ pub fn sample(setup: &RunSetup, s: &RunState) -> Vec<SeriesValue> {
         "mass of the particles removed for leaving the domain",
         s.removed.mass,
     ));
+    out.push(SeriesValue::new(
+        "poured_mass",
+        per_depth("kg", s.table.dim),
+        "metal placed at the start or poured since: in the domain and removed from it",
+        s.table.metal_mass() + s.removed.mass,
+    ));
     for (st, ss) in setup.stages.iter().zip(&s.stage_states) {
         out.extend(st.series(ss));
     }
