@@ -1,8 +1,8 @@
 # A new case from `mpscast new pour-3d` (edit freely; `mpscast check` this file, then
 # `mpscast run` it). Pure Al poured from the top into a cast-iron cup, inner
 # diameter 40 mm and height 88 mm, 20 mm walls, until every metal particle is solid.
-# At r0 = 4 mm it is about 12 000 particles (`mpscast check` prints the counts); a
-# 3-D run takes tens of minutes. SI throughout; the README lists every key.
+# At r0 = 4 mm: 6772 mold and 1760 air particles, 1500 of metal poured (`mpscast
+# check` prints the counts). SI throughout; the README lists every key.
 name: Al poured into cast iron (3-D)
 dimension: 3
 r0: 0.004

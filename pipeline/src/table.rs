@@ -284,14 +284,13 @@ impl ParticleTable {
         c
     }
 
-    /// Σ m over metal particles (fixed-order sum).
+    /// Σ m over metal particles (fixed-order sum; 0, not −0, with no metal).
     pub fn metal_mass(&self) -> f64 {
         self.kind
             .iter()
             .zip(&self.mass)
             .filter(|(k, _)| k.is_metal())
-            .map(|(_, m)| m)
-            .sum()
+            .fold(0.0, |a, (_, m)| a + m)
     }
 
     /// Σ m h over all particles, J (per unit depth in 2-D); fixed-order sum.

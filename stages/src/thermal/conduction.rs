@@ -492,7 +492,7 @@ impl Stage for ThermalStep {
     }
 
     fn series(&self, s: &ThermalState) -> Vec<SeriesValue> {
-        let held: f64 = s.held_heat.values().sum();
+        let held: f64 = s.held_heat.values().fold(0.0, |a, h| a + h);
         vec![SeriesValue::new(
             "held_heat",
             per_depth("J", self.dim),
@@ -508,7 +508,7 @@ impl Stage for ThermalStep {
         f.insert("max_substeps_per_step".into(), s.max_substeps.into());
         f.insert("energy".into(), s.energy.into());
         f.insert("energy_initial".into(), s.energy_initial.into());
-        let held: f64 = s.held_heat.values().sum();
+        let held: f64 = s.held_heat.values().fold(0.0, |a, h| a + h);
         f.insert(
             "held_heat".into(),
             serde_json::to_value(&s.held_heat).unwrap_or_default(),
