@@ -205,7 +205,6 @@ proptest! {
                 height: 64,
                 range: None,
                 whole: false,
-                title: None,
                 voids: vec![],
                 world: None,
             };

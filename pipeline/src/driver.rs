@@ -70,20 +70,6 @@ pub struct Progress {
     pub solid_fraction: Option<f64>,
 }
 
-/// Σ m f_s / Σ m over the metal (0 with no metal yet).
-fn metal_solid_fraction(t: &crate::table::ParticleTable) -> f64 {
-    let (mut m, mut ms) = (0.0, 0.0);
-    for i in (0..t.len()).filter(|&i| t.kind[i].is_metal()) {
-        m += t.mass[i];
-        ms += t.mass[i] * t.solid_fraction[i];
-    }
-    if m > 0.0 {
-        ms / m
-    } else {
-        0.0
-    }
-}
-
 /// How the run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -458,7 +444,6 @@ impl Runner {
         }
     }
 
-    /// Writes a checkpoint of the current state.
     /// Reads the probes into the result when a sample is due: every step, or at
     /// the first step at or past each multiple of `output.probes_every`.
     fn sample_probes(&mut self) -> Result<(), RunError> {
@@ -479,6 +464,7 @@ impl Runner {
         Ok(())
     }
 
+    /// Writes a checkpoint of the current state.
     pub fn checkpoint(&mut self, wall: f64) -> Result<PathBuf, RunError> {
         // the result holds everything up to the checkpoint before it is written
         if let Some(s) = self.sink.as_mut() {
@@ -576,7 +562,7 @@ impl Runner {
                 solid_fraction: cfg
                     .time
                     .until_solid
-                    .then(|| metal_solid_fraction(&self.state.table)),
+                    .then(|| crate::series::metal_solid_fraction(&self.state.table).unwrap_or(0.0)),
             });
         };
         // Whatever happened, the current state is a good one: save it and close the file.

@@ -63,29 +63,34 @@ pub fn sample(setup: &RunSetup, s: &RunState) -> Vec<SeriesValue> {
     out
 }
 
+/// Σ m f_s / Σ m over the metal; None with no metal.
+pub fn metal_solid_fraction(t: &ParticleTable) -> Option<f64> {
+    let (mut m, mut ms) = (0.0, 0.0);
+    for i in (0..t.len()).filter(|&i| t.kind[i].is_metal()) {
+        m += t.mass[i];
+        ms += t.mass[i] * t.solid_fraction[i];
+    }
+    (m > 0.0).then(|| ms / m)
+}
+
 /// The sums over the table: metal mass, volume, liquid volume and solid fraction,
-/// its temperature range, the mold's peak temperature and the total enthalpy.
-/// Sums run in row order, so the figures are the same bits on any thread count.
+/// its temperature range, the mold's peak temperature and the total enthalpy (the
+/// table's own sums, as the summary has them). Sums run in row order, so the
+/// figures are the same bits on any thread count.
 pub fn table_series(t: &ParticleTable) -> Vec<SeriesValue> {
     let d = t.dim;
-    let vol = |i: usize| t.r0[i].powi(d as i32);
-    let (mut mass, mut volume, mut liquid, mut solid_mass) = (0.0, 0.0, 0.0, 0.0);
-    let (mut tmin, mut tmax, mut mold_max) = (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
-    let mut energy = 0.0;
+    let (mut liquid, mut tmin, mut tmax, mut mold_max) =
+        (0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     for i in 0..t.len() {
-        energy += t.mass[i] * t.enthalpy[i];
         if t.kind[i].is_metal() {
-            let fs = t.solid_fraction[i];
-            mass += t.mass[i];
-            solid_mass += t.mass[i] * fs;
-            volume += vol(i);
-            liquid += (1.0 - fs) * vol(i);
+            liquid += (1.0 - t.solid_fraction[i]) * t.r0[i].powi(d as i32);
             tmin = tmin.min(t.temperature[i]);
             tmax = tmax.max(t.temperature[i]);
         } else if t.kind[i] == Kind::Mold {
             mold_max = mold_max.max(t.temperature[i]);
         }
     }
+    let (mass, volume, energy) = (t.metal_mass(), t.metal_volume(), t.total_energy());
     let none = |x: f64| if x.is_finite() { x } else { f64::NAN };
     let volume_units = if d == 2 { "m2" } else { "m3" };
     vec![
@@ -111,11 +116,7 @@ pub fn table_series(t: &ParticleTable) -> Vec<SeriesValue> {
             "metal_solid_fraction",
             "1",
             "mass-weighted solid fraction of the metal",
-            if mass > 0.0 {
-                solid_mass / mass
-            } else {
-                f64::NAN
-            },
+            metal_solid_fraction(t).unwrap_or(f64::NAN),
         ),
         SeriesValue::new(
             "metal_temperature_min",

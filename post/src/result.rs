@@ -155,6 +155,15 @@ impl ResultFile {
         Ok(())
     }
 
+    /// The case's name, for a figure's title ("mpscast" if it has none).
+    pub fn title(&self) -> &str {
+        if self.config.name.is_empty() {
+            "mpscast"
+        } else {
+            &self.config.name
+        }
+    }
+
     /// Index of the frame nearest to time `t`.
     pub fn nearest_frame(&self, t: f64) -> usize {
         let mut best = 0;

@@ -224,65 +224,24 @@ fn pour_and_heat(setup: &RunSetup, table: &ParticleTable) -> String {
     s
 }
 
-/// The volume enclosed by the mold below its top: lattice cells of side r0 holding
-/// no mold particle whose rays along every horizontal axis, both ways, meet a mold
-/// cell in their layer.
+/// The mold's cavity below its top (`report::cavity_layers` over the mold's box).
 fn cavity_volume(t: &ParticleTable, r0: f64) -> f64 {
-    use std::collections::HashSet;
     let d = t.dim;
-    let cell = |i: usize| -> Vec<i64> {
-        (0..d)
-            .map(|a| (t.position[i * d + a] / r0).floor() as i64)
-            .collect()
-    };
-    let mold: HashSet<Vec<i64>> = (0..t.len())
+    let mold: Vec<&[f64]> = (0..t.len())
         .filter(|&i| t.kind[i] == Kind::Mold)
-        .map(cell)
+        .map(|i| &t.position[i * d..(i + 1) * d])
         .collect();
     if mold.is_empty() {
         return 0.0;
     }
-    let mut lo = vec![i64::MAX; d];
-    let mut hi = vec![i64::MIN; d];
-    for c in &mold {
+    let mut lo = vec![f64::INFINITY; d];
+    let mut hi = vec![f64::NEG_INFINITY; d];
+    for x in &mold {
         for a in 0..d {
-            lo[a] = lo[a].min(c[a]);
-            hi[a] = hi[a].max(c[a]);
+            lo[a] = lo[a].min(x[a]);
+            hi[a] = hi[a].max(x[a]);
         }
     }
-    let mut count = 0u64;
-    let ny = if d == 3 { hi[1] - lo[1] + 1 } else { 1 };
-    for z in lo[d - 1]..=hi[d - 1] {
-        for y in 0..ny {
-            for x in lo[0]..=hi[0] {
-                let at = |x: i64, y: i64| -> Vec<i64> {
-                    if d == 3 {
-                        vec![x, y, z]
-                    } else {
-                        vec![x, z]
-                    }
-                };
-                let y = lo[1] + y;
-                if mold.contains(&at(x, y)) {
-                    continue;
-                }
-                let hit = |dx: i64, dy: i64| {
-                    let (mut a, mut b) = (x + dx, y + dy);
-                    while a >= lo[0] && a <= hi[0] && (d == 2 || (b >= lo[1] && b <= hi[1])) {
-                        if mold.contains(&at(a, b)) {
-                            return true;
-                        }
-                        a += dx;
-                        b += dy;
-                    }
-                    false
-                };
-                let enclosed = hit(-1, 0) && hit(1, 0) && (d == 2 || (hit(0, -1) && hit(0, 1)));
-                if enclosed {
-                    count += 1;
-                }
-            }
-        }
-    }
-    count as f64 * r0.powi(d as i32)
+    let (_, layers) = mpscast_post::report::cavity_layers(d, r0, &lo, &hi, mold.into_iter());
+    layers.iter().sum()
 }

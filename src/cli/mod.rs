@@ -127,9 +127,10 @@ enum Command {
         /// surface red, liquid cut off from every free surface magenta) or kind.
         #[arg(long, default_value = "solid_fraction")]
         field: String,
-        /// Size of each panel, pixels.
-        #[arg(long, default_value = render::DEFAULT_SIZE)]
-        size: String,
+        /// Size of each panel, pixels (default 360x360; the whole picture with
+        /// `--probes`, default 900x640).
+        #[arg(long)]
+        size: Option<String>,
         /// Where to write the surface mesh, .ply or .stl (default: beside the picture,
         /// named as it; surface.ply next to the result without -o).
         #[arg(long)]

@@ -10,9 +10,6 @@ use mpscast_post::render::{figure, FigureOptions, Quantity};
 use mpscast_post::report::{analyse, ReportOptions};
 use mpscast_post::result::ResultFile;
 
-/// `--size`'s default (a section panel's size).
-pub const DEFAULT_SIZE: &str = "360x360";
-
 /// Panels of one montage at most.
 const MAX_PANELS: usize = 64;
 
@@ -21,7 +18,7 @@ pub struct RenderArgs {
     pub out: Option<PathBuf>,
     pub times: Vec<f64>,
     pub field: String,
-    pub size: String,
+    pub size: Option<String>,
     pub mesh: Option<PathBuf>,
     pub no_mesh: bool,
     pub probes: bool,
@@ -73,33 +70,29 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
             bail!("--range {r:?}: give two numbers, low then high");
         }
     }
+    if a.probes && a.animate {
+        bail!("--probes and --animate: one at a time");
+    }
     let want = if a.animate { "gif" } else { "png" };
     if let Some(o) = &a.out {
-        if !a.probes && !o.extension().is_some_and(|e| e.eq_ignore_ascii_case(want)) {
+        if !o.extension().is_some_and(|e| e.eq_ignore_ascii_case(want)) {
             bail!(
                 "-o {}: {} written as {}; name the file *.{want}",
                 o.display(),
                 if a.animate {
                     "animations are"
                 } else {
-                    "figures are"
+                    "pictures are"
                 },
                 want.to_uppercase()
             );
         }
     }
-    if a.probes
-        && a.out
-            .as_ref()
-            .is_some_and(|o| !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")))
-    {
-        bail!("-o: cooling curves are written as PNG; name the file *.png");
-    }
-    let (width, height) = parse_size(&a.size)?;
     let file = ResultFile::open(&a.result)?;
     if a.probes {
         return cooling_curves(&a, &file);
     }
+    let (width, height) = parse_size(a.size.as_deref().unwrap_or("360x360"))?;
     let n = file.times.len();
     // a time outside the frames by more than a frame's spacing is a mistake, not a
     // request for the nearest end frame
@@ -130,16 +123,14 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
         a.times.iter().map(|&t| file.nearest_frame(t)).collect()
     };
     let dir = a.result.parent().unwrap_or(Path::new(".")).to_path_buf();
-    // the report's pipe and cavities, outlined on the last frame's panel
+    // the report's voids, outlined on the last frame's panel (a last frame with
+    // no metal has none)
     let voids = if a.no_outline || !frames.contains(&(n - 1)) || a.animate {
         vec![]
+    } else if !file.frame(n - 1)?.kind.iter().any(|k| k.is_metal()) {
+        vec![]
     } else {
-        let opt = ReportOptions::default();
-        match analyse(&file, &opt) {
-            Ok(r) => r.outlines,
-            // a frame with no metal has no voids to outline
-            Err(_) => vec![],
-        }
+        analyse(&file, &ReportOptions::default())?.outlines
     };
     let opt = FigureOptions {
         quantity: q,
@@ -147,7 +138,6 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
         height,
         range: a.range.as_ref().map(|r| (r[0], r[1])),
         whole: a.whole,
-        title: None,
         voids,
         world: None,
     };
@@ -205,18 +195,10 @@ pub fn render(a: RenderArgs) -> Result<ExitCode> {
     );
     if !a.no_mesh {
         // beside the picture: a `-o` elsewhere takes the mesh with it
-        let path = a.mesh.clone().unwrap_or_else(|| {
-            out.parent().unwrap_or(Path::new(".")).join(format!(
-                "{}.ply",
-                out.file_stem()
-                    .and_then(|s| s.to_str())
-                    .unwrap_or("surface")
-            ))
-        });
-        let path = if a.out.is_none() && a.mesh.is_none() {
-            dir.join("surface.ply")
-        } else {
-            path
+        let path = match (&a.mesh, &a.out) {
+            (Some(m), _) => m.clone(),
+            (None, Some(o)) => o.with_extension("ply"),
+            (None, None) => dir.join("surface.ply"),
         };
         let last = file.frame(*frames.last().expect("frames"))?;
         let mesh = casting_surface(&last, file.config.r0, 0.25);
@@ -278,19 +260,10 @@ fn cooling_curves(a: &RenderArgs, file: &ResultFile) -> Result<ExitCode> {
     };
     let dir = a.result.parent().unwrap_or(Path::new(".")).to_path_buf();
     let out = a.out.clone().unwrap_or_else(|| dir.join("probes.png"));
-    let (w, h) = if a.size == DEFAULT_SIZE {
-        (900, 640)
-    } else {
-        parse_size(&a.size)?
-    };
-    let name = if file.config.name.is_empty() {
-        "mpscast".to_string()
-    } else {
-        file.config.name.clone()
-    };
+    let (w, h) = parse_size(a.size.as_deref().unwrap_or("900x640"))?;
     let img = mpscast_post::render::chart::cooling_curves(
         &p,
-        &format!("{name}: cooling curves at the probes"),
+        &format!("{}: cooling curves at the probes", file.title()),
         w,
         h,
     )?;

@@ -332,6 +332,14 @@ impl Config {
     }
 
     /// Material names in index order.
+    /// The parameter maps of the chain's stages named `name`, in chain order.
+    pub fn stage_params<'a>(
+        &'a self,
+        name: &'a str,
+    ) -> impl Iterator<Item = &'a serde_json::Value> {
+        self.stages.iter().filter_map(move |s| s.get(name))
+    }
+
     pub fn material_names(&self) -> Vec<&str> {
         self.materials.keys().map(String::as_str).collect()
     }

@@ -83,16 +83,11 @@ pub struct NetcdfSink {
 
 /// A text attribute of the root group, stored as NC_CHAR or as a single NC_STRING.
 pub fn text_attribute(file: &netcdf::File, name: &str) -> Option<String> {
-    match file.attribute(name)?.value().ok()? {
-        netcdf::AttributeValue::Str(s) => Some(s),
-        netcdf::AttributeValue::Strs(mut v) if v.len() == 1 => v.pop(),
-        _ => None,
-    }
+    text_of(file.attribute(name)?)
 }
 
-/// A text attribute of a variable.
-fn text_attr_of(v: &netcdf::Variable, name: &str) -> Option<String> {
-    match v.attribute(name)?.value().ok()? {
+fn text_of(a: netcdf::Attribute) -> Option<String> {
+    match a.value().ok()? {
         netcdf::AttributeValue::Str(s) => Some(s),
         netcdf::AttributeValue::Strs(mut v) if v.len() == 1 => v.pop(),
         _ => None,
@@ -340,10 +335,10 @@ impl NetcdfSink {
         })
     }
 
-    /// Reopens a run's result to continue it from a checkpoint that wrote `frames`
-    /// frames: checks that the file belongs to `run_id` and was made from
-    /// `config_text`, and drops the frames after the checkpoint's (they belong to the
-    /// run the resumed one replaces; `keep_frames`).
+    /// Reopens a run's result to continue it from a checkpoint at `time` that wrote
+    /// `frames` frames: checks that the file belongs to `run_id` and was made from
+    /// `config_text`, and drops the frames and probe samples after the checkpoint's
+    /// (they belong to the run the resumed one replaces; `keep_frames`).
     pub fn reopen(
         path: &Path,
         run_id: &str,
@@ -743,11 +738,11 @@ impl NetcdfSink {
         };
         let mut out = vec![];
         for v in self.file.variables() {
-            let role = text_attr_of(&v, "mpscast_role");
+            let role = v.attribute("mpscast_role").and_then(text_of);
             if v.name() != "time" && role.as_deref() != Some("series") {
                 continue;
             }
-            let units = text_attr_of(&v, "units").unwrap_or_default();
+            let units = v.attribute("units").and_then(text_of).unwrap_or_default();
             let x: Vec<f64> = v.get_values(..).map_err(err)?;
             out.push((v.name(), units, x));
         }

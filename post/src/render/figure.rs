@@ -31,8 +31,6 @@ pub struct FigureOptions {
     pub range: Option<(f64, f64)>,
     /// The whole set of particles instead of the casting and a margin.
     pub whole: bool,
-    /// Title (default: the case's name).
-    pub title: Option<String>,
     /// Voids to outline on the panel of the last frame.
     pub voids: Vec<Outline>,
     /// The world rectangle to draw (default: of the frames drawn, see
@@ -41,11 +39,11 @@ pub struct FigureOptions {
 }
 
 /// A void to outline: its cells on the section (in metres, each `cell` wide) and
-/// its label.
+/// its label; liquid shut in until it froze, or an open or enclosed void.
 #[derive(Clone, Debug)]
 pub struct Outline {
     pub label: String,
-    pub colour: [u8; 3],
+    pub shut_in: bool,
     /// Centres of the void's cells in the plane (horizontal, vertical), m.
     pub cells: Vec<[f64; 2]>,
     pub cell: f64,
@@ -164,14 +162,12 @@ pub fn default_range(file: &ResultFile, q: Quantity) -> Result<(f64, f64), PostE
             hi = hi.max(f0.temperature[i]);
         }
     }
-    for st in &file.config.stages {
-        if let Some(t) = st
-            .get("fill_inflow")
-            .and_then(|p| p.get("temperature"))
-            .and_then(|t| t.as_f64())
-        {
-            hi = hi.max(t);
-        }
+    for t in file
+        .config
+        .stage_params("fill_inflow")
+        .filter_map(|p| p.get("temperature").and_then(|t| t.as_f64()))
+    {
+        hi = hi.max(t);
     }
     if !hi.is_finite() {
         hi = (0..f0.len())
@@ -287,13 +283,7 @@ pub fn figure(
     };
     let world = fit(world, opt.width, opt.height);
     let vertical = if file.dim == 2 { "y" } else { "z" };
-    let name = opt.title.clone().unwrap_or_else(|| {
-        if file.config.name.is_empty() {
-            "mpscast".into()
-        } else {
-            file.config.name.clone()
-        }
-    });
+    let name = file.title();
     let mut buf = vec![255u8; width * height * 3];
     let mut panels = vec![];
     let mut bar = None;
@@ -521,6 +511,7 @@ fn outline_voids(image: &mut Image, p: &Placement, voids: &[Outline]) -> Result<
     let sy = h as f64 / (hi[1] - lo[1]);
     let to_px = |x: f64, z: f64| -> (f64, f64) { ((x - lo[0]) * sx, (hi[1] - z) * sy) };
     for v in voids {
+        let colour = if v.shut_in { colour::ISOLATED } else { OUTLINE };
         // the void's cells as a pixel mask of the panel
         let mut mask = vec![false; w * h];
         let half = 0.5 * v.cell;
@@ -548,7 +539,7 @@ fn outline_voids(image: &mut Image, p: &Placement, voids: &[Outline]) -> Result<
                 }
                 let (a, b) = (px as i64, py as i64);
                 if !(inside(a - 1, b) && inside(a + 1, b) && inside(a, b - 1) && inside(a, b + 1)) {
-                    image.set(x0 + px, y0 + py, v.colour);
+                    image.set(x0 + px, y0 + py, colour);
                     if top.is_none() {
                         top = Some((px, py));
                     }
@@ -559,7 +550,7 @@ fn outline_voids(image: &mut Image, p: &Placement, voids: &[Outline]) -> Result<
             label(
                 image,
                 &v.label,
-                v.colour,
+                colour,
                 x0 + px + 4,
                 (y0 + py).saturating_sub(16),
             )?;

@@ -275,7 +275,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
     let mut cavities = Vec::new();
     let open: Vec<bool> = acc.iter().map(|a| a.open).collect();
     let mut pipe_cells: Vec<[f64; 2]> = Vec::new();
-    let mut cavity_cells: Vec<Vec<[f64; 2]>> = Vec::new();
+
     for (l, a) in acc.iter().enumerate() {
         let vol = a.n as f64 * vv;
         if a.n == 0 {
@@ -291,39 +291,41 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
             dispersed += vol;
         } else {
             let centroid: Vec<f64> = (0..d).map(|k| a.sum[k] / a.n as f64).collect();
-            cavities.push(Cavity {
+            let cavity = Cavity {
                 volume: vol,
                 bridge: bridge_above(&voxels, &open, &voxels.is_metal, &centroid, a.zmax),
                 centroid,
                 bottom: a.zmin,
                 top: a.zmax,
-            });
-            cavity_cells.push(std::mem::take(&mut in_plane[l]));
+            };
+            cavities.push((cavity, std::mem::take(&mut in_plane[l])));
         }
     }
-    // largest first, the cells in the same order (a stable sort of the indices)
-    let mut order: Vec<usize> = (0..cavities.len()).collect();
-    order.sort_by(|&a, &b| cavities[b].volume.total_cmp(&cavities[a].volume));
-    let cavities: Vec<Cavity> = order.iter().map(|&k| cavities[k].clone()).collect();
+    cavities.sort_by(|a, b| b.0.volume.total_cmp(&a.0.volume));
     let mut outlines = vec![];
     if !pipe_cells.is_empty() {
         outlines.push(crate::render::Outline {
             label: "pipe".into(),
-            colour: crate::render::figure::OUTLINE,
+            shut_in: false,
             cells: pipe_cells,
             cell: h,
         });
     }
-    for (n, &k) in order.iter().enumerate() {
-        if !cavity_cells[k].is_empty() {
-            outlines.push(crate::render::Outline {
-                label: format!("cavity {}", n + 1),
-                colour: crate::render::figure::OUTLINE,
-                cells: std::mem::take(&mut cavity_cells[k]),
-                cell: h,
-            });
-        }
-    }
+    let cavities: Vec<Cavity> = cavities
+        .into_iter()
+        .enumerate()
+        .map(|(n, (c, cells))| {
+            if !cells.is_empty() {
+                outlines.push(crate::render::Outline {
+                    label: format!("cavity {}", n + 1),
+                    shut_in: false,
+                    cells,
+                    cell: h,
+                });
+            }
+            c
+        })
+        .collect();
     let cavity_volume = pipe.volume + cavities.iter().map(|c| c.volume).sum::<f64>() + dispersed;
     // freezing
     let ft = file.per_particle("freezing_time")?;
@@ -360,7 +362,7 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         if !cells.is_empty() {
             outlines.push(crate::render::Outline {
                 label: format!("shut in {}", n + 1),
-                colour: crate::render::colour::ISOLATED,
+                shut_in: true,
                 cells,
                 cell: r0,
             });
@@ -470,6 +472,28 @@ fn fill_level<'a>(
     mold: impl Iterator<Item = &'a [f64]>,
     volume: f64,
 ) -> f64 {
+    let (first, layers) = cavity_layers(d, r0, lo, hi, mold);
+    let mut filled = 0.0;
+    for (z, &v) in layers.iter().enumerate() {
+        if v > 0.0 && filled + v >= volume {
+            return (first + z as i64) as f64 * r0 + (volume - filled) / v * r0;
+        }
+        filled += v;
+    }
+    (first + layers.len() as i64) as f64 * r0
+}
+
+/// The mold's cavity by layers of lattice cells (side r0, at (i + ½) r0) in the box
+/// `lo`..`hi`: in each layer, the cells that hold no mold particle and are enclosed
+/// by mold cells within the layer (not joined to the box's side). Returns the
+/// lowest layer's index and each layer's cavity volume.
+pub fn cavity_layers<'a>(
+    d: usize,
+    r0: f64,
+    lo: &[f64],
+    hi: &[f64],
+    mold: impl Iterator<Item = &'a [f64]>,
+) -> (i64, Vec<f64>) {
     let up = d - 1;
     let cell = |x: f64| (x / r0).floor() as i64;
     let mut first = [0i64; 3];
@@ -503,8 +527,8 @@ fn fill_level<'a>(
         }
     }
     let cell_volume = particle_volume(r0, d);
-    let mut filled = 0.0;
-    for (z, mold_cells) in is_mold.iter().enumerate() {
+    let mut layers = Vec::with_capacity(n[up]);
+    for mold_cells in &is_mold {
         // free cells of one component with a cell on the box's side lie outside the
         // mold; the others are its cavity
         let free: Vec<bool> = mold_cells.iter().map(|m| !m).collect();
@@ -520,13 +544,9 @@ fn fill_level<'a>(
         let cavity = (0..layer.len())
             .filter(|&c| free[c] && !outside[label[c] as usize])
             .count();
-        let v = cavity as f64 * cell_volume;
-        if v > 0.0 && filled + v >= volume {
-            return (first[up] + z as i64) as f64 * r0 + (volume - filled) / v * r0;
-        }
-        filled += v;
+        layers.push(cavity as f64 * cell_volume);
     }
-    (first[up] + n[up] as i64) as f64 * r0
+    (first[up], layers)
 }
 
 /// The run of `bridge` voxels above a void (or pocket) along the vertical through

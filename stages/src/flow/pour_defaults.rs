@@ -15,12 +15,10 @@ use mpscast_pipeline::config::Config;
 /// absent; unchanged otherwise.
 pub fn with_pour_defaults(params: &Value, c: &Config) -> Value {
     let ends: Vec<f64> = c
-        .stages
-        .iter()
-        .filter_map(|s| s.get("fill_inflow"))
+        .stage_params("fill_inflow")
         .filter_map(|p| p.get("end").and_then(Value::as_f64))
         .collect();
-    let pours = c.stages.iter().any(|s| s.contains_key("fill_inflow"));
+    let pours = c.stage_params("fill_inflow").next().is_some();
     let Value::Object(given) = params else {
         return params.clone();
     };
