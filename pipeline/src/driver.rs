@@ -134,9 +134,8 @@ pub struct Runner {
     sink: Option<NetcdfSink>,
     vtu: Option<VtuSink>,
     frames_on_grid: u64,
-    /// Probe samples in the result, and the time of the next one (with
-    /// `output.probes_every`; without, every step takes one).
-    probe_samples: usize,
+    /// The time of the next probe sample (with `output.probes_every`; without,
+    /// every step takes one).
     next_probe_time: f64,
     next_checkpoint_time: f64,
     wall_before: f64,
@@ -305,7 +304,6 @@ impl Runner {
             sink: Some(sink),
             vtu,
             frames_on_grid: 0,
-            probe_samples: 0,
             next_probe_time: 0.0,
             wall_before: 0.0,
             dt_stats: (f64::INFINITY, 0.0, 0.0),
@@ -352,7 +350,6 @@ impl Runner {
             keep,
             snap.time,
         )?;
-        let probe_samples = sink.probe_samples();
         let next_probe_time = match setup.case.config.output.probes_every {
             Some(every) => crate::chain::next_grid_time(snap.time, every),
             None => 0.0,
@@ -382,7 +379,6 @@ impl Runner {
             sink: Some(sink),
             vtu,
             frames_on_grid: snap.frames_on_grid,
-            probe_samples,
             next_probe_time,
             next_checkpoint_time,
             wall_before: snap.wall_seconds,
@@ -459,8 +455,7 @@ impl Runner {
         }
         let readings = crate::probes::read(&self.state.table, &c.probes);
         let sink = self.sink.as_mut().expect("sink open");
-        sink.write_probes(self.probe_samples, self.state.time, &readings)?;
-        self.probe_samples += 1;
+        sink.write_probes(sink.probe_samples(), self.state.time, &readings)?;
         Ok(())
     }
 
