@@ -70,6 +70,32 @@ fn unknown_stage_parameter() {
     ));
 }
 
+/// The keys of one scheme given to the other are refused, naming the key.
+#[test]
+fn thermal_scheme_keys() {
+    insta::assert_snapshot!(refuse(
+        &edit(
+            "  - thermal_step: {}",
+            "  - thermal_step: {solver: {tolerance: 1.0e-9}}"
+        ),
+        &[]
+    ));
+    insta::assert_snapshot!(refuse(
+        &edit(
+            "  - thermal_step: {}",
+            "  - thermal_step: {scheme: implicit, safety: 0.5}"
+        ),
+        &[]
+    ));
+    insta::assert_snapshot!(refuse(
+        &edit(
+            "  - thermal_step: {}",
+            "  - thermal_step: {scheme: implicit, solver: {newton_tolerance: -1}}"
+        ),
+        &[]
+    ));
+}
+
 #[test]
 fn unknown_material() {
     insta::assert_snapshot!(refuse(

@@ -33,6 +33,8 @@ fn cases() -> Vec<String> {
         "configs/validation/dam_break_2d.yaml",
         // inflow, flow, heat, shrinkage and air together
         "configs/al_pour_fast_2d.yaml",
+        // the implicit heat step's Newton iteration and PCG, through a pour
+        "configs/al_pour_fast_2d.yaml|stages[3].thermal_step.scheme=implicit",
         // the multigrid-preconditioned pressure solve
         "configs/validation/dam_break_2d.yaml|stages[0].flow_step.preconditioner=multigrid",
     ]

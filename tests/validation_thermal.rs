@@ -63,3 +63,105 @@ fn stefan_sn_front() {
     assert!((want - 0.01584).abs() < 5e-5, "reference front {want}");
     assert!(e.abs() < 0.03, "front {x} against {want}");
 }
+
+/// The explicit limit of a case (summary.json's `explicit_limit`, s), from a run of
+/// two steps.
+fn explicit_limit(case: &str, set: &[&str]) -> f64 {
+    let mut set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    set.push("time.max_steps=2".into());
+    let s = run_case(case, &set);
+    s["stages"]["thermal_step"]["explicit_limit"]
+        .as_f64()
+        .unwrap()
+}
+
+/// A run of `case` with the implicit heat step at `factor` times its explicit limit;
+/// returns the summary after checking that no step was split and that the Newton
+/// iteration met its tolerance.
+fn implicit_at(case: &str, set: &[&str], factor: f64) -> serde_json::Value {
+    let limit = explicit_limit(case, set);
+    let mut set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    set.push("stages[0].thermal_step.scheme=implicit".into());
+    set.push(format!("time.dt_max={}", factor * limit));
+    let s = run_case(case, &set);
+    let th = &s["stages"]["thermal_step"];
+    assert_eq!(th["steps"], th["substeps"], "a step was split: {th}");
+    let residual = th["residual_kelvin"].as_f64().unwrap();
+    assert!(residual <= 1e-6, "Newton residual {residual} K");
+    eprintln!(
+        "{case} at {factor}× the explicit limit ({:.3e} s): {:.2} Newton and {:.1} PCG iterations a step, residual {residual:.1e} K, energy balance {:.1e}",
+        factor * limit,
+        th["newton_iterations_per_step"].as_f64().unwrap(),
+        th["solver_iterations_per_step"].as_f64().unwrap(),
+        th["energy_balance_relative"].as_f64().unwrap(),
+    );
+    s
+}
+
+/// Backward Euler at 10 and 50 times the explicit limit keeps the erfc case within
+/// its tolerance (1 % of the step at t_end).
+#[test]
+fn conduction_1d_implicit_at_large_steps() {
+    for factor in [10.0, 50.0] {
+        let s = implicit_at("configs/validation/conduction_1d.yaml", &[], factor);
+        let e = s["stages"]["probe_erfc"]["max_error_relative"]
+            .as_f64()
+            .unwrap();
+        eprintln!("conduction_1d implicit {factor}×: error {:.3} %", 100.0 * e);
+        assert!(e < 0.01, "{factor}×: error {e}");
+    }
+}
+
+/// Backward Euler at 10 and 50 times the explicit limit keeps the Stefan front within
+/// 3 % of Neumann's (the explicit test's resolution, r0 = 0.5 mm).
+#[test]
+fn stefan_sn_implicit_at_large_steps() {
+    let set = ["r0=0.0005", "stages[1].probe_stefan.wall=-0.00025"];
+    for factor in [10.0, 50.0] {
+        let s = implicit_at("configs/validation/stefan_sn.yaml", &set, factor);
+        let e = s["stages"]["probe_stefan"]["error_relative"]
+            .as_f64()
+            .unwrap();
+        eprintln!(
+            "stefan_sn implicit {factor}×: front error {:.2} %",
+            100.0 * e
+        );
+        assert!(e.abs() < 0.03, "{factor}×: front error {e}");
+    }
+}
+
+/// With nothing held, the implicit step keeps Σ m h to round-off (1e-12 relative):
+/// it ends with the pairwise flows at the solved temperatures, so the PCG's
+/// tolerance shows in the residual, not in the energy. The melt freezes against the
+/// chill meanwhile, so latent heat moves too.
+#[test]
+fn implicit_heat_keeps_the_energy_of_an_adiabatic_box() {
+    let set = [
+        "r0=0.0005",
+        "stages[1].probe_stefan.wall=-0.00025",
+        "stages[0].thermal_step.held=[]",
+    ];
+    let s = implicit_at("configs/validation/stefan_sn.yaml", &set, 50.0);
+    let e = s["stages"]["thermal_step"]["energy_balance_relative"]
+        .as_f64()
+        .unwrap();
+    assert!(e.abs() < 1e-12, "energy balance {e}");
+}
+
+/// The Sn 2-D section (configs/sn_bridging_2d.yaml) freezes at the same time with
+/// either heat scheme, within 1 %, at the case's own steps.
+#[test]
+fn explicit_and_implicit_heat_freeze_the_sn_section_at_the_same_time() {
+    let case = "configs/sn_bridging_2d.yaml";
+    let time = |scheme: &str| {
+        let s = run_case(case, &[format!("stages[2].thermal_step.scheme={scheme}")]);
+        assert_eq!(s["status"], "solidified");
+        s["simulated_time"].as_f64().unwrap()
+    };
+    let (explicit, implicit) = (time("explicit"), time("implicit"));
+    eprintln!("sn_bridging_2d: solid at {explicit:.2} s explicit, {implicit:.2} s implicit");
+    assert!(
+        (implicit / explicit - 1.0).abs() < 0.01,
+        "solid at {explicit} s explicit, {implicit} s implicit"
+    );
+}

@@ -9,8 +9,8 @@
 //!
 //! Format policy: a checkpoint resumes only into the layouts it was written with. A
 //! reader refuses another snapshot fingerprint, and the driver refuses a stage whose
-//! state's fingerprint differs, naming the stage, unless a migration for that format
-//! exists. Format 1 (before fingerprints) is read by [`v1`]'s migration: the snapshot
+//! state's fingerprint differs, naming the stage, unless the stage migrates that
+//! format or that layout (`Stage::migrate_layout`). Format 1 (before fingerprints) is read by [`v1`]'s migration: the snapshot
 //! as it was, and each stage's state through `Stage::migrate_state`. Format 2 (before
 //! the count of particles removed at the domain's bounds) is read by [`v2`]'s: no
 //! particle had been removed, and the stages' states are format 3's.

@@ -701,7 +701,8 @@ impl Runner {
 
 /// Each stage's state from a checkpoint, by the format policy (checkpoint.rs): a
 /// format-2 state resumes only into a stage of the same name whose state has the
-/// layout it was written with; a format-1 state goes through the stage's migration.
+/// layout it was written with, or one the stage migrates from; a format-1 state goes
+/// through the stage's migration.
 /// Any other is refused, naming the stage.
 pub fn restore_states(
     setup: &RunSetup,
@@ -724,15 +725,16 @@ pub fn restore_states(
                 Some((name, layout)) if name == st.name() && *layout == st.layout() => {
                     bytes.clone()
                 }
-                Some((name, layout)) if name == st.name() => {
-                    return Err(refuse(
+                Some((name, layout)) if name == st.name() => match st.migrate_layout(*layout, bytes) {
+                    Some(migrated) => migrated.map_err(|m| refuse(st.name(), m))?,
+                    None => return Err(refuse(
                         st.name(),
                         format!(
                             "written with state layout {layout:016x}, this build's is {:016x}: the stage's state changed and no migration reads the old one (regenerate the checkpoint, or resume it with the version that wrote it)",
                             st.layout()
                         ),
-                    ))
-                }
+                    )),
+                },
                 other => {
                     return Err(refuse(
                         st.name(),

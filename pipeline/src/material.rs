@@ -154,6 +154,48 @@ impl Material {
         (t, self.solid_fraction_at(t))
     }
 
+    /// The linear piece of the enthalpy relation that holds h, and its heat capacity
+    /// dh/dT there (J/kgK): T(h) is piecewise linear (the freezing range's f_s is
+    /// linear in T, or the freezing curve's points are joined by lines), so a Newton
+    /// step that keeps every particle on its piece solves the implicit heat equation
+    /// exactly. The capacity is `None` where T stays at a melting point while h changes
+    /// (a pure metal between its solid and liquid enthalpies). Pieces are numbered
+    /// from the solid, 0, upwards.
+    pub fn piece(&self, h: f64) -> (u32, Option<f64>) {
+        let cs = self.specific_heat_solid;
+        let Some((ts, tl)) = self.melting else {
+            return (0, Some(cs));
+        };
+        let h_solidus = cs * ts;
+        if h <= h_solidus {
+            return (0, Some(cs));
+        }
+        let cm = self.mean_c();
+        let h_liquidus = h_solidus + cm * (tl - ts) + self.latent_heat;
+        if h >= h_liquidus {
+            return (u32::MAX, Some(self.specific_heat_liquid));
+        }
+        if tl == ts {
+            return (1, None);
+        }
+        let t = self.state(h).0;
+        // −df_s/dT on the piece that holds T
+        let (piece, slope) = match &self.freezing_curve {
+            None => (1, 1.0 / (tl - ts)),
+            Some(c) => {
+                let below = c.iter().take_while(|p| p[0] < t).count();
+                let slope = if below == 0 || below == c.len() {
+                    0.0
+                } else {
+                    let (a, b) = (c[below - 1], c[below]);
+                    (a[1] - b[1]) / (b[0] - a[0])
+                };
+                (1 + below as u32, slope)
+            }
+        };
+        (piece, Some(cm + self.latent_heat * slope))
+    }
+
     fn phase_density(&self, rho_ref: f64, alpha: f64, t_ref: f64, t: f64) -> f64 {
         if alpha == 0.0 {
             rho_ref
@@ -314,6 +356,30 @@ mod tests {
             assert!((t2 - t).abs() < 1e-9, "{t} -> {t2}");
             assert!((fs - m.solid_fraction_at(t)).abs() < 1e-9);
         }
+    }
+
+    /// Each piece's capacity is the slope of h(T) there (a central difference inside
+    /// the piece), for the linear range, a freezing curve and a pure metal.
+    #[test]
+    fn piece_capacity_is_the_slope_of_the_enthalpy() {
+        let mut curved = tin(480.0, 500.0);
+        curved.freezing_curve = Some(vec![[485.0, 0.9], [495.0, 0.2]]);
+        for m in [tin(480.0, 500.0), curved, tin(505.08, 505.08)] {
+            for t in [470.0, 482.0, 490.0, 497.0, 510.0] {
+                let h = m.enthalpy(t, false);
+                let (piece, c) = m.piece(h);
+                let d = 1e-3;
+                let slope = (m.enthalpy(t + d, false) - m.enthalpy(t - d, false)) / (2.0 * d);
+                let c = c.expect("T changes with h away from a melting point");
+                assert!(
+                    (c - slope).abs() < 1e-6 * slope,
+                    "{t} K, piece {piece}: {c} against {slope}"
+                );
+                assert_eq!(m.piece(m.enthalpy(t + d, false)).0, piece);
+            }
+        }
+        let pure = tin(505.08, 505.08);
+        assert_eq!(pure.piece(240.0 * 505.08 + 100.0), (1, None));
     }
 
     #[test]

@@ -247,6 +247,14 @@ pub trait Stage: Send + Sync + 'static {
             ))
         }
     }
+
+    /// This build's encoding of a state written by another build of the same format
+    /// with the state layout `layout` ([`crate::layout`]): a stage whose state gained
+    /// or lost a field since a release converts the old layout's bytes here. Default:
+    /// no migration.
+    fn migrate_layout(&self, _layout: u64, _bytes: &[u8]) -> Option<Result<Vec<u8>, String>> {
+        None
+    }
 }
 
 /// A read-only stage: it observes the table after the stages before it and keeps
@@ -363,6 +371,7 @@ pub trait DynStage: Send + Sync {
     /// The layout fingerprint of the stage's state ([`crate::layout`]).
     fn layout(&self) -> u64;
     fn migrate_state(&self, from: u32, bytes: &[u8]) -> Result<Vec<u8>, String>;
+    fn migrate_layout(&self, layout: u64, bytes: &[u8]) -> Option<Result<Vec<u8>, String>>;
 }
 
 fn typed<S: Stage>(s: &StageState) -> &S::State {
@@ -454,6 +463,9 @@ impl<S: Stage> DynStage for S {
     }
     fn migrate_state(&self, from: u32, bytes: &[u8]) -> Result<Vec<u8>, String> {
         Stage::migrate_state(self, from, bytes)
+    }
+    fn migrate_layout(&self, layout: u64, bytes: &[u8]) -> Option<Result<Vec<u8>, String>> {
+        Stage::migrate_layout(self, layout, bytes)
     }
 }
 

@@ -26,6 +26,26 @@ pub struct NeighbourList {
     pub index: Vec<u32>,
 }
 
+/// `out`, the entries of rows `start[i]..start[i + 1]` (CSR row offsets), cut into
+/// blocks of `rows` rows: each block's row range with its part of `out`.
+pub fn row_blocks<'a, T>(
+    start: &[usize],
+    out: &'a mut [T],
+    rows: usize,
+) -> Vec<(std::ops::Range<usize>, &'a mut [T])> {
+    let n = start.len().saturating_sub(1);
+    let mut rest = out;
+    (0..n.div_ceil(rows))
+        .map(|b| {
+            let r = b * rows..((b + 1) * rows).min(n);
+            let (head, tail) =
+                std::mem::take(&mut rest).split_at_mut(start[r.end] - start[r.start]);
+            rest = tail;
+            (r, head)
+        })
+        .collect()
+}
+
 impl NeighbourList {
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
@@ -51,17 +71,7 @@ impl NeighbourList {
         rows: usize,
     ) -> Vec<(std::ops::Range<usize>, &'a mut [T])> {
         assert_eq!(out.len(), self.pairs(), "one value per entry");
-        let n = self.len();
-        let mut rest = out;
-        (0..n.div_ceil(rows))
-            .map(|b| {
-                let r = b * rows..((b + 1) * rows).min(n);
-                let (head, tail) =
-                    std::mem::take(&mut rest).split_at_mut(self.start[r.end] - self.start[r.start]);
-                rest = tail;
-                (r, head)
-            })
-            .collect()
+        row_blocks(&self.start, out, rows)
     }
 
     /// The list of consecutive blocks of rows, each given as its entries and the

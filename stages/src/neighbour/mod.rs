@@ -9,6 +9,6 @@ mod cell_list;
 mod components;
 mod step_grid;
 
-pub use cell_list::{CellList, Grid, NeighbourList};
+pub use cell_list::{row_blocks, CellList, Grid, NeighbourList};
 pub use components::components;
 pub use step_grid::{step_grid, StepGrid};

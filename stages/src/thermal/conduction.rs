@@ -4,6 +4,9 @@
 //! from h through the material's enthalpy relation. The stage sub-cycles when Δt
 //! exceeds the explicit limit (Gershgorin bound of the conduction operator).
 //!
+//! With `scheme: implicit` the same pairs are stepped by backward Euler instead
+//! ([`super::implicit`]), without the explicit limit.
+//!
 //! Particles of `held` materials keep their temperature (Dirichlet walls); the heat
 //! that flows into them is booked per material, so the energy balance stays closed.
 
@@ -16,6 +19,7 @@ use mpscast_pipeline::series::{per_depth, SeriesValue};
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
+use super::implicit::{self, ImplicitParams};
 use super::moment::Moments;
 use super::pair::{conduction_kernel, heat_flow, pair_geometry, series};
 use super::surface::flat_face_coefficient;
@@ -24,26 +28,44 @@ use crate::operators::{separation, MixedKernel};
 
 /// Rows per parallel task: small tables run on one thread (no scheduling cost per
 /// sub-step); the result is the same either way.
-const MIN_LEN: usize = 2048;
+pub(super) const MIN_LEN: usize = 2048;
+
+/// How the stage steps the conduction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    /// Forward Euler, sub-cycled under the explicit limit.
+    #[default]
+    Explicit,
+    /// Backward Euler with a Newton iteration on the enthalpy relation.
+    Implicit,
+}
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThermalParams {
-    /// Fraction of the explicit stability limit used per sub-step (0, 1].
-    #[serde(default = "default_safety")]
-    pub safety: f64,
+    /// `explicit` (default) or `implicit`.
+    #[serde(default)]
+    pub scheme: Scheme,
+    /// Fraction of the explicit stability limit used per sub-step (0, 1]; explicit
+    /// scheme only. Default 0.9.
+    #[serde(default)]
+    pub safety: Option<f64>,
+    /// The implicit scheme's solver settings; implicit scheme only.
+    #[serde(default)]
+    pub solver: Option<ImplicitParams>,
     /// Materials whose particles keep their temperature.
     #[serde(default)]
     pub held: Vec<String>,
 }
 
-fn default_safety() -> f64 {
-    0.9
-}
+const DEFAULT_SAFETY: f64 = 0.9;
 
 pub struct ThermalStep {
     dim: usize,
+    scheme: Scheme,
     safety: f64,
+    implicit: ImplicitParams,
     held: Vec<bool>,
     /// (material index, name) of each held material, in the order given.
     held_materials: Vec<(u8, String)>,
@@ -65,16 +87,92 @@ pub struct ThermalState {
     pub held_heat: BTreeMap<String, f64>,
     /// Heat flow into each held material over the last step, W.
     pub held_power: BTreeMap<String, f64>,
+    /// Implicit scheme: Newton iterations and PCG iterations since the start, and the
+    /// most of each in one step.
+    pub newton_iterations: u64,
+    pub max_newton_iterations: u64,
+    pub solver_iterations: u64,
+    pub max_solver_iterations: u64,
+    /// Implicit scheme: the largest backward-Euler residual left by a step, K.
+    pub residual_kelvin: f64,
+    /// The smallest explicit stability limit of a step so far (Gershgorin bound), s.
+    pub explicit_limit: Option<f64>,
+}
+
+/// The state as written before the implicit scheme (checkpoint format 1, and format 3
+/// with that layout): no solver counts, no explicit limit. Its serde name is the
+/// state's, so its layout fingerprint is the one those checkpoints hold.
+#[derive(Deserialize)]
+#[serde(rename = "ThermalState")]
+struct ThermalStateV1 {
+    steps: u64,
+    substeps: u64,
+    max_substeps: u64,
+    energy: f64,
+    energy_initial: f64,
+    held_heat: BTreeMap<String, f64>,
+    held_power: BTreeMap<String, f64>,
+}
+
+/// A [`ThermalStateV1`] in this build's encoding: the counts kept, the implicit
+/// scheme's zero (an explicit run wrote it) and the explicit limit found again on the
+/// next step.
+fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
+    let cfg = bincode::config::standard();
+    let (v, used): (ThermalStateV1, usize) =
+        bincode::serde::decode_from_slice(bytes, cfg).map_err(|e| e.to_string())?;
+    if used != bytes.len() {
+        return Err(format!(
+            "{} bytes left over in a thermal_step state of the first layout",
+            bytes.len() - used
+        ));
+    }
+    let s = ThermalState {
+        steps: v.steps,
+        substeps: v.substeps,
+        max_substeps: v.max_substeps,
+        energy: v.energy,
+        energy_initial: v.energy_initial,
+        held_heat: v.held_heat,
+        held_power: v.held_power,
+        ..Default::default()
+    };
+    bincode::serde::encode_to_vec(&s, cfg).map_err(|e| e.to_string())
+}
+
+/// The stage's scratch: the mold's pairs and the implicit solver's buffers.
+#[derive(Default)]
+pub struct ThermalScratch {
+    mold: MoldPairs,
+    solver: implicit::Solver,
 }
 
 impl ThermalStep {
     pub fn build(p: ThermalParams, ctx: &BuildContext) -> Result<Self, ParamError> {
-        if !(p.safety > 0.0 && p.safety <= 1.0) {
-            return Err((
-                "safety".into(),
-                format!("must lie in (0, 1], not {}", p.safety),
-            ));
+        let safety = p.safety.unwrap_or(DEFAULT_SAFETY);
+        if !(safety > 0.0 && safety <= 1.0) {
+            return Err(("safety".into(), format!("must lie in (0, 1], not {safety}")));
         }
+        match p.scheme {
+            Scheme::Explicit if p.solver.is_some() => {
+                return Err((
+                    "solver".into(),
+                    "applies to `scheme: implicit` only (the explicit step solves nothing)".into(),
+                ))
+            }
+            Scheme::Implicit if p.safety.is_some() => {
+                return Err((
+                    "safety".into(),
+                    "applies to `scheme: explicit` only (the implicit step has no stability limit)"
+                        .into(),
+                ))
+            }
+            _ => {}
+        }
+        let implicit = p.solver.clone().unwrap_or_default();
+        implicit
+            .check()
+            .map_err(|(k, m)| (format!("solver.{k}"), m))?;
         let mut held = vec![false; ctx.materials.list.len()];
         for (i, name) in p.held.iter().enumerate() {
             let Some(m) = ctx.config.material_index(name) else {
@@ -108,7 +206,9 @@ impl ThermalStep {
         Ok(ThermalStep {
             dim: ctx.config.dimension,
             surface,
-            safety: p.safety,
+            scheme: p.scheme,
+            safety,
+            implicit,
             held,
             held_materials: p
                 .held
@@ -124,6 +224,33 @@ impl ThermalStep {
     }
 }
 
+impl ThermalStep {
+    /// The step's books, whichever scheme took it: the enthalpy rate, the heat into
+    /// each held material, the step counts and the energy.
+    fn book(
+        &self,
+        t: &mut ParticleTable,
+        s: &mut ThermalState,
+        h_start: &[f64],
+        held_heat: &[f64],
+        ctx: &StepContext,
+        nsub: u64,
+    ) {
+        for i in 0..t.len() {
+            t.enthalpy_rate[i] = (t.enthalpy[i] - h_start[i]) / ctx.dt;
+        }
+        for (m, name) in &self.held_materials {
+            let heat = held_heat[*m as usize];
+            *s.held_heat.get_mut(name).expect("held") += heat;
+            s.held_power.insert(name.clone(), heat / ctx.dt);
+        }
+        s.steps += 1;
+        s.substeps += nsub;
+        s.max_substeps = s.max_substeps.max(nsub);
+        s.energy = t.total_energy();
+    }
+}
+
 /// Pair data of one step: neighbour lists with their geometry.
 #[derive(Default)]
 struct Pairs {
@@ -135,7 +262,7 @@ struct Pairs {
 }
 
 /// (neighbours, geometry, resistance) of one row.
-type Row<'a> = (&'a [u32], &'a [f64], &'a [f64]);
+pub(super) type Row<'a> = (&'a [u32], &'a [f64], &'a [f64]);
 
 impl Pairs {
     #[inline]
@@ -199,7 +326,7 @@ impl MoldPairs {
 }
 
 /// This step's pairs: each row's from the mold cache or found now.
-struct RowPairs<'c> {
+pub(super) struct RowPairs<'c> {
     fresh: Pairs,
     from_cache: Vec<bool>,
     cache: &'c MoldPairs,
@@ -207,7 +334,7 @@ struct RowPairs<'c> {
 
 impl RowPairs<'_> {
     #[inline]
-    fn row(&self, i: usize) -> Row<'_> {
+    pub(super) fn row(&self, i: usize) -> Row<'_> {
         if self.from_cache[i] {
             self.cache.pairs.row(i)
         } else {
@@ -352,7 +479,7 @@ const MAX_SUBSTEPS: f64 = 1e5;
 
 impl Stage for ThermalStep {
     type State = ThermalState;
-    type Scratch = MoldPairs;
+    type Scratch = ThermalScratch;
 
     fn name(&self) -> &'static str {
         "thermal_step"
@@ -405,7 +532,7 @@ impl Stage for ThermalStep {
         &self,
         t: &mut ParticleTable,
         s: &mut ThermalState,
-        cache: &mut MoldPairs,
+        scratch: &mut ThermalScratch,
         ctx: &StepContext,
     ) -> Result<(), StageError> {
         let n = t.len();
@@ -429,12 +556,40 @@ impl Stage for ThermalStep {
             }
             sum / (t.mass[i] * mats.get(t.material[i]).min_specific_heat())
         };
-        let p = pairs(t, ctx, cache, row_rate);
+        let p = pairs(t, ctx, &mut scratch.mold, row_rate);
         let rate_max = (0..n)
             .into_par_iter()
             .filter(|&i| !held[i])
             .map(|i| p.cached_rate(i).unwrap_or_else(|| row_rate(i, p.row(i))))
             .reduce(|| 0.0, f64::max);
+        if rate_max > 0.0 {
+            let limit = 1.0 / rate_max;
+            s.explicit_limit = Some(s.explicit_limit.map_or(limit, |l: f64| l.min(limit)));
+        }
+        if self.scheme == Scheme::Implicit {
+            let h_start = t.enthalpy.clone();
+            let step = implicit::Step {
+                materials: mats,
+                held: &held,
+                params: &self.implicit,
+            };
+            let (r, held_heat) = implicit::advance(&step, t, &p, ctx.dt, &mut scratch.solver)?;
+            self.book(t, s, &h_start, &held_heat, ctx, r.substeps);
+            s.newton_iterations += r.newton_iterations;
+            s.max_newton_iterations = s.max_newton_iterations.max(r.newton_iterations);
+            s.solver_iterations += r.solver_iterations;
+            s.max_solver_iterations = s.max_solver_iterations.max(r.solver_iterations);
+            s.residual_kelvin = s.residual_kelvin.max(r.residual_kelvin);
+            tracing::debug!(
+                step = ctx.step,
+                newton = r.newton_iterations,
+                pcg = r.solver_iterations,
+                sub_steps = r.substeps,
+                residual_kelvin = r.residual_kelvin,
+                "thermal_step: implicit step"
+            );
+            return Ok(());
+        }
         let subs = (ctx.dt * rate_max / self.safety).ceil().max(1.0);
         if !(subs <= MAX_SUBSTEPS) {
             // the particle that sets the limit, for the diagnosis
@@ -500,22 +655,25 @@ impl Stage for ThermalStep {
                     *fi = fnew;
                 });
         }
-        for i in 0..n {
-            t.enthalpy_rate[i] = (t.enthalpy[i] - h_start[i]) / ctx.dt;
-        }
-        for (m, name) in &self.held_materials {
-            let heat = held_heat[*m as usize];
-            *s.held_heat.get_mut(name).expect("held") += heat;
-            s.held_power.insert(name.clone(), heat / ctx.dt);
-        }
-        s.steps += 1;
-        s.substeps += nsub;
-        s.max_substeps = s.max_substeps.max(nsub);
-        s.energy = t.total_energy();
+        self.book(t, s, &h_start, &held_heat, ctx, nsub);
         if nsub > 1 {
             tracing::debug!(step = ctx.step, nsub, "thermal_step sub-cycles");
         }
         Ok(())
+    }
+
+    fn migrate_state(&self, from: u32, bytes: &[u8]) -> Result<Vec<u8>, String> {
+        match from {
+            1 => migrate_v1(bytes),
+            _ => Err(format!(
+                "no migration of its state from checkpoint format {from}"
+            )),
+        }
+    }
+
+    fn migrate_layout(&self, layout: u64, bytes: &[u8]) -> Option<Result<Vec<u8>, String>> {
+        (layout == mpscast_pipeline::layout::fingerprint::<ThermalStateV1>())
+            .then(|| migrate_v1(bytes))
     }
 
     fn series(&self, s: &ThermalState) -> Vec<SeriesValue> {
@@ -528,8 +686,36 @@ impl Stage for ThermalStep {
         )]
     }
 
-    fn figures(&self, s: &ThermalState, _cache: &MoldPairs) -> Figures {
+    fn figures(&self, s: &ThermalState, _scratch: &ThermalScratch) -> Figures {
         let mut f = Figures::new();
+        let scheme = match self.scheme {
+            Scheme::Explicit => "explicit",
+            Scheme::Implicit => "implicit",
+        };
+        f.insert("scheme".into(), scheme.into());
+        if let Some(l) = s.explicit_limit {
+            f.insert("explicit_limit".into(), l.into());
+        }
+        if self.scheme == Scheme::Implicit {
+            let per_step = |x: u64| x as f64 / s.steps.max(1) as f64;
+            f.insert(
+                "newton_iterations_per_step".into(),
+                per_step(s.newton_iterations).into(),
+            );
+            f.insert(
+                "max_newton_iterations_per_step".into(),
+                s.max_newton_iterations.into(),
+            );
+            f.insert(
+                "solver_iterations_per_step".into(),
+                per_step(s.solver_iterations).into(),
+            );
+            f.insert(
+                "max_solver_iterations_per_step".into(),
+                s.max_solver_iterations.into(),
+            );
+            f.insert("residual_kelvin".into(), s.residual_kelvin.into());
+        }
         f.insert("steps".into(), s.steps.into());
         f.insert("substeps".into(), s.substeps.into());
         f.insert("max_substeps_per_step".into(), s.max_substeps.into());
@@ -554,5 +740,24 @@ impl Stage for ThermalStep {
             ((s.energy - s.energy_initial + held) / scale).into(),
         );
         f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first layout's fingerprint is the one the checkpoints written before the
+    /// implicit scheme hold (the golden checkpoints of that time recorded it).
+    #[test]
+    fn the_first_layout_is_recognised() {
+        assert_eq!(
+            mpscast_pipeline::layout::fingerprint::<ThermalStateV1>(),
+            0x1aaa_940e_87cc_a350
+        );
+        assert_ne!(
+            mpscast_pipeline::layout::fingerprint::<ThermalState>(),
+            0x1aaa_940e_87cc_a350
+        );
     }
 }

@@ -5,6 +5,7 @@
 //! [`shrinkage`]).
 
 pub mod conduction;
+pub mod implicit;
 pub mod moment;
 pub mod pair;
 pub mod shrinkage;
