@@ -35,6 +35,10 @@ fn cases() -> Vec<String> {
         "configs/al_pour_fast_2d.yaml",
         // the implicit heat step's Newton iteration and PCG, through a pour
         "configs/al_pour_fast_2d.yaml|stages[3].thermal_step.scheme=implicit",
+        // regions of several spacings: the grids per spacing class, the moment
+        // correction (found again on resume) and the flow beside coarse walls
+        "configs/validation/conduction_jump.yaml|regions[2].r0=0.002",
+        "configs/validation/hydrostatic_2d.yaml|regions[0].shape.box_shell.thickness=0.16|regions[0].r0=0.04",
         // the multigrid-preconditioned pressure solve
         "configs/validation/dam_break_2d.yaml|stages[0].flow_step.preconditioner=multigrid",
     ]

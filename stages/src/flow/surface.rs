@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use mpscast_pipeline::ParticleTable;
 
 use super::params::{FlowParams, SurfaceTest};
-use crate::neighbour::{CellList, NeighbourList};
+use crate::neighbour::{CellList, ClassGrids, NeighbourList, PairSearch};
 use crate::operators::{separation, MixedKernel};
 
 /// The kernels of one step and their lattice constants (design §2): the number
@@ -74,8 +74,16 @@ pub fn search(
                     .all(|a| pos[i * d + a] >= lo[a] - 2.0 * h && pos[i * d + a] <= hi[a] + 2.0 * h)
         })
         .collect();
-    let cl = CellList::build(pos, d, h, Some(&near));
-    let nl = cl.neighbours(pos, h, Some(liquid));
+    // With several spacings within reach, a grid per spacing class: one grid with
+    // cells of the coarse radius would give every liquid row the coarse candidates
+    let search = if ClassGrids::classes_of(&t.r0, k.r0, Some(&near)).len() > 1 {
+        let ratio = k.lap.ratio.max(k.pnd.ratio);
+        PairSearch::Classes(ClassGrids::build(pos, d, &t.r0, k.r0, ratio, Some(&near)))
+    } else {
+        PairSearch::Grid(Box::new(CellList::build(pos, d, h, Some(&near))), h)
+    };
+    let lists = |query: &[bool]| search.neighbours(pos, &t.r0, Some(query));
+    let nl = lists(liquid);
     let mut wall = vec![false; t.len()];
     if !walls {
         return (nl, wall);
@@ -94,7 +102,7 @@ pub fn search(
             }
         }
     }
-    let nw = cl.neighbours(pos, h, Some(&wall));
+    let nw = lists(&wall);
     (nl.merge(&nw), wall)
 }
 

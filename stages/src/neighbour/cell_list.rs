@@ -302,19 +302,51 @@ impl CellList {
     /// Calls `f(s, e)` for the runs `sorted[s..e]` of the cells around `p`: the cells
     /// x − 1 ..= x + 1 of one (y, z) row are consecutive, so each row is one run.
     #[inline]
-    fn for_runs<const D: usize>(&self, p: &[f64; D], mut f: impl FnMut(usize, usize)) {
+    fn for_runs<const D: usize>(&self, p: &[f64; D], f: impl FnMut(usize, usize)) {
+        self.for_runs_within::<D>(p, 1, f)
+    }
+
+    /// Calls `f(j, p_j)` for every binned row j in the cells within `m` cells of
+    /// point `p` (`m` = ⌈radius / h⌉ finds every row within `radius`), cell by cell
+    /// in the list's order.
+    #[inline]
+    pub fn for_candidates_within<const D: usize>(
+        &self,
+        p: &[f64; D],
+        m: usize,
+        mut f: impl FnMut(u32, &[f64]),
+    ) {
+        self.for_runs_within::<D>(p, m as i64, |s, e| {
+            for (&j, pj) in self.sorted[s..e]
+                .iter()
+                .zip(self.sorted_pos[s * D..e * D].chunks_exact(D))
+            {
+                f(j, pj);
+            }
+        });
+    }
+
+    /// [`Self::for_runs`] over the cells x − m ..= x + m of each (y, z) row within m.
+    #[inline]
+    fn for_runs_within<const D: usize>(
+        &self,
+        p: &[f64; D],
+        m: i64,
+        mut f: impl FnMut(usize, usize),
+    ) {
         let mut k = [0i64; 3];
         for a in 0..D {
             // the floor, by truncation corrected below zero (a query point may lie
             // outside the binned rows' box); a point far outside (a particle flung
             // off) is clamped to just beyond the grid, where it has no cells
-            let q = ((p[a] - self.origin[a]) / self.h).clamp(-2.0, self.cells[a] as f64 + 2.0);
+            let q = ((p[a] - self.origin[a]) / self.h)
+                .clamp(-1.0 - m as f64, self.cells[a] as f64 + 1.0 + m as f64);
             let t = q as i64;
             k[a] = t - ((t as f64) > q) as i64;
         }
         let range = |a: usize| {
             if a < D {
-                (k[a] - 1).max(0)..=(k[a] + 1).min(self.cells[a] as i64 - 1)
+                (k[a] - m).max(0)..=(k[a] + m).min(self.cells[a] as i64 - 1)
             } else {
                 0..=0
             }

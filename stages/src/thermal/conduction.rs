@@ -23,7 +23,7 @@ use super::implicit::{self, ImplicitParams};
 use super::moment::Moments;
 use super::pair::{conduction_kernel, heat_flow, pair_geometry, series};
 use super::surface::flat_face_coefficient;
-use crate::neighbour::{step_grid, Grid, NeighbourList};
+use crate::neighbour::{step_grid, CellList, ClassGrids, Grid, NeighbourList, PairSearch};
 use crate::operators::{separation, MixedKernel};
 
 /// Rows per parallel task: small tables run on one thread (no scheduling cost per
@@ -284,8 +284,8 @@ impl Pairs {
 /// on its first step from the same numbers.
 #[derive(Default)]
 pub struct MoldPairs {
-    /// The grid and search radius it was filled on.
-    grid: Option<(Grid, f64)>,
+    /// The grids and search radii it was filled on ([`PairSearch::key`]).
+    grid: Option<Vec<(Grid, f64)>>,
     /// Digest of the mold rows when it was filled (`mold_digest`).
     mold: u64,
     /// Rows whose pairs it keeps for later steps.
@@ -294,9 +294,9 @@ pub struct MoldPairs {
     pairs: Pairs,
     /// The explicit-limit rate (`row_rate`) of every row on that step.
     rate: Vec<f64>,
-    /// The moment correction at spacing jumps ([`super::moment`]); `None` with one
-    /// spacing.
-    moment: Option<Moments>,
+    /// The moment correction at spacing jumps ([`super::moment`]; `None` with one
+    /// spacing), with the mold digest it was computed for.
+    moment: Option<(u64, Option<Moments>)>,
 }
 
 /// A digest of every mold row's row index, id, position, r0, mass and material: what
@@ -320,8 +320,8 @@ fn mold_digest(t: &ParticleTable, mold: &[bool]) -> u64 {
 
 impl MoldPairs {
     /// Whether its kept rows are this step's: same grid, same mold rows.
-    fn fits(&self, grid: (Grid, f64), digest: u64) -> bool {
-        self.grid == Some(grid) && self.mold == digest
+    fn fits(&self, grid: &[(Grid, f64)], digest: u64) -> bool {
+        self.grid.as_deref() == Some(grid) && self.mold == digest
     }
 }
 
@@ -360,17 +360,39 @@ fn pairs<'c>(
     let d = t.dim;
     let n = t.len();
     let kernel = conduction_kernel(ctx.kernel, d);
-    let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
-    let radius = kernel.search_radius(max_r0);
-    // the step's shared grid: the shrinkage stage after this one reuses it
-    let cl = step_grid(t, ctx, radius);
-    let grid = (cl.grid(), radius);
+    // With one spacing, the step's shared grid with cells of the search radius (the
+    // shrinkage stage after this one reuses it); with several, a grid per spacing
+    // class, so that a fine row does not search the coarse radius.
+    let shared = (ClassGrids::classes_of(&t.r0, ctx.r0, None).len() <= 1).then(|| {
+        let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
+        let radius = kernel.search_radius(max_r0);
+        (step_grid(t, ctx, radius), radius)
+    });
+    let search = match &shared {
+        Some((grid, radius)) => {
+            let cells: &CellList = grid;
+            PairSearch::Grid(cells, *radius)
+        }
+        None => PairSearch::Classes(ClassGrids::build(
+            &t.position,
+            t.dim,
+            &t.r0,
+            ctx.r0,
+            kernel.ratio,
+            None,
+        )),
+    };
+    let grid = search.key();
     let mold: Vec<bool> = t.kind.iter().map(|k| *k == Kind::Mold).collect();
     let digest = mold_digest(t, &mold);
-    if !cache.fits(grid, digest) {
+    if !cache.fits(&grid, digest) {
         tracing::debug!(rows = n, "thermal_step: mold pairs found afresh");
-        let mut all = geometry(t, ctx, &kernel, cl.neighbours(&t.position, radius, None));
-        let moment = super::moment::correction(t, &kernel, ctx.r0, &all.nl, &all.geom);
+        let mut all = geometry(t, ctx, &kernel, search.neighbours(&t.position, &t.r0, None));
+        // the correction depends on the mold alone: kept while the mold is the same
+        let moment = match cache.moment.take() {
+            Some((m, kept)) if m == digest => kept,
+            _ => super::moment::correction(t, &kernel, ctx.r0, &all.nl, &all.geom),
+        };
         if let Some(m) = &moment {
             correct(t, &mut all, m);
         }
@@ -386,7 +408,7 @@ fn pairs<'c>(
                 .map(|i| row_rate(i, all.row(i)))
                 .collect(),
             pairs: all,
-            moment,
+            moment: Some((digest, moment)),
         };
         return RowPairs {
             fresh: Pairs::default(),
@@ -396,8 +418,8 @@ fn pairs<'c>(
     }
     // rows added since the fill (a pour) are not kept
     let mut from_cache: Vec<bool> = (0..n).map(|i| cache.kept.get(i) == Some(&true)).collect();
-    let search: Vec<bool> = from_cache.iter().map(|c| !c).collect();
-    let mut nl = cl.neighbours(&t.position, radius, Some(&search));
+    let query: Vec<bool> = from_cache.iter().map(|c| !c).collect();
+    let mut nl = search.neighbours(&t.position, &t.r0, Some(&query));
     // A kept row that another particle has come within reach of is found again: the
     // pair test is symmetric, so that row is in the newcomer's list.
     let mut touched = vec![false; n];
@@ -407,13 +429,13 @@ fn pairs<'c>(
         }
     }
     if touched.iter().any(|&x| x) {
-        nl = nl.merge(&cl.neighbours(&t.position, radius, Some(&touched)));
+        nl = nl.merge(&search.neighbours(&t.position, &t.r0, Some(&touched)));
         for (f, &x) in from_cache.iter_mut().zip(&touched) {
             *f &= !x;
         }
     }
     let mut fresh = geometry(t, ctx, &kernel, nl);
-    if let Some(m) = &cache.moment {
+    if let Some((_, Some(m))) = &cache.moment {
         // rows added since the correction was computed have none of their own
         correct(t, &mut fresh, m);
     }

@@ -23,16 +23,20 @@
 //! ```
 //!
 //! with one multiplier vector ν_i per row of Z (zero elsewhere), from a symmetric
-//! positive definite system solved by the project's PCG (Jacobi: IC(0) breaks down on
-//! these blocks, which are not an M-matrix). g' is symmetric in
+//! positive definite system solved by the project's PCG, scaled by the Cholesky
+//! factors of its diagonal blocks (block Jacobi; IC(0) breaks down on these blocks,
+//! which are not an M-matrix). g' is symmetric in
 //! (i, j) to the bit, so Q_ij = −Q_ji still holds. It is the optimisation-based
 //! construction of conservative, consistent meshless fluxes of Trask, Perego &
 //! Bochev (SIAM J. Sci. Comput. 39, A479, 2017), on the rows where the plain pairs
 //! fail. Z is the mold rows with a mold neighbour of another spacing and two rings of
 //! mold rows round them, less the rows of a boundary (whose moments are not those of
-//! the lattice either; their own-kernel density is below [`INTERIOR`] n0) and the
-//! rows next to a particle that moves. Mold does not move, so the correction is
-//! computed with the mold pairs and kept with them.
+//! the lattice either; their own-kernel density over the mold is below [`INTERIOR`]
+//! n0: next to the metal, the air or the outside). The correction is computed from
+//! the mold's pairs alone, each row's in the order of its neighbours' rows, so it is
+//! a function of the mold only: mold does not move, and the stage keeps it for as
+//! long as the mold stays the same, whatever the grid, and a resumed run computes
+//! the same bits again.
 
 use mpscast_pipeline::{Kind, ParticleTable};
 
@@ -95,7 +99,90 @@ fn target(v: f64, h: f64, d: usize, out: &mut [f64; 9]) {
     }
 }
 
-/// The correction of the pairs `nl` with factors `geom` (g_ij per entry).
+/// The lower Cholesky factor of the leading q × q block of `a`. A block that is not
+/// positive definite (a row whose pairs do not span every direction) falls back to
+/// the square root of its diagonal, the point Jacobi scaling.
+fn cholesky(a: &[[f64; 9]; 9], q: usize) -> [[f64; 9]; 9] {
+    let mut l = [[0.0; 9]; 9];
+    for i in 0..q {
+        for j in 0..=i {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if !(s > 1e-12 * a[i][i]) {
+                    let mut d = [[0.0; 9]; 9];
+                    for k in 0..q {
+                        d[k][k] = a[k][k].max(f64::MIN_POSITIVE).sqrt();
+                    }
+                    return d;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    l
+}
+
+/// L⁻¹ x for the lower factor L.
+fn forward(l: &[[f64; 9]; 9], x: &[f64; 9], q: usize) -> [f64; 9] {
+    let mut y = [0.0; 9];
+    for i in 0..q {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s / l[i][i];
+    }
+    y
+}
+
+/// L⁻ᵀ y for the lower factor L.
+fn backward(l: &[[f64; 9]; 9], y: &[f64; 9], q: usize) -> [f64; 9] {
+    let mut x = [0.0; 9];
+    for i in (0..q).rev() {
+        let mut s = y[i];
+        for k in i + 1..q {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s / l[i][i];
+    }
+    x
+}
+
+/// The pairs between mold rows of `nl` (with their factors `geom`), each row's in
+/// ascending row order: what the correction is computed from, whatever the grid.
+fn mold_pairs(nl: &NeighbourList, geom: &[f64], mold: &[bool]) -> (NeighbourList, Vec<f64>) {
+    let mut out = NeighbourList {
+        start: vec![0],
+        index: Vec::new(),
+    };
+    let mut g = Vec::new();
+    let mut row: Vec<(u32, f64)> = Vec::new();
+    for i in 0..nl.len() {
+        row.clear();
+        if mold[i] {
+            let e0 = nl.start[i];
+            row.extend(
+                nl.of(i)
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &j)| mold[j as usize])
+                    .map(|(e, &j)| (j, geom[e0 + e])),
+            );
+            row.sort_unstable_by_key(|p| p.0);
+        }
+        out.index.extend(row.iter().map(|p| p.0));
+        g.extend(row.iter().map(|p| p.1));
+        out.start.push(out.index.len());
+    }
+    (out, g)
+}
+
+/// The correction of the mold pairs among `nl` with factors `geom` (g_ij per entry).
 pub fn correction(
     t: &ParticleTable,
     kernel: &MixedKernel,
@@ -109,6 +196,8 @@ pub fn correction(
     let h = r0;
     let mold: Vec<bool> = t.kind.iter().map(|k| *k == Kind::Mold).collect();
     let class: Vec<i32> = t.r0.iter().map(|&x| spacing_class(x, r0)).collect();
+    let (nl, geom) = mold_pairs(nl, geom, &mold);
+    let (nl, geom) = (&nl, &geom[..]);
     let touching = |i: usize| {
         let e0 = nl.start[i];
         nl.of(i)
@@ -145,7 +234,7 @@ pub fn correction(
             })
             .sum::<f64>()
             / (vol[i] * n0);
-        if own < INTERIOR || touching(i).any(|j| !mold[j]) {
+        if own < INTERIOR {
             zone[i] = false;
         }
     }
@@ -154,12 +243,14 @@ pub fn correction(
     for (k, &i) in rows.iter().enumerate() {
         slot[i] = k as u32;
     }
-    // Row i's block: Σ_j g φ(r_ij) φ(r_ij)ᵀ on the diagonal, g φ(r_ij) φ(r_ji)ᵀ to
-    // each neighbour j of the zone; the right side is the target less the moments.
+    // Row i's block: O_i = Σ_j g φ(r_ij) φ(r_ij)ᵀ on the diagonal, g φ(r_ij) φ(r_ji)ᵀ
+    // to each neighbour j of the zone; the right side is the target less the
+    // moments. The system is scaled by the blocks' Cholesky factors O_i = L_i L_iᵀ
+    // (block Jacobi): its diagonal blocks become I, and the PCG needs a fraction of
+    // the iterations that the point diagonal takes (docs/notes.md).
     let m = rows.len() * q;
-    let mut csr = Csr::default();
-    csr.clear(m);
     let mut b = vec![0.0; m];
+    let mut factors = vec![[[0.0; 9]; 9]; rows.len()];
     let (mut f, mut fr, mut tg) = ([0.0; 9], [0.0; 9], [0.0; 9]);
     for (k, &i) in rows.iter().enumerate() {
         let e0 = nl.start[i];
@@ -181,35 +272,50 @@ pub fn correction(
                 }
             }
         }
+        factors[k] = cholesky(&own, q);
+        let bk: [f64; 9] = std::array::from_fn(|a| if a < q { b[k * q + a] } else { 0.0 });
+        let y = forward(&factors[k], &bk, q);
+        b[k * q..k * q + q].copy_from_slice(&y[..q]);
+    }
+    let mut csr = Csr::default();
+    csr.clear(m);
+    for (k, &i) in rows.iter().enumerate() {
+        let e0 = nl.start[i];
+        // L_i⁻¹ φ(r_ij) and L_j⁻¹ φ(r_ji) of each pair within the zone
+        let mut pairs: Vec<(u32, f64, [f64; 9], [f64; 9])> = Vec::new();
+        for (e, &j) in nl.of(i).iter().enumerate() {
+            let (g, sj) = (geom[e0 + e], slot[j as usize]);
+            if g == 0.0 || sj == u32::MAX {
+                continue;
+            }
+            let (r, r2) = separation(&t.position, d, i, j as usize);
+            phi(&r, 1.0, h, d, &mut f);
+            phi(&r, -1.0, h, d, &mut fr);
+            let u = forward(&factors[k], &f, q);
+            let v = forward(&factors[sj as usize], &fr, q);
+            pairs.push((sj, g * h * h / r2, u, v));
+        }
         for a in 0..q {
             csr.col.push((k * q + a) as u32);
-            csr.val.push(own[a][a]);
+            csr.val.push(1.0);
             for c in (0..q).filter(|&c| c != a) {
                 csr.col.push((k * q + c) as u32);
-                csr.val.push(own[a][c]);
+                csr.val.push(0.0);
             }
-            for (e, &j) in nl.of(i).iter().enumerate() {
-                let (g, sj) = (geom[e0 + e], slot[j as usize]);
-                if g == 0.0 || sj == u32::MAX {
-                    continue;
-                }
-                let (r, r2) = separation(&t.position, d, i, j as usize);
-                phi(&r, 1.0, h, d, &mut f);
-                phi(&r, -1.0, h, d, &mut fr);
-                let w = g * h * h / r2;
+            for (sj, w, u, v) in &pairs {
                 for c in 0..q {
                     csr.col.push(sj * q as u32 + c as u32);
-                    csr.val.push(w * f[a] * fr[c]);
+                    csr.val.push(w * u[a] * v[c]);
                 }
             }
             csr.row_ptr.push(csr.col.len());
         }
     }
-    let mut x = vec![0.0; m];
+    let mut y = vec![0.0; m];
     let report = Pcg::default().solve(
         &csr,
         &b,
-        &mut x,
+        &mut y,
         TOLERANCE,
         MAX_ITERATIONS,
         Preconditioner::Jacobi,
@@ -220,6 +326,13 @@ pub fn correction(
             residual = report.relative_residual,
             "thermal_step: the moment correction did not converge"
         );
+    }
+    // ν_i = L_i⁻ᵀ y_i
+    let mut x = vec![0.0; m];
+    for k in 0..rows.len() {
+        let yk: [f64; 9] = std::array::from_fn(|a| if a < q { y[k * q + a] } else { 0.0 });
+        let xk = backward(&factors[k], &yk, q);
+        x[k * q..k * q + q].copy_from_slice(&xk[..q]);
     }
     let mut nu = vec![0.0; n * q];
     for (k, &i) in rows.iter().enumerate() {
