@@ -508,15 +508,27 @@ fn render_refuses_a_bad_size() {
 /// Runs configs/`case` into a temporary folder: the folder, the run's summary and
 /// `mpscast report --json` of its result.
 fn case_and_report(case: &str) -> (tempfile::TempDir, serde_json::Value, serde_json::Value) {
+    case_and_report_with(case, &[])
+}
+
+/// [`case_and_report`] with `--set` overrides.
+fn case_and_report_with(
+    case: &str,
+    set: &[&str],
+) -> (tempfile::TempDir, serde_json::Value, serde_json::Value) {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
     let case = common::repo().join("configs").join(case);
-    run_ok(&[
-        "run",
-        case.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let mut args = vec![
+        "run".to_string(),
+        case.display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    for kv in set {
+        args.extend(["--set".to_string(), kv.to_string()]);
+    }
+    run_ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
     let s = summary(&out);
     (tmp, s, serde_json::from_slice(&rep.stdout).unwrap())
@@ -526,6 +538,37 @@ fn case_and_report(case: &str) -> (tempfile::TempDir, serde_json::Value, serde_j
 fn sn_section_and_report() -> (serde_json::Value, serde_json::Value) {
     let (_tmp, s, r) = case_and_report("sn_bridging_2d.yaml");
     (s, r)
+}
+
+/// The Sn section with its sand at 4 mm (`regions[0].r0`; the sand within reach of the
+/// metal and the air stays at 2 mm, 963 particles against 1 239): the report works on
+/// the mixed sizes (its voxel is the case's r0/4, the metal's spacing), and its voids
+/// and freezing time stay within 2 % (of the deficit, of the time) of the section's at
+/// one spacing.
+#[test]
+fn sn_section_with_coarse_sand_reports_as_at_one_spacing() {
+    let (_a, s1, r1) = case_and_report("sn_bridging_2d.yaml");
+    let (_b, s4, r4) = case_and_report_with("sn_bridging_2d.yaml", &["regions[0].r0=0.004"]);
+    let voids = |r: &serde_json::Value| r["balance"]["cavity_volume"].as_f64().unwrap();
+    let deficit = r1["balance"]["expected_deficit"].as_f64().unwrap();
+    let time = |s: &serde_json::Value| s["simulated_time"].as_f64().unwrap();
+    println!(
+        "voids {:.4e} m² at one spacing, {:.4e} with 4 mm sand (deficit {deficit:.4e}); solid at {:.2} and {:.2} s; {} and {} particles",
+        voids(&r1),
+        voids(&r4),
+        time(&s1),
+        time(&s4),
+        s1["particles_total"],
+        s4["particles_total"]
+    );
+    assert!(s4["particles_total"].as_u64() < s1["particles_total"].as_u64());
+    assert!(
+        (voids(&r4) - voids(&r1)).abs() <= 0.02 * deficit,
+        "voids {} against {} at one spacing",
+        voids(&r4),
+        voids(&r1)
+    );
+    assert!((time(&s4) / time(&s1) - 1.0).abs() <= 0.02);
 }
 
 /// The free surface's heat-transfer coefficient of every case, which decides when its
@@ -545,6 +588,8 @@ fn every_case_top_loses_its_free_surface_coefficient() {
     let cases = [
         ("sn_bridging_2d", "tin", 535.08, 17.6),
         ("sn_bridging_3d", "tin", 535.08, 17.6),
+        ("sn_bridging_2d_fine", "tin", 535.08, 17.6),
+        ("sn_bridging_3d_fine", "tin", 535.08, 17.6),
         ("al_pour_fast_2d", "aluminium", 973.15, 24.7),
         ("al_pour_slow_2d", "aluminium", 973.15, 24.7),
         ("al_pour_fast_3d", "aluminium", 973.15, 24.7),
@@ -552,7 +597,7 @@ fn every_case_top_loses_its_free_surface_coefficient() {
     ];
     let air_t = 298.15;
     for (case, metal, t, want) in cases {
-        let three = case.ends_with("3d");
+        let three = case.contains("_3d");
         // h of a top of half-width a, and the lattice sum the run reports
         let probe = |a: f64| -> (f64, f64) {
             let b = |lo: f64, hi: f64| {

@@ -46,6 +46,35 @@ pub fn row_blocks<'a, T>(
         .collect()
 }
 
+/// The lists of the rows with `query[i]` (all of the `n` rows if None), row i's
+/// entries pushed by `row(i, out)`. Rows go in blocks, one allocation per block, not
+/// per row; the blocks are joined in order, so the lists do not depend on the
+/// thread count.
+pub(super) fn lists_by_blocks(
+    n: usize,
+    query: Option<&[bool]>,
+    row: impl Fn(usize, &mut Vec<u32>) + Sync,
+) -> NeighbourList {
+    const BLOCK: usize = 256;
+    let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
+            let mut idx = Vec::with_capacity(rows.len() * 16);
+            let mut counts = Vec::with_capacity(rows.len());
+            for i in rows {
+                let before = idx.len();
+                if query.is_none_or(|q| q[i]) {
+                    row(i, &mut idx);
+                }
+                counts.push((idx.len() - before) as u32);
+            }
+            (idx, counts)
+        })
+        .collect();
+    NeighbourList::from_blocks(blocks.iter().map(|(idx, c)| (&idx[..], &c[..])))
+}
+
 impl NeighbourList {
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
@@ -258,45 +287,28 @@ impl CellList {
     ) -> NeighbourList {
         let n = position.len() / D;
         let r2max = radius * radius;
-        // Rows in blocks: one allocation per block, not per row; blocks are
-        // concatenated in order, so the lists do not depend on the thread count.
-        const BLOCK: usize = 256;
-        let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
-            .into_par_iter()
-            .map(|b| {
-                let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
-                let mut idx = Vec::with_capacity(rows.len() * 16);
-                let mut counts = Vec::with_capacity(rows.len());
-                for i in rows {
-                    let before = idx.len();
-                    if query.is_none_or(|q| q[i]) {
-                        let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
-                        self.for_runs::<D>(&pi, |s, e| {
-                            let cand = self.sorted[s..e]
-                                .iter()
-                                .zip(self.sorted_pos[s * D..e * D].chunks_exact(D));
-                            // A branch on the test, not a write of every candidate with
-                            // only the neighbours kept: on particles near their lattice
-                            // (a still melt) the branch predicts well, and the
-                            // branchless loop was slower there (README, Speed)
-                            for (&j, pj) in cand {
-                                let mut r2 = 0.0;
-                                for a in 0..D {
-                                    let x = pj[a] - pi[a];
-                                    r2 += x * x;
-                                }
-                                if r2 < r2max && j as usize != i {
-                                    idx.push(j);
-                                }
-                            }
-                        });
+        lists_by_blocks(n, query, |i, idx| {
+            let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
+            self.for_runs::<D>(&pi, |s, e| {
+                let cand = self.sorted[s..e]
+                    .iter()
+                    .zip(self.sorted_pos[s * D..e * D].chunks_exact(D));
+                // A branch on the test, not a write of every candidate with only the
+                // neighbours kept: on particles near their lattice (a still melt) the
+                // branch predicts well, and the branchless loop was slower there
+                // (README, Speed)
+                for (&j, pj) in cand {
+                    let mut r2 = 0.0;
+                    for a in 0..D {
+                        let x = pj[a] - pi[a];
+                        r2 += x * x;
                     }
-                    counts.push((idx.len() - before) as u32);
+                    if r2 < r2max && j as usize != i {
+                        idx.push(j);
+                    }
                 }
-                (idx, counts)
-            })
-            .collect();
-        NeighbourList::from_blocks(blocks.iter().map(|(idx, c)| (&idx[..], &c[..])))
+            });
+        })
     }
 
     /// Calls `f(s, e)` for the runs `sorted[s..e]` of the cells around `p`: the cells

@@ -11,8 +11,7 @@
 //! A row's list is its neighbours class by class (finest first), each class's in its
 //! grid's cell order: the same for any number of threads.
 
-use rayon::prelude::*;
-
+use super::cell_list::lists_by_blocks;
 use super::{CellList, Grid, NeighbourList};
 use crate::kernel::spacing_class;
 
@@ -119,43 +118,27 @@ impl ClassGrids {
     ) -> NeighbourList {
         let n = position.len() / D;
         let c2 = self.ratio * self.ratio;
-        const BLOCK: usize = 256;
-        let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
-            .into_par_iter()
-            .map(|b| {
-                let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
-                let mut idx = Vec::with_capacity(rows.len() * 16);
-                let mut counts = Vec::with_capacity(rows.len());
-                for i in rows {
-                    let before = idx.len();
-                    if query.is_none_or(|q| q[i]) {
-                        let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
-                        let own = match self.class_of[i] {
-                            u8::MAX => r0[i],
-                            c => self.classes[c as usize].0,
-                        };
-                        for (largest, grid) in &self.classes {
-                            let reach = own.max(*largest);
-                            let m = (reach / largest).ceil() as usize;
-                            grid.for_candidates_within::<D>(&pi, m, |j, pj| {
-                                let mut r2 = 0.0;
-                                for a in 0..D {
-                                    let x = pj[a] - pi[a];
-                                    r2 += x * x;
-                                }
-                                let r = r0[i].max(r0[j as usize]);
-                                if r2 < c2 * r * r && j as usize != i {
-                                    idx.push(j);
-                                }
-                            });
-                        }
+        lists_by_blocks(n, query, |i, idx| {
+            let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
+            let own = match self.class_of[i] {
+                u8::MAX => r0[i],
+                c => self.classes[c as usize].0,
+            };
+            for (largest, grid) in &self.classes {
+                let m = (own.max(*largest) / largest).ceil() as usize;
+                grid.for_candidates_within::<D>(&pi, m, |j, pj| {
+                    let mut r2 = 0.0;
+                    for a in 0..D {
+                        let x = pj[a] - pi[a];
+                        r2 += x * x;
                     }
-                    counts.push((idx.len() - before) as u32);
-                }
-                (idx, counts)
-            })
-            .collect();
-        NeighbourList::from_blocks(blocks.iter().map(|(idx, c)| (&idx[..], &c[..])))
+                    let r = r0[i].max(r0[j as usize]);
+                    if r2 < c2 * r * r && j as usize != i {
+                        idx.push(j);
+                    }
+                });
+            }
+        })
     }
 }
 

@@ -295,19 +295,23 @@ pub struct MoldPairs {
     /// The explicit-limit rate (`row_rate`) of every row on that step.
     rate: Vec<f64>,
     /// The moment correction at spacing jumps ([`super::moment`]; `None` with one
-    /// spacing), with the mold digest it was computed for.
+    /// spacing), with the mold digest (without row indices) it was computed for.
     moment: Option<(u64, Option<Moments>)>,
 }
 
-/// A digest of every mold row's row index, id, position, r0, mass and material: what
-/// the kept pairs' lists, geometry, resistances and rates are computed from.
-fn mold_digest(t: &ParticleTable, mold: &[bool]) -> u64 {
+/// A digest of every mold row's row index (with `rows`), id, position, r0, mass and
+/// material: with the row indices, what the kept pairs' lists, geometry, resistances
+/// and rates are computed from; without, what the moment correction is (a table
+/// compacted by a stage that removes rows keeps its mold rows in order).
+fn mold_digest(t: &ParticleTable, mold: &[bool], rows: bool) -> u64 {
     // FxHash's mixing step: a change-detector, not a defence against collisions made
     // on purpose
     let mix = |h: u64, x: u64| (h.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
     let d = t.dim;
     (0..t.len()).filter(|&i| mold[i]).fold(0u64, |mut h, i| {
-        h = mix(h, i as u64);
+        if rows {
+            h = mix(h, i as u64);
+        }
         h = mix(h, t.id[i] as u64);
         for a in 0..d {
             h = mix(h, t.position[i * d + a].to_bits());
@@ -384,13 +388,14 @@ fn pairs<'c>(
     };
     let grid = search.key();
     let mold: Vec<bool> = t.kind.iter().map(|k| *k == Kind::Mold).collect();
-    let digest = mold_digest(t, &mold);
+    let digest = mold_digest(t, &mold, true);
     if !cache.fits(&grid, digest) {
         tracing::debug!(rows = n, "thermal_step: mold pairs found afresh");
         let mut all = geometry(t, ctx, &kernel, search.neighbours(&t.position, &t.r0, None));
         // the correction depends on the mold alone: kept while the mold is the same
+        let moment_digest = mold_digest(t, &mold, false);
         let moment = match cache.moment.take() {
-            Some((m, kept)) if m == digest => kept,
+            Some((m, kept)) if m == moment_digest => kept,
             _ => super::moment::correction(t, &kernel, ctx.r0, &all.nl, &all.geom),
         };
         if let Some(m) = &moment {
@@ -408,7 +413,7 @@ fn pairs<'c>(
                 .map(|i| row_rate(i, all.row(i)))
                 .collect(),
             pairs: all,
-            moment: Some((digest, moment)),
+            moment: Some((moment_digest, moment)),
         };
         return RowPairs {
             fresh: Pairs::default(),
@@ -453,7 +458,8 @@ fn correct(t: &ParticleTable, pairs: &mut Pairs, m: &Moments) {
         for e in pairs.nl.start[i]..pairs.nl.start[i + 1] {
             let j = pairs.nl.index[e] as usize;
             let (r, _) = separation(&t.position, d, i, j);
-            pairs.geom[e] = m.corrected(pairs.geom[e], i, j, &r);
+            let (a, b) = (t.id[i] as usize, t.id[j] as usize);
+            pairs.geom[e] = m.corrected(pairs.geom[e], a, b, &r);
         }
     }
 }

@@ -55,8 +55,9 @@ pub const INTERIOR: f64 = 0.95;
 /// Rings of neighbours round the rows with a neighbour of another spacing.
 const RINGS: usize = 2;
 
-/// The moment correction: the multipliers ν, [`width`] per row (zero outside the
-/// zone), or `None` when no mold row has a neighbour of another spacing.
+/// The moment correction: the multipliers ν, [`width`] per particle id (zero outside
+/// the zone; by id, so that it holds when a stage removes rows and the table's rows
+/// move), or `None` when no mold row has a neighbour of another spacing.
 pub struct Moments {
     pub nu: Vec<f64>,
     /// The length unit h of φ (the case's r0).
@@ -334,9 +335,11 @@ pub fn correction(
         let xk = backward(&factors[k], &yk, q);
         x[k * q..k * q + q].copy_from_slice(&xk[..q]);
     }
-    let mut nu = vec![0.0; n * q];
+    let ids = t.id.iter().map(|&x| x as usize + 1).max().unwrap_or(0);
+    let mut nu = vec![0.0; ids * q];
     for (k, &i) in rows.iter().enumerate() {
-        nu[i * q..i * q + q].copy_from_slice(&x[k * q..k * q + q]);
+        let id = t.id[i] as usize;
+        nu[id * q..id * q + q].copy_from_slice(&x[k * q..k * q + q]);
     }
     let moments = Moments { nu, h, d };
     let (mut lowest, mut highest) = (f64::INFINITY, 0.0f64);
@@ -346,7 +349,8 @@ pub fn correction(
             let g = geom[e0 + e];
             if g != 0.0 {
                 let (r, _) = separation(&t.position, d, i, j as usize);
-                let ratio = moments.corrected(g, i, j as usize, &r) / g;
+                let (a, b) = (t.id[i] as usize, t.id[j as usize] as usize);
+                let ratio = moments.corrected(g, a, b, &r) / g;
                 lowest = lowest.min(ratio);
                 highest = highest.max(ratio);
             }
@@ -369,9 +373,9 @@ pub fn correction(
 }
 
 impl Moments {
-    /// The corrected g'_ij of the pair (i, j) at `r` = x_j − x_i: symmetric in (i, j)
-    /// to the bit, as a sum of the two rows' terms is. Rows added after the
-    /// correction was computed have none.
+    /// The corrected g'_ij of the pair of particle ids (i, j) at `r` = x_j − x_i:
+    /// symmetric in (i, j) to the bit, as a sum of the two rows' terms is. Particles
+    /// added after the correction was computed have none.
     #[inline]
     pub fn corrected(&self, g: f64, i: usize, j: usize, r: &[f64]) -> f64 {
         let (d, q) = (self.d, width(self.d));
