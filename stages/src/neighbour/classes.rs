@@ -30,14 +30,19 @@ impl ClassGrids {
     /// The spacing classes of `r0` (one per row; only the rows with `include`, if
     /// given) on the case's spacing `case_r0`, in ascending order.
     pub fn classes_of(r0: &[f64], case_r0: f64, include: Option<&[bool]>) -> Vec<i32> {
-        let mut c: Vec<i32> = r0
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| include.is_none_or(|f| f[*i]))
-            .map(|(_, &r)| spacing_class(r, case_r0))
-            .collect();
-        c.sort_unstable();
-        c.dedup();
+        // a case has a handful of spacings: a short list, not a sort of every row
+        let mut c: Vec<i32> = Vec::new();
+        let mut last = f64::NAN;
+        for (i, &r) in r0.iter().enumerate() {
+            if r == last || include.is_some_and(|f| !f[i]) {
+                continue;
+            }
+            last = r;
+            let k = spacing_class(r, case_r0);
+            if let Err(at) = c.binary_search(&k) {
+                c.insert(at, k);
+            }
+        }
         c
     }
 
