@@ -182,6 +182,13 @@ pub struct RegionSpec {
     /// the `r0` lattice.
     #[serde(default)]
     pub r0: Option<f64>,
+    /// With a coarse `r0`, the thickness of the mold next to metal, air and a shell's
+    /// cavity that keeps the case's `r0`, m. Default: the reach of a particle of twice
+    /// the case's spacing, 2 c_k r0 (the least that keeps every moving particle's
+    /// neighbours at its own spacing). A thicker layer carries more of the mold's
+    /// temperature gradient at the fine spacing.
+    #[serde(default)]
+    pub wall_layer: Option<f64>,
     pub shape: Shape,
 }
 

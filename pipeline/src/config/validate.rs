@@ -3,6 +3,7 @@
 //! Region overlap needs the lattice and is checked by the scene builder.
 
 use super::schema::{Config, PhaseValue, Shape};
+use crate::Kind;
 
 /// Every problem found, as (key path, message).
 pub fn validate(c: &Config) -> Vec<(String, String)> {
@@ -171,6 +172,15 @@ pub fn validate(c: &Config) -> Vec<(String, String)> {
         if let Some(r0) = r.r0 {
             if r.spacing_ratio(c.r0).is_none() {
                 bad(format!("{p}.r0"), super::schema::spacing_error(r0, c.r0));
+            }
+        }
+        if let Some(w) = r.wall_layer {
+            positive(&mut bad, &format!("{p}.wall_layer"), w);
+            if r.kind != Kind::Mold {
+                bad(
+                    format!("{p}.wall_layer"),
+                    "applies to mold regions only (the layer of mold next to what moves)".into(),
+                );
             }
         }
         if let Some(v) = &r.velocity {

@@ -287,11 +287,11 @@ pub fn balance(lat: &Lattice, level: &mut [u8], margin: usize) {
     }
 }
 
-/// Caps at level 0 (the case's r0) every cell within `reach` fine cells of a
+/// Caps at level 0 (the case's r0) every cell within `reach(cell)` fine cells of a
 /// `contact` cell: the mold's wall layer next to what moves (metal, air, and the
 /// cavity a pour fills) keeps the spacing of the metal, so that no particle that
 /// moves has a coarse neighbour. Blocks the cap cuts are split.
-pub fn cap_near(lat: &Lattice, level: &mut [u8], contact: &[bool], reach: usize) {
+pub fn cap_near(lat: &Lattice, level: &mut [u8], contact: &[bool], reach: impl Fn(usize) -> usize) {
     let d = lat.n.len();
     let marks: Vec<u8> = contact
         .iter()
@@ -305,6 +305,7 @@ pub fn cap_near(lat: &Lattice, level: &mut [u8], contact: &[bool], reach: usize)
             continue;
         }
         lat.ijk(lin, &mut ijk);
+        let reach = reach(lin);
         for a in 0..d {
             let k = (ijk[a] - lat.lo[a]) as usize;
             lo[a] = k.saturating_sub(reach);

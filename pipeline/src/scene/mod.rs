@@ -278,7 +278,17 @@ pub fn build_with_regions(
     let (owner, mut level) = blocks::cell_levels(&lat, owner, &ratios);
     if largest > 1 {
         let contact = contact_cells(c, &lat, &owner);
-        blocks::cap_near(&lat, &mut level, &contact, contact_reach(c));
+        // each region's wall layer in fine cells: the least reach, or its own
+        let least = contact_reach(c);
+        let reach: Vec<usize> = c
+            .regions
+            .iter()
+            .map(|r| {
+                r.wall_layer
+                    .map_or(least, |w| least.max((w / r0 - 1e-9).ceil() as usize))
+            })
+            .collect();
+        blocks::cap_near(&lat, &mut level, &contact, |lin| reach[owner[lin] as usize]);
         blocks::balance(&lat, &mut level, BALANCE_MARGIN);
     }
     let mut ijk = vec![0i64; d];
@@ -397,9 +407,36 @@ mod tests {
             assert_eq!(t_fine.kind[*ia], t.kind[*ib]);
         }
         let reach = 2.0 * coarse.kernel.re_pnd.max(coarse.kernel.re_laplacian) * coarse.r0;
-        let d = coarse.dimension;
-        let sizes: Vec<f64> = t.r0.clone();
-        assert!(sizes.iter().any(|&s| s > 0.0035), "no particle at 8 r0");
+        assert!(t.r0.iter().any(|&s| s > 0.0035), "no particle at 8 r0");
+        check_layers(&coarse, &t, reach);
+    }
+
+    /// `regions[0].wall_layer` = 6 mm: the sand within 6 mm of metal or air keeps r0
+    /// (12 fine cells, against the least reach's 5), the blocks still tile and
+    /// balance, and there are more fine particles than with the least layer.
+    #[test]
+    fn a_wall_layer_keeps_the_mold_fine_as_deep_as_asked() {
+        let least = section(Some(0.004));
+        let mut thick = least.clone();
+        thick.regions[0].wall_layer = Some(0.006);
+        let t_least = build(&least, &Materials::from_config(&least)).unwrap();
+        let t = build(&thick, &Materials::from_config(&thick)).unwrap();
+        let fine = |t: &ParticleTable| t.r0.iter().filter(|&&s| s < 0.0006).count();
+        assert!(
+            fine(&t) > fine(&t_least),
+            "{} fine against {}",
+            fine(&t),
+            fine(&t_least)
+        );
+        assert!(t.r0.iter().any(|&s| s > 0.0035), "no particle at 8 r0");
+        assert_eq!(cells(&thick, &t).len(), cells(&least, &t_least).len());
+        check_layers(&thick, &t, 0.006);
+    }
+
+    /// Touching blocks differ at most twofold, and the mold within `reach` of what
+    /// is not mold is at the case's r0.
+    fn check_layers(c: &Config, t: &ParticleTable, reach: f64) {
+        let d = c.dimension;
         for i in 0..t.len() {
             for j in 0..t.len() {
                 let gap = (0..d)
@@ -411,7 +448,7 @@ mod tests {
                 }
                 if t.kind[i] == Kind::Mold && t.kind[j] != Kind::Mold && gap < reach - 1e-9 {
                     assert!(
-                        (t.r0[i] - coarse.r0).abs() < 1e-12,
+                        (t.r0[i] - c.r0).abs() < 1e-12,
                         "mold of r0 {} within {gap} of {:?}",
                         t.r0[i],
                         t.kind[j]
