@@ -1,10 +1,9 @@
 # The Sn section of sn_bridging_2d.yaml at the spacing its defects need (issue 19):
-# metal and air at r0 = 0.5 mm, the sand at 2 mm behind a wall layer at 0.5 mm
-# (`regions[0].r0`). At 2 mm the top's latent heat takes longer to leave through the
-# air than the section takes to freeze, so no crust can close over the melt; at
-# 0.5 mm it closes by about 165 s (docs/notes.md). The sand's heated depth at 300 s
-# is 18 mm, over which 2 mm particles resolve its temperature as well as the
-# section's own spacing did at 2 mm.
+# metal and air at r0 = 0.5 mm, the sand at 2 mm behind 8 mm of sand at 0.5 mm
+# (`regions[0].r0`, `wall_layer`): 12 110 particles, against 19 566 at 0.5 mm
+# throughout. At 2 mm the top's latent heat takes longer to leave through the air
+# than the section takes to freeze, so no crust can close over the melt; at 0.5 mm
+# it closes by about 170 s (docs/notes.md).
 #
 # What it must show (the article, §3.1): a pipe at the top, a solid bridge under it,
 # internal cavities under the bridge; voids within 10 % of the deficit. Check with
@@ -49,8 +48,11 @@ regions:
   - name: mold                    # 20 mm of sand: the heated depth 2√(α t) at 300 s is ≈ 18 mm
     material: sand
     kind: mold
-    # 4 × r0 (the mold within reach of the metal and the air stays at 0.5 mm)
+    # 4 × r0 beyond 8 mm of the metal and the air, 0.5 mm within. With only the least
+    # layer (2 c_k r0, 2.5 mm) the crust no longer closes over the melt: no cavity,
+    # voids +15 % (docs/notes.md)
     r0: 0.002
+    wall_layer: 0.008
     temperature: 298.15
     shape: {cylindrical_shell: {base: [0.0, 0.0], radius: 0.0175, height: 0.045, thickness: 0.02, open_top: true}}
   - name: melt
