@@ -21,7 +21,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::implicit::{self, ImplicitParams};
 use super::moment::Moments;
-use super::pair::{conduction_kernel, heat_flow, pair_geometry, series};
+use super::pair::{conduction_kernel, half_resistances, heat_flow, pair_geometry, series};
 use super::surface::flat_face_coefficient;
 use crate::neighbour::{step_grid, CellList, ClassGrids, Grid, NeighbourList, PairSearch};
 use crate::operators::{separation, MixedKernel};
@@ -597,11 +597,12 @@ impl Stage for ThermalStep {
         if self.scheme == Scheme::Implicit {
             let h_start = t.enthalpy.clone();
             let step = implicit::Step {
+                rows: &p,
                 materials: mats,
                 held: &held,
                 params: &self.implicit,
             };
-            let (r, held_heat) = implicit::advance(&step, t, &p, ctx.dt, &mut scratch.solver)?;
+            let (r, held_heat) = implicit::advance(&step, t, ctx.dt, &mut scratch.solver)?;
             self.book(t, s, &h_start, &held_heat, ctx, r.substeps);
             s.newton_iterations += r.newton_iterations;
             s.max_newton_iterations = s.max_newton_iterations.max(r.newton_iterations);
@@ -645,12 +646,7 @@ impl Stage for ThermalStep {
         let mut held_heat = vec![0.0; nmat];
         let held_rows: Vec<usize> = (0..n).filter(|&i| held[i]).collect();
         for _ in 0..nsub {
-            k.par_iter_mut()
-                .with_min_len(MIN_LEN)
-                .enumerate()
-                .for_each(|(i, ki)| {
-                    *ki = 0.5 / mats.get(t.material[i]).conductivity(t.solid_fraction[i])
-                });
+            half_resistances(t, mats, &t.solid_fraction, &mut k);
             let temp = &t.temperature;
             q.par_iter_mut()
                 .with_min_len(MIN_LEN)

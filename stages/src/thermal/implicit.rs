@@ -36,7 +36,7 @@ use mpscast_pipeline::material::Materials;
 use mpscast_pipeline::{ParticleTable, StageError};
 
 use super::conduction::{RowPairs, MIN_LEN};
-use super::pair::series;
+use super::pair::{half_resistances, series};
 use crate::neighbour::row_blocks;
 use crate::solver::{Csr, Pcg, Preconditioner};
 
@@ -134,10 +134,8 @@ pub struct Solver {
     pcg: Pcg,
     /// The δT system: the pattern of every row's pairs (diagonal first) and its values.
     matrix: Csr,
-    /// Per entry of `matrix` (0 on the diagonal): the pair's geometry (2d/n0) S_ij/r²,
-    /// its R_ij/r, and G_ij at the iterate's solid fractions.
-    geometry: Vec<f64>,
-    resist: Vec<f64>,
+    /// G_ij at the iterate's solid fractions, per entry of `matrix` (0 on the
+    /// diagonal).
     conductance: Vec<f64>,
 }
 
@@ -147,13 +145,15 @@ pub struct StepReport {
     pub substeps: u64,
     pub newton_iterations: u64,
     pub solver_iterations: u64,
-    /// Largest |R_i| τ/(m_i c_i) at the end of a sub-step, K: how far the state left
-    /// by the conservative update is from solving the backward-Euler equation.
+    /// The largest row residual |R_i| τ/(m_i c_i) with which a Newton iteration
+    /// stopped, K: what the conservative update at its end moves the state by.
     pub residual_kelvin: f64,
 }
 
 /// The fixed inputs of one step.
-pub struct Step<'a> {
+pub(super) struct Step<'a> {
+    /// The step's pairs: their geometry (2d/n0) S_ij/r² and R_ij/r.
+    pub rows: &'a RowPairs<'a>,
     pub materials: &'a Materials,
     pub held: &'a [bool],
     pub params: &'a ImplicitParams,
@@ -165,12 +165,11 @@ pub struct Step<'a> {
 pub(super) fn advance(
     step: &Step,
     t: &mut ParticleTable,
-    rows: &RowPairs,
     dt: f64,
     solver: &mut Solver,
 ) -> Result<(StepReport, Vec<f64>), StageError> {
     let table: &ParticleTable = t;
-    assemble_pattern(table, rows, solver);
+    assemble_pattern(table, step.rows, solver);
     let h0 = table.enthalpy.clone();
     let mut report = StepReport::default();
     for halving in 0..=MAX_HALVINGS {
@@ -226,8 +225,7 @@ pub(super) fn advance(
     )))
 }
 
-/// The pattern of the δT system (every row's pairs, diagonal first) with each pair's
-/// geometry and resistance.
+/// The pattern of the δT system: every row's pairs, diagonal first.
 fn assemble_pattern(t: &ParticleTable, rows: &RowPairs, s: &mut Solver) {
     let n = t.len();
     let a = &mut s.matrix;
@@ -239,47 +237,36 @@ fn assemble_pattern(t: &ParticleTable, rows: &RowPairs, s: &mut Solver) {
     let total = a.row_ptr[n];
     a.col.resize(total, 0);
     a.val.resize(total, 0.0);
-    for v in [&mut s.geometry, &mut s.resist, &mut s.conductance] {
-        v.clear();
-        v.resize(total, 0.0);
-    }
+    s.conductance.clear();
+    s.conductance.resize(total, 0.0);
     let ptr = &a.row_ptr;
     row_blocks(ptr, &mut a.col, BLOCK)
         .into_par_iter()
-        .zip(row_blocks(ptr, &mut s.geometry, BLOCK))
-        .zip(row_blocks(ptr, &mut s.resist, BLOCK))
-        .for_each(|(((range, col), (_, g)), (_, r))| {
+        .for_each(|(range, col)| {
             let base = ptr[range.start];
             for i in range {
-                let (nb, geom, resist) = rows.row(i);
+                let nb = rows.row(i).0;
                 let e = ptr[i] - base;
                 col[e] = i as u32;
                 col[e + 1..e + 1 + nb.len()].copy_from_slice(nb);
-                g[e + 1..e + 1 + nb.len()].copy_from_slice(geom);
-                r[e + 1..e + 1 + nb.len()].copy_from_slice(resist);
             }
         });
 }
 
 /// G_ij of every pair at the solid fractions `fs`.
 fn update_conductances(step: &Step, t: &ParticleTable, fs: &[f64], s: &mut Solver) {
-    // 0.5/k_i of each particle
-    let half: Vec<f64> = (0..t.len())
-        .into_par_iter()
-        .with_min_len(MIN_LEN)
-        .map(|i| 0.5 / step.materials.get(t.material[i]).conductivity(fs[i]))
-        .collect();
-    let a = &s.matrix;
-    let (ptr, col) = (&a.row_ptr, &a.col);
-    let (geom, resist) = (&s.geometry, &s.resist);
+    let mut half = vec![0.0; t.len()];
+    half_resistances(t, step.materials, fs, &mut half);
+    let ptr = &s.matrix.row_ptr;
     row_blocks(ptr, &mut s.conductance, BLOCK)
         .into_par_iter()
         .for_each(|(range, g)| {
             let base = ptr[range.start];
             for i in range {
-                for e in ptr[i] + 1..ptr[i + 1] {
-                    let j = col[e] as usize;
-                    g[e - base] = geom[e] * series(half[i], half[j], resist[e]);
+                let (nb, geom, resist) = step.rows.row(i);
+                let row = &mut g[ptr[i] + 1 - base..ptr[i + 1] - base];
+                for (((gij, &j), &geo), &res) in row.iter_mut().zip(nb).zip(geom).zip(resist) {
+                    *gij = geo * series(half[i], half[j as usize], res);
                 }
             }
         });

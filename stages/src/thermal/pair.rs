@@ -10,8 +10,13 @@
 //! factor is symmetric in (i, j) to the bit and T_j − T_i changes sign exactly, so
 //! Q_ij = −Q_ji and Σ m h is conserved to round-off.
 
-use mpscast_pipeline::config::KernelConfig;
+use rayon::prelude::*;
 
+use mpscast_pipeline::config::KernelConfig;
+use mpscast_pipeline::material::Materials;
+use mpscast_pipeline::ParticleTable;
+
+use super::conduction::MIN_LEN;
 use crate::operators::MixedKernel;
 
 /// k_ij of eq. (8): the series conductance of half a pair's distance in each material
@@ -27,6 +32,15 @@ pub fn pair_conductance(k_i: f64, k_j: f64, r_ij: f64, r: f64) -> f64 {
 #[inline]
 pub fn series(half_i: f64, half_j: f64, resist: f64) -> f64 {
     1.0 / (half_i + half_j + resist)
+}
+
+/// 0.5/k_i of every particle at the solid fractions `fs` into `out`: each side's half
+/// of the [`series`] resistance, computed once per particle rather than once per pair.
+pub fn half_resistances(t: &ParticleTable, materials: &Materials, fs: &[f64], out: &mut [f64]) {
+    out.par_iter_mut()
+        .with_min_len(MIN_LEN)
+        .enumerate()
+        .for_each(|(i, x)| *x = 0.5 / materials.get(t.material[i]).conductivity(fs[i]));
 }
 
 /// (2d/n0) S_ij / r² of a pair at distance `r` (`r2` = r²), with `c` = 2d/n0 of the
