@@ -80,7 +80,10 @@ stages:
   # κ = 0.0125, half the 2-D section's: the predictor's step Δt² κ g halves at the
   # same Δt (halving Δt instead would double the steps). The creep velocity Δt κ g is
   # still 0.6 mm/s, far above the ≈ 0.02 mm/s at which the top sinks as it freezes.
-  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8}
+  # neighbour_skin: the melt moves a fraction of a per cent of r0 a step, so the
+  # neighbour candidates within reach + 0.3 r0 serve many steps (the same pairs as a
+  # fresh search).
+  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]}}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}

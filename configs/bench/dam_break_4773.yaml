@@ -37,5 +37,7 @@ time: {end: 2.0, dt_max: 2.5e-4, courant: 0.2}
 # column (t <= 0.4 s) by 1.0 %, as much as changing only the preconditioner moves
 # them (0.5 %, 1.2 %); docs/notes.md.
 stages:
-  - flow_step: {collision_distance: 0.8, preconditioner: multigrid, volume_tolerance: 1.0e-5}
+# neighbour_skin: the lists are filtered from candidates within reach + 0.3 r0, built
+# again once a particle has moved 0.15 r0 (about 0.7 builds a step in the surge).
+  - flow_step: {collision_distance: 0.8, preconditioner: multigrid, volume_tolerance: 1.0e-5, neighbour_skin: 0.3}
 output: {every: 0.04, format: [netcdf]}

@@ -111,6 +111,12 @@ pub struct FlowParams {
     /// plain incompressible equation.
     #[serde(default)]
     pub compressibility: f64,
+    /// δ/r0: the neighbours are filtered from candidates within reach + δ kept from
+    /// step to step, built again once a particle has moved δ/2 (Verlet lists). 0
+    /// searches the step's own grid at each pass. The lists hold the same pairs
+    /// either way; with a skin they are in ascending row order. Default 0.
+    #[serde(default)]
+    pub neighbour_skin: f64,
     /// Viscous limit Δt ≤ viscous_number r0²/ν. Default 0.2.
     #[serde(default = "default::viscous_number")]
     pub viscous_number: f64,
@@ -182,6 +188,12 @@ impl FlowParams {
             return bad(
                 "collision_distance",
                 format!("must lie in [0, 1), not {}", p.collision_distance),
+            );
+        }
+        if !(0.0..=2.0).contains(&p.neighbour_skin) {
+            return bad(
+                "neighbour_skin",
+                format!("must lie in [0, 2] (r0), not {}", p.neighbour_skin),
             );
         }
         if !(0.0..=1.0).contains(&p.restitution) {

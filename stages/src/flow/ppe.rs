@@ -295,7 +295,18 @@ mod tests {
                     r0,
                 };
                 let liquid = vec![true; n];
-                let (nl, wall) = search(&t, &t.position, &liquid, &liquid, &k, r0, true);
+                let (nl, wall) = search(
+                    &t,
+                    &t.position,
+                    &liquid,
+                    &liquid,
+                    &k,
+                    r0,
+                    true,
+                    0.0,
+                    &mut None,
+                    &mut 0,
+                );
                 let vol = t.volumes();
                 let pv = pair_volumes(&t, &t.position, &nl, &k, &vol);
                 let n_star =

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::Figures;
 
+use crate::neighbour::Verlet;
 use crate::solver::{Csr, Pcg};
 
 /// The flow step's counters, summed over the run; part of every checkpoint.
@@ -73,11 +74,16 @@ pub(super) fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
 
 /// The flow step's machinery, kept from step to step and never checkpointed: the PCG
 /// with its preconditioner's buffers (the multigrid levels among them) and the PPE's
-/// matrix, whose allocations the next step reuses, and the wall-clock timings.
+/// matrix, whose allocations the next step reuses, the neighbour candidates, and the
+/// wall-clock timings.
 #[derive(Default)]
 pub struct FlowScratch {
     pub pcg: Pcg,
     pub csr: Csr,
+    /// The neighbour candidates kept between steps (`neighbour_skin`).
+    pub candidates: Option<Verlet>,
+    /// How many times they were built since the process started this run.
+    pub candidate_builds: u64,
     /// Wall seconds by part since the process started this run: neighbour search,
     /// PPE assembly, PPE solve, the rest.
     pub seconds: [f64; 4],
@@ -102,6 +108,10 @@ pub(super) fn figures(s: &FlowState, sc: &FlowScratch) -> Figures {
     f.insert("last_walls".into(), s.last_walls.into());
     f.insert("collisions".into(), s.collisions.into());
     f.insert("sealed_pocket_solves".into(), s.sealed.into());
+    f.insert(
+        "neighbour_candidate_builds".into(),
+        sc.candidate_builds.into(),
+    );
     let t = &sc.seconds;
     f.insert(
         "seconds".into(),

@@ -122,6 +122,9 @@ impl Stage for FlowStep {
             &inp.k,
             max_r0,
             false,
+            self.p.neighbour_skin * ctx.r0,
+            &mut sc.candidates,
+            &mut sc.candidate_builds,
         );
         timer[0] += t0.elapsed().as_secs_f64();
         let kappa = if creep { self.p.gravity_scale } else { 1.0 };
@@ -239,7 +242,19 @@ impl FlowStep {
         let (n, d) = (t.len(), t.dim);
         // 2–3. number density, free surface, walls at the predicted positions
         let t0 = Instant::now();
-        let (nl, wall) = search(t, pos, &inp.flow, liquid, k, inp.max_r0, true);
+        let skin = self.p.neighbour_skin * inp.ctx.r0;
+        let (nl, wall) = search(
+            t,
+            pos,
+            &inp.flow,
+            liquid,
+            k,
+            inp.max_r0,
+            true,
+            skin,
+            &mut sc.candidates,
+            &mut sc.candidate_builds,
+        );
         timer[0] += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
         let row_of = |i: usize| liquid[i] || wall[i];

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use mpscast_pipeline::ParticleTable;
 
 use super::params::{FlowParams, SurfaceTest};
-use crate::neighbour::{CellList, ClassGrids, NeighbourList, PairSearch};
+use crate::neighbour::{CellList, ClassGrids, NeighbourList, PairSearch, Reach, Verlet};
 use crate::operators::{separation, MixedKernel};
 
 /// The kernels of one step and their lattice constants (design §2): the number
@@ -42,6 +42,10 @@ impl Kernels {
 /// `walls`, of the walls (fixed rows within the PND radius of a liquid row); returns
 /// the lists and the wall flags (all false without `walls`). A liquid row's list is
 /// the same either way.
+/// With a `skin` > 0 the lists are filtered from candidates kept in `kept` (built
+/// again when they no longer hold), in ascending row order; without, searched in
+/// the step's grid, in its cell order.
+#[allow(clippy::too_many_arguments)]
 pub fn search(
     t: &ParticleTable,
     pos: &[f64],
@@ -50,6 +54,9 @@ pub fn search(
     k: &Kernels,
     max_r0: f64,
     walls: bool,
+    skin: f64,
+    kept: &mut Option<Verlet>,
+    builds: &mut u64,
 ) -> (NeighbourList, Vec<bool>) {
     let d = t.dim;
     let rl = k.lap.search_radius(max_r0);
@@ -59,31 +66,85 @@ pub fn search(
     // binning the rest (most of a thick mold) would cost without use. The box is
     // widened by two search radii, one for the neighbours of the liquid and one for
     // the walls' own neighbours.
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for i in (0..t.len()).filter(|&i| liquid[i]) {
-        for a in 0..d {
-            lo[a] = lo[a].min(pos[i * d + a]);
-            hi[a] = hi[a].max(pos[i * d + a]);
+    let near = |margin: f64| -> Vec<bool> {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for i in (0..t.len()).filter(|&i| liquid[i]) {
+            for a in 0..d {
+                lo[a] = lo[a].min(pos[i * d + a]);
+                hi[a] = hi[a].max(pos[i * d + a]);
+            }
+        }
+        (0..t.len())
+            .map(|i| {
+                flow[i]
+                    && (0..d).all(|a| {
+                        pos[i * d + a] >= lo[a] - margin && pos[i * d + a] <= hi[a] + margin
+                    })
+            })
+            .collect()
+    };
+    let ratio = k.lap.ratio.max(k.pnd.ratio);
+    let reach_of = |near: &[bool]| {
+        // With several spacings within reach, a grid per spacing class: one grid
+        // with cells of the coarse radius would give every liquid row the coarse
+        // candidates
+        if ClassGrids::classes_of(&t.r0, k.r0, Some(near)).len() > 1 {
+            Reach::Classes {
+                case_r0: k.r0,
+                ratio,
+            }
+        } else {
+            Reach::Radius(h)
+        }
+    };
+    let found = if skin > 0.0 {
+        // the candidates hold the binned rows within two reaches and two skins of
+        // the liquid's box: the liquid moves less than a skin before they are built
+        // again, and the walls' neighbours are within two reaches of it
+        let inside = near(2.0 * h);
+        let reach = reach_of(&inside);
+        if kept
+            .as_ref()
+            .is_none_or(|v| !v.holds(&t.id, pos, &t.r0, &inside, reach))
+        {
+            let wide = near(2.0 * (h + skin));
+            *kept = Some(Verlet::build(&t.id, pos, d, &t.r0, &wide, reach, skin));
+            *builds += 1;
+        }
+        Search::Kept(kept.as_ref().expect("built above"), reach)
+    } else {
+        let near = near(2.0 * h);
+        Search::Fresh(match reach_of(&near) {
+            Reach::Classes { .. } => {
+                PairSearch::Classes(ClassGrids::build(pos, d, &t.r0, k.r0, ratio, Some(&near)))
+            }
+            Reach::Radius(h) => {
+                PairSearch::Grid(Box::new(CellList::build(pos, d, h, Some(&near))), h)
+            }
+        })
+    };
+    let lists = |query: &[bool]| match &found {
+        Search::Fresh(s) => s.neighbours(pos, &t.r0, Some(query)),
+        Search::Kept(v, reach) => v.neighbours(pos, &t.r0, *reach, query),
+    };
+    let nl = lists(liquid);
+    // debug builds (the tests): the kept candidates give the fresh search's pairs
+    #[cfg(debug_assertions)]
+    if skin > 0.0 {
+        let (f, _) = search(
+            t, pos, flow, liquid, k, max_r0, false, 0.0, &mut None, &mut 0,
+        );
+        for i in 0..t.len() {
+            let mut a = f.of(i).to_vec();
+            a.sort_unstable();
+            assert_eq!(
+                a.as_slice(),
+                nl.of(i),
+                "row {i}: kept candidates miss a pair"
+            );
         }
     }
-    let near: Vec<bool> = (0..t.len())
-        .map(|i| {
-            flow[i]
-                && (0..d)
-                    .all(|a| pos[i * d + a] >= lo[a] - 2.0 * h && pos[i * d + a] <= hi[a] + 2.0 * h)
-        })
-        .collect();
-    // With several spacings within reach, a grid per spacing class: one grid with
-    // cells of the coarse radius would give every liquid row the coarse candidates
-    let search = if ClassGrids::classes_of(&t.r0, k.r0, Some(&near)).len() > 1 {
-        let ratio = k.lap.ratio.max(k.pnd.ratio);
-        PairSearch::Classes(ClassGrids::build(pos, d, &t.r0, k.r0, ratio, Some(&near)))
-    } else {
-        PairSearch::Grid(Box::new(CellList::build(pos, d, h, Some(&near))), h)
-    };
-    let lists = |query: &[bool]| search.neighbours(pos, &t.r0, Some(query));
-    let nl = lists(liquid);
     let mut wall = vec![false; t.len()];
     if !walls {
         return (nl, wall);
@@ -104,6 +165,12 @@ pub fn search(
     }
     let nw = lists(&wall);
     (nl.merge(&nw), wall)
+}
+
+/// A step's search: a grid of its own, or the candidates kept from an earlier one.
+enum Search<'a> {
+    Fresh(PairSearch<Box<CellList>>),
+    Kept(&'a Verlet, Reach),
 }
 
 /// S_ij = r0_i^d w_ij (eq. (14)) of a pass's pairs, for the PND and gradient kernel

@@ -22,6 +22,8 @@ pub struct ClassGrids {
     ratio: f64,
     /// Per class, finest first: its largest r0 and the grid of its rows.
     classes: Vec<(f64, CellList)>,
+    /// δ added to every pair's reach (0 but for candidates kept with a skin).
+    skin: f64,
     /// Each row's index into `classes` (`u8::MAX` for a row not binned).
     class_of: Vec<u8>,
 }
@@ -57,6 +59,20 @@ impl ClassGrids {
         ratio: f64,
         include: Option<&[bool]>,
     ) -> Self {
+        Self::build_with_skin(position, dim, r0, case_r0, ratio, 0.0, include)
+    }
+
+    /// [`ClassGrids::build`] for pairs within c_k max(r0_i, r0_j) + `skin` (cells as
+    /// much wider).
+    pub fn build_with_skin(
+        position: &[f64],
+        dim: usize,
+        r0: &[f64],
+        case_r0: f64,
+        ratio: f64,
+        skin: f64,
+        include: Option<&[bool]>,
+    ) -> Self {
         let ids = Self::classes_of(r0, case_r0, include);
         let class_of: Vec<u8> = r0
             .iter()
@@ -77,7 +93,7 @@ impl ClassGrids {
                     .zip(&member)
                     .filter(|(_, &m)| m)
                     .fold(0.0f64, |a, (&r, _)| a.max(r));
-                let grid = CellList::build(position, dim, ratio * largest, Some(&member));
+                let grid = CellList::build(position, dim, ratio * largest + skin, Some(&member));
                 (largest, grid)
             })
             .collect();
@@ -85,6 +101,7 @@ impl ClassGrids {
             dim,
             ratio,
             classes,
+            skin,
             class_of,
         }
     }
@@ -93,7 +110,7 @@ impl ClassGrids {
     pub fn key(&self) -> Vec<(Grid, f64)> {
         self.classes
             .iter()
-            .map(|(r, g)| (g.grid(), self.ratio * r))
+            .map(|(r, g)| (g.grid(), self.ratio * r + self.skin))
             .collect()
     }
 
@@ -130,7 +147,12 @@ impl ClassGrids {
                 c => self.classes[c as usize].0,
             };
             for (largest, grid) in &self.classes {
-                let m = (own.max(*largest) / largest).ceil() as usize;
+                let m = if self.skin > 0.0 {
+                    let cell = self.ratio * largest + self.skin;
+                    ((self.ratio * own.max(*largest) + self.skin) / cell).ceil() as usize
+                } else {
+                    (own.max(*largest) / largest).ceil() as usize
+                };
                 grid.for_candidates_within::<D>(&pi, m, |j, pj| {
                     let mut r2 = 0.0;
                     for a in 0..D {
@@ -138,7 +160,13 @@ impl ClassGrids {
                         r2 += x * x;
                     }
                     let r = r0[i].max(r0[j as usize]);
-                    if r2 < c2 * r * r && j as usize != i {
+                    let lim = if self.skin > 0.0 {
+                        let e = self.ratio * r + self.skin;
+                        e * e
+                    } else {
+                        c2 * r * r
+                    };
+                    if r2 < lim && j as usize != i {
                         idx.push(j);
                     }
                 });
