@@ -82,10 +82,11 @@ stages:
   # still 0.6 mm/s, far above the ≈ 0.02 mm/s at which the top sinks as it freezes.
   # neighbour_skin: the melt moves a fraction of a per cent of r0 a step, so the
   # neighbour candidates within reach + 0.3 r0 serve many steps (the same pairs as a
-  # fresh search).
+  # fresh search; docs/notes.md, 2026-12-22).
   - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]}}
-  - thermal_step: {held: [air]}
+  # neighbour_skin: the same for the heat's pairs (built again when air moves a site)
+  - thermal_step: {held: [air], neighbour_skin: 0.3}
   - shrinkage_update: {}
 output: {every: 5}
 checkpoint: {every_time: 60}

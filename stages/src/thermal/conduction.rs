@@ -23,7 +23,9 @@ use super::implicit::{self, ImplicitParams};
 use super::moment::Moments;
 use super::pair::{conduction_kernel, half_resistances, heat_flow, pair_geometry, series};
 use super::surface::flat_face_coefficient;
-use crate::neighbour::{step_grid, CellList, ClassGrids, Grid, NeighbourList, PairSearch};
+use crate::neighbour::{
+    step_grid, CellList, ClassGrids, Grid, NeighbourList, PairSearch, Reach, Verlet,
+};
 use crate::operators::{separation, MixedKernel};
 
 /// Rows per parallel task: small tables run on one thread (no scheduling cost per
@@ -57,6 +59,13 @@ pub struct ThermalParams {
     /// Materials whose particles keep their temperature.
     #[serde(default)]
     pub held: Vec<String>,
+    /// δ/r0: the pairs of the rows not kept with the mold are filtered from
+    /// candidates within reach + δ kept from step to step, built again once a particle
+    /// has moved δ/2 (Verlet lists; air moving a site builds them again). The same
+    /// pairs as a fresh search, in ascending row order. 0 searches the step's grid.
+    /// Default 0.
+    #[serde(default)]
+    pub neighbour_skin: f64,
 }
 
 const DEFAULT_SAFETY: f64 = 0.9;
@@ -67,6 +76,8 @@ pub struct ThermalStep {
     safety: f64,
     implicit: ImplicitParams,
     held: Vec<bool>,
+    /// `neighbour_skin`, in r0.
+    skin: f64,
     /// (material index, name) of each held material, in the order given.
     held_materials: Vec<(u8, String)>,
     /// h of a flat face of every other material (liquid where it melts) to each held
@@ -145,6 +156,10 @@ fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
 pub struct ThermalScratch {
     mold: MoldPairs,
     solver: implicit::Solver,
+    /// The neighbour candidates kept between steps (`neighbour_skin`) and how many
+    /// times they were built since the process started this run.
+    candidates: Option<Verlet>,
+    candidate_builds: u64,
 }
 
 impl ThermalStep {
@@ -168,6 +183,12 @@ impl ThermalStep {
                 ))
             }
             _ => {}
+        }
+        if !(0.0..=2.0).contains(&p.neighbour_skin) {
+            return Err((
+                "neighbour_skin".into(),
+                format!("must lie in [0, 2] (r0), not {}", p.neighbour_skin),
+            ));
         }
         let implicit = p.solver.clone().unwrap_or_default();
         implicit
@@ -210,6 +231,7 @@ impl ThermalStep {
             safety,
             implicit,
             held,
+            skin: p.neighbour_skin,
             held_materials: p
                 .held
                 .iter()
@@ -353,12 +375,21 @@ impl RowPairs<'_> {
     }
 }
 
+/// The neighbour candidates a step may keep for the next (`neighbour_skin`).
+struct Kept<'a> {
+    /// δ, m (0: none kept).
+    skin: f64,
+    candidates: &'a mut Option<Verlet>,
+    builds: &'a mut u64,
+}
+
 /// This step's pairs, from the mold cache where it holds them; refills the cache when
 /// the grid or the mold rows changed.
 fn pairs<'c>(
     t: &ParticleTable,
     ctx: &StepContext,
     cache: &'c mut MoldPairs,
+    kept: Kept<'_>,
     row_rate: impl Fn(usize, Row<'_>) -> f64 + Sync,
 ) -> RowPairs<'c> {
     let d = t.dim;
@@ -391,7 +422,15 @@ fn pairs<'c>(
     let digest = mold_digest(t, &mold, true);
     if !cache.fits(&grid, digest) {
         tracing::debug!(rows = n, "thermal_step: mold pairs found afresh");
-        let mut all = geometry(t, ctx, &kernel, search.neighbours(&t.position, &t.r0, None));
+        let mut nl = search.neighbours(&t.position, &t.r0, None);
+        if kept.skin > 0.0 {
+            // the order of the lists from kept candidates, so that a step's sums do not
+            // depend on whether it filled the cache (a resumed run fills it afresh)
+            for i in 0..n {
+                nl.index[nl.start[i]..nl.start[i + 1]].sort_unstable();
+            }
+        }
+        let mut all = geometry(t, ctx, &kernel, nl);
         // the correction depends on the mold alone: kept while the mold is the same
         let moment_digest = mold_digest(t, &mold, false);
         let moment = match cache.moment.take() {
@@ -421,10 +460,60 @@ fn pairs<'c>(
             cache,
         };
     }
+    // The other rows' lists: from the candidates kept between steps (ascending row
+    // order), or searched in the step's grid (its cell order).
+    let reach = match &shared {
+        Some((_, radius)) => Reach::Radius(*radius),
+        None => Reach::Classes {
+            case_r0: ctx.r0,
+            ratio: kernel.ratio,
+        },
+    };
+    let candidates = (kept.skin > 0.0).then(|| {
+        let all = vec![true; n];
+        if kept
+            .candidates
+            .as_ref()
+            .is_none_or(|v| !v.holds(&t.id, &t.position, &t.r0, &all, reach))
+        {
+            *kept.candidates = Some(Verlet::build(
+                &t.id,
+                &t.position,
+                d,
+                &t.r0,
+                &all,
+                reach,
+                kept.skin,
+            ));
+            *kept.builds += 1;
+        }
+        kept.candidates.as_ref().expect("built above")
+    });
+    let lists = |query: &[bool]| {
+        let Some(v) = candidates else {
+            return search.neighbours(&t.position, &t.r0, Some(query));
+        };
+        let nl = v.neighbours(&t.position, &t.r0, reach, query);
+        // debug builds (the tests): the kept candidates give the fresh search's pairs
+        #[cfg(debug_assertions)]
+        {
+            let f = search.neighbours(&t.position, &t.r0, Some(query));
+            for i in 0..n {
+                let mut a = f.of(i).to_vec();
+                a.sort_unstable();
+                assert_eq!(
+                    a.as_slice(),
+                    nl.of(i),
+                    "row {i}: kept candidates miss a pair"
+                );
+            }
+        }
+        nl
+    };
     // rows added since the fill (a pour) are not kept
     let mut from_cache: Vec<bool> = (0..n).map(|i| cache.kept.get(i) == Some(&true)).collect();
     let query: Vec<bool> = from_cache.iter().map(|c| !c).collect();
-    let mut nl = search.neighbours(&t.position, &t.r0, Some(&query));
+    let mut nl = lists(&query);
     // A kept row that another particle has come within reach of is found again: the
     // pair test is symmetric, so that row is in the newcomer's list.
     let mut touched = vec![false; n];
@@ -434,7 +523,7 @@ fn pairs<'c>(
         }
     }
     if touched.iter().any(|&x| x) {
-        nl = nl.merge(&search.neighbours(&t.position, &t.r0, Some(&touched)));
+        nl = nl.merge(&lists(&touched));
         for (f, &x) in from_cache.iter_mut().zip(&touched) {
             *f &= !x;
         }
@@ -584,7 +673,12 @@ impl Stage for ThermalStep {
             }
             sum / (t.mass[i] * mats.get(t.material[i]).min_specific_heat())
         };
-        let p = pairs(t, ctx, &mut scratch.mold, row_rate);
+        let kept = Kept {
+            skin: self.skin * ctx.r0,
+            candidates: &mut scratch.candidates,
+            builds: &mut scratch.candidate_builds,
+        };
+        let p = pairs(t, ctx, &mut scratch.mold, kept, row_rate);
         let rate_max = (0..n)
             .into_par_iter()
             .filter(|&i| !held[i])
@@ -710,8 +804,14 @@ impl Stage for ThermalStep {
         )]
     }
 
-    fn figures(&self, s: &ThermalState, _scratch: &ThermalScratch) -> Figures {
+    fn figures(&self, s: &ThermalState, scratch: &ThermalScratch) -> Figures {
         let mut f = Figures::new();
+        if self.skin > 0.0 {
+            f.insert(
+                "neighbour_candidate_builds".into(),
+                scratch.candidate_builds.into(),
+            );
+        }
         let scheme = match self.scheme {
             Scheme::Explicit => "explicit",
             Scheme::Implicit => "implicit",
