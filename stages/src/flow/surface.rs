@@ -135,15 +135,7 @@ pub fn search(
         let (f, _) = search(
             t, pos, flow, liquid, k, max_r0, false, 0.0, &mut None, &mut 0,
         );
-        for i in 0..t.len() {
-            let mut a = f.of(i).to_vec();
-            a.sort_unstable();
-            assert_eq!(
-                a.as_slice(),
-                nl.of(i),
-                "row {i}: kept candidates miss a pair"
-            );
-        }
+        crate::neighbour::assert_same_pairs(&f, &nl);
     }
     let mut wall = vec![false; t.len()];
     if !walls {

@@ -184,6 +184,21 @@ impl Verlet {
     }
 }
 
+/// Panics unless `kept` (lists from kept candidates) holds the pairs of `fresh` (a
+/// search of the same positions), row by row: the debug builds' check of the stages
+/// that keep candidates.
+pub fn assert_same_pairs(fresh: &NeighbourList, kept: &NeighbourList) {
+    for i in 0..fresh.len() {
+        let mut a = fresh.of(i).to_vec();
+        a.sort_unstable();
+        assert_eq!(
+            a.as_slice(),
+            kept.of(i),
+            "row {i}: kept candidates miss a pair"
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -498,15 +498,7 @@ fn pairs<'c>(
         #[cfg(debug_assertions)]
         {
             let f = search.neighbours(&t.position, &t.r0, Some(query));
-            for i in 0..n {
-                let mut a = f.of(i).to_vec();
-                a.sort_unstable();
-                assert_eq!(
-                    a.as_slice(),
-                    nl.of(i),
-                    "row {i}: kept candidates miss a pair"
-                );
-            }
+            crate::neighbour::assert_same_pairs(&f, &nl);
         }
         nl
     };
