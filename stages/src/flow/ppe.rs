@@ -304,8 +304,7 @@ mod tests {
                     r0,
                     true,
                     0.0,
-                    &mut None,
-                    &mut 0,
+                    &mut Default::default(),
                 );
                 let vol = t.volumes();
                 let pv = pair_volumes(&t, &t.position, &nl, &k, &vol);

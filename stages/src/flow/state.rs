@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::Figures;
 
-use crate::neighbour::Verlet;
+use crate::neighbour::KeptCandidates;
 use crate::solver::{Csr, Pcg};
 
 /// The flow step's counters, summed over the run; part of every checkpoint.
@@ -81,9 +81,7 @@ pub struct FlowScratch {
     pub pcg: Pcg,
     pub csr: Csr,
     /// The neighbour candidates kept between steps (`neighbour_skin`).
-    pub candidates: Option<Verlet>,
-    /// How many times they were built since the process started this run.
-    pub candidate_builds: u64,
+    pub candidates: KeptCandidates,
     /// Wall seconds by part since the process started this run: neighbour search,
     /// PPE assembly, PPE solve, the rest.
     pub seconds: [f64; 4],
@@ -110,7 +108,7 @@ pub(super) fn figures(s: &FlowState, sc: &FlowScratch) -> Figures {
     f.insert("sealed_pocket_solves".into(), s.sealed.into());
     f.insert(
         "neighbour_candidate_builds".into(),
-        sc.candidate_builds.into(),
+        sc.candidates.builds().into(),
     );
     let t = &sc.seconds;
     f.insert(

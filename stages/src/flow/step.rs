@@ -124,7 +124,6 @@ impl Stage for FlowStep {
             false,
             self.p.neighbour_skin * ctx.r0,
             &mut sc.candidates,
-            &mut sc.candidate_builds,
         );
         timer[0] += t0.elapsed().as_secs_f64();
         let kappa = if creep { self.p.gravity_scale } else { 1.0 };
@@ -253,7 +252,6 @@ impl FlowStep {
             true,
             skin,
             &mut sc.candidates,
-            &mut sc.candidate_builds,
         );
         timer[0] += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();

@@ -9,7 +9,9 @@ use rayon::prelude::*;
 use mpscast_pipeline::ParticleTable;
 
 use super::params::{FlowParams, SurfaceTest};
-use crate::neighbour::{CellList, ClassGrids, NeighbourList, PairSearch, Reach, Verlet};
+use crate::neighbour::{
+    CellList, ClassGrids, KeptCandidates, NeighbourList, PairSearch, Reach, Verlet,
+};
 use crate::operators::{separation, MixedKernel};
 
 /// The kernels of one step and their lattice constants (design §2): the number
@@ -42,7 +44,7 @@ impl Kernels {
 /// `walls`, of the walls (fixed rows within the PND radius of a liquid row); returns
 /// the lists and the wall flags (all false without `walls`). A liquid row's list is
 /// the same either way.
-/// With a `skin` > 0 the lists are filtered from candidates kept in `kept` (built
+/// With a `skin` > 0 the lists are filtered from the candidates `kept` holds (built
 /// again when they no longer hold), in ascending row order; without, searched in
 /// the step's grid, in its cell order.
 #[allow(clippy::too_many_arguments)]
@@ -55,8 +57,7 @@ pub fn search(
     max_r0: f64,
     walls: bool,
     skin: f64,
-    kept: &mut Option<Verlet>,
-    builds: &mut u64,
+    kept: &mut KeptCandidates,
 ) -> (NeighbourList, Vec<bool>) {
     let d = t.dim;
     let rl = k.lap.search_radius(max_r0);
@@ -66,15 +67,15 @@ pub fn search(
     // binning the rest (most of a thick mold) would cost without use. The box is
     // widened by two search radii, one for the neighbours of the liquid and one for
     // the walls' own neighbours.
-    let near = |margin: f64| -> Vec<bool> {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for i in (0..t.len()).filter(|&i| liquid[i]) {
-            for a in 0..d {
-                lo[a] = lo[a].min(pos[i * d + a]);
-                hi[a] = hi[a].max(pos[i * d + a]);
-            }
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for i in (0..t.len()).filter(|&i| liquid[i]) {
+        for a in 0..d {
+            lo[a] = lo[a].min(pos[i * d + a]);
+            hi[a] = hi[a].max(pos[i * d + a]);
         }
+    }
+    let near = |margin: f64| -> Vec<bool> {
         (0..t.len())
             .map(|i| {
                 flow[i]
@@ -104,15 +105,9 @@ pub fn search(
         // again, and the walls' neighbours are within two reaches of it
         let inside = near(2.0 * h);
         let reach = reach_of(&inside);
-        if kept
-            .as_ref()
-            .is_none_or(|v| !v.holds(&t.id, pos, &t.r0, &inside, reach))
-        {
-            let wide = near(2.0 * (h + skin));
-            *kept = Some(Verlet::build(&t.id, pos, d, &t.r0, &wide, reach, skin));
-            *builds += 1;
-        }
-        Search::Kept(kept.as_ref().expect("built above"), reach)
+        let wide = || near(2.0 * (h + skin));
+        let v = kept.current(&t.id, pos, d, &t.r0, &inside, wide, reach, skin);
+        Search::Kept(v, reach)
     } else {
         let near = near(2.0 * h);
         Search::Fresh(match reach_of(&near) {
@@ -132,9 +127,8 @@ pub fn search(
     // debug builds (the tests): the kept candidates give the fresh search's pairs
     #[cfg(debug_assertions)]
     if skin > 0.0 {
-        let (f, _) = search(
-            t, pos, flow, liquid, k, max_r0, false, 0.0, &mut None, &mut 0,
-        );
+        let fresh = &mut KeptCandidates::default();
+        let (f, _) = search(t, pos, flow, liquid, k, max_r0, false, 0.0, fresh);
         crate::neighbour::assert_same_pairs(&f, &nl);
     }
     let mut wall = vec![false; t.len()];

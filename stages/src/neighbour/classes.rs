@@ -15,6 +15,14 @@ use super::cell_list::lists_by_blocks;
 use super::{CellList, Grid, NeighbourList};
 use crate::kernel::spacing_class;
 
+/// The square of a pair's reach over spacing classes, c_k max(r0_i, r0_j) + `skin`:
+/// the one test of the class search and of candidates filtered at the same reach.
+#[inline]
+pub(super) fn pair_reach2(ratio: f64, r0_i: f64, r0_j: f64, skin: f64) -> f64 {
+    let e = ratio * r0_i.max(r0_j) + skin;
+    e * e
+}
+
 /// One grid per spacing class of the rows.
 pub struct ClassGrids {
     dim: usize,
@@ -139,7 +147,6 @@ impl ClassGrids {
         query: Option<&[bool]>,
     ) -> NeighbourList {
         let n = position.len() / D;
-        let c2 = self.ratio * self.ratio;
         lists_by_blocks(n, query, |i, idx| {
             let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
             let own = match self.class_of[i] {
@@ -147,25 +154,16 @@ impl ClassGrids {
                 c => self.classes[c as usize].0,
             };
             for (largest, grid) in &self.classes {
-                let m = if self.skin > 0.0 {
-                    let cell = self.ratio * largest + self.skin;
-                    ((self.ratio * own.max(*largest) + self.skin) / cell).ceil() as usize
-                } else {
-                    (own.max(*largest) / largest).ceil() as usize
-                };
+                // rings of this class's cells within the row's widest reach
+                let cell = self.ratio * largest + self.skin;
+                let m = ((self.ratio * own.max(*largest) + self.skin) / cell).ceil() as usize;
                 grid.for_candidates_within::<D>(&pi, m, |j, pj| {
                     let mut r2 = 0.0;
                     for a in 0..D {
                         let x = pj[a] - pi[a];
                         r2 += x * x;
                     }
-                    let r = r0[i].max(r0[j as usize]);
-                    let lim = if self.skin > 0.0 {
-                        let e = self.ratio * r + self.skin;
-                        e * e
-                    } else {
-                        c2 * r * r
-                    };
+                    let lim = pair_reach2(self.ratio, r0[i], r0[j as usize], self.skin);
                     if r2 < lim && j as usize != i {
                         idx.push(j);
                     }

@@ -13,6 +13,7 @@
 //! long as the candidates of the cells around each row.
 
 use super::cell_list::lists_by_blocks;
+use super::classes::pair_reach2;
 use super::{CellList, ClassGrids, NeighbourList};
 
 /// A pair's reach: one radius for every pair (one spacing), or c_k max(r0_i, r0_j).
@@ -20,6 +21,47 @@ use super::{CellList, ClassGrids, NeighbourList};
 pub enum Reach {
     Radius(f64),
     Classes { case_r0: f64, ratio: f64 },
+}
+
+/// What a stage keeps in its scratch: the candidates of its last build, and how
+/// many times it built them since the process started the run.
+#[derive(Default)]
+pub struct KeptCandidates {
+    verlet: Option<Verlet>,
+    builds: u64,
+}
+
+impl KeptCandidates {
+    /// The kept candidates if they hold every pair among the rows with `check` at
+    /// `position` ([`Verlet::holds`]), else candidates built now over the rows
+    /// `member()` gives (which must include those with `check`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn current(
+        &mut self,
+        ids: &[u32],
+        position: &[f64],
+        dim: usize,
+        r0: &[f64],
+        check: &[bool],
+        member: impl FnOnce() -> Vec<bool>,
+        reach: Reach,
+        skin: f64,
+    ) -> &Verlet {
+        let holds = self
+            .verlet
+            .as_ref()
+            .is_some_and(|v| v.holds(ids, position, r0, check, reach));
+        if !holds {
+            let member = member();
+            self.verlet = Some(Verlet::build(ids, position, dim, r0, &member, reach, skin));
+            self.builds += 1;
+        }
+        self.verlet.as_ref().expect("built above")
+    }
+
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
 }
 
 /// The candidates of the binned rows and what they were built from.
@@ -88,7 +130,7 @@ impl Verlet {
         member: &[bool],
         reach: Reach,
     ) -> bool {
-        if ids != self.ids.as_slice() || position.len() != self.position.len() {
+        if ids != self.ids.as_slice() {
             return false;
         }
         let growth = match (reach, self.reach) {
@@ -156,11 +198,10 @@ impl Verlet {
         let n = position.len() / D;
         // the same tests, in the same arithmetic, as the searches of one grid and of
         // a grid per class
-        let (r2max, c2) = match reach {
-            Reach::Radius(h) => (h * h, 0.0),
-            Reach::Classes { ratio, .. } => (0.0, ratio * ratio),
+        let r2max = match reach {
+            Reach::Radius(h) => h * h,
+            Reach::Classes { .. } => 0.0,
         };
-        let classes = matches!(reach, Reach::Classes { .. });
         lists_by_blocks(n, Some(query), |i, idx| {
             let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
             for &j in self.candidates.of(i) {
@@ -170,11 +211,9 @@ impl Verlet {
                     let x = position[ju * D + a] - pi[a];
                     r2 += x * x;
                 }
-                let lim = if classes {
-                    let r = r0[i].max(r0[ju]);
-                    c2 * r * r
-                } else {
-                    r2max
+                let lim = match reach {
+                    Reach::Radius(_) => r2max,
+                    Reach::Classes { ratio, .. } => pair_reach2(ratio, r0[i], r0[ju], 0.0),
                 };
                 if r2 < lim {
                     idx.push(j);
@@ -251,6 +290,31 @@ mod tests {
         let mut other = ids.clone();
         other.swap(3, 4);
         assert!(!v.holds(&other, &moved, &r0, &all, Reach::Radius(h)));
+    }
+
+    /// The holder builds once, serves the candidates while they hold, and builds
+    /// again after a move of more than half the skin.
+    #[test]
+    fn kept_candidates_are_built_again_only_when_they_no_longer_hold() {
+        let (n, h, skin) = (300, 0.05, 0.01);
+        let mut pos = cloud(n, 3);
+        let ids: Vec<u32> = (0..n as u32).collect();
+        let (all, r0) = (vec![true; n], vec![0.0; n]);
+        let mut kept = KeptCandidates::default();
+        let reach = Reach::Radius(h);
+        for (moved, builds) in [(0.0, 1), (0.4 * skin, 1), (0.7 * skin, 2)] {
+            let mut p = pos.clone();
+            p[0] += moved;
+            kept.current(&ids, &p, 3, &r0, &all, || all.clone(), reach, skin);
+            assert_eq!(kept.builds(), builds, "after a move of {moved}");
+        }
+        pos[0] += 0.7 * skin;
+        let v = kept.current(&ids, &pos, 3, &r0, &all, || all.clone(), reach, skin);
+        let fresh = CellList::build(&pos, 3, h, None).neighbours(&pos, h, None);
+        let got = v.neighbours(&pos, &r0, reach, &all);
+        for i in 0..n {
+            assert_eq!(got.of(i), sorted(&fresh, i).as_slice(), "row {i}");
+        }
     }
 
     /// Three spacings: the filtered lists are the class search's pairs.

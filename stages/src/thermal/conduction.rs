@@ -24,7 +24,7 @@ use super::moment::Moments;
 use super::pair::{conduction_kernel, half_resistances, heat_flow, pair_geometry, series};
 use super::surface::flat_face_coefficient;
 use crate::neighbour::{
-    step_grid, CellList, ClassGrids, Grid, NeighbourList, PairSearch, Reach, Verlet,
+    step_grid, CellList, ClassGrids, Grid, KeptCandidates, NeighbourList, PairSearch, Reach,
 };
 use crate::operators::{separation, MixedKernel};
 
@@ -156,10 +156,8 @@ fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
 pub struct ThermalScratch {
     mold: MoldPairs,
     solver: implicit::Solver,
-    /// The neighbour candidates kept between steps (`neighbour_skin`) and how many
-    /// times they were built since the process started this run.
-    candidates: Option<Verlet>,
-    candidate_builds: u64,
+    /// The neighbour candidates kept between steps (`neighbour_skin`).
+    candidates: KeptCandidates,
 }
 
 impl ThermalStep {
@@ -375,21 +373,14 @@ impl RowPairs<'_> {
     }
 }
 
-/// The neighbour candidates a step may keep for the next (`neighbour_skin`).
-struct Kept<'a> {
-    /// δ, m (0: none kept).
-    skin: f64,
-    candidates: &'a mut Option<Verlet>,
-    builds: &'a mut u64,
-}
-
 /// This step's pairs, from the mold cache where it holds them; refills the cache when
 /// the grid or the mold rows changed.
 fn pairs<'c>(
     t: &ParticleTable,
     ctx: &StepContext,
     cache: &'c mut MoldPairs,
-    kept: Kept<'_>,
+    skin: f64,
+    kept: &mut KeptCandidates,
     row_rate: impl Fn(usize, Row<'_>) -> f64 + Sync,
 ) -> RowPairs<'c> {
     let d = t.dim;
@@ -423,7 +414,7 @@ fn pairs<'c>(
     if !cache.fits(&grid, digest) {
         tracing::debug!(rows = n, "thermal_step: mold pairs found afresh");
         let mut nl = search.neighbours(&t.position, &t.r0, None);
-        if kept.skin > 0.0 {
+        if skin > 0.0 {
             // the order of the lists from kept candidates, so that a step's sums do not
             // depend on whether it filled the cache (a resumed run fills it afresh)
             for i in 0..n {
@@ -469,25 +460,10 @@ fn pairs<'c>(
             ratio: kernel.ratio,
         },
     };
-    let candidates = (kept.skin > 0.0).then(|| {
+    let candidates = (skin > 0.0).then(|| {
         let all = vec![true; n];
-        if kept
-            .candidates
-            .as_ref()
-            .is_none_or(|v| !v.holds(&t.id, &t.position, &t.r0, &all, reach))
-        {
-            *kept.candidates = Some(Verlet::build(
-                &t.id,
-                &t.position,
-                d,
-                &t.r0,
-                &all,
-                reach,
-                kept.skin,
-            ));
-            *kept.builds += 1;
-        }
-        kept.candidates.as_ref().expect("built above")
+        let member = || vec![true; n];
+        kept.current(&t.id, &t.position, d, &t.r0, &all, member, reach, skin)
     });
     let lists = |query: &[bool]| {
         let Some(v) = candidates else {
@@ -665,12 +641,8 @@ impl Stage for ThermalStep {
             }
             sum / (t.mass[i] * mats.get(t.material[i]).min_specific_heat())
         };
-        let kept = Kept {
-            skin: self.skin * ctx.r0,
-            candidates: &mut scratch.candidates,
-            builds: &mut scratch.candidate_builds,
-        };
-        let p = pairs(t, ctx, &mut scratch.mold, kept, row_rate);
+        let (skin, kept) = (self.skin * ctx.r0, &mut scratch.candidates);
+        let p = pairs(t, ctx, &mut scratch.mold, skin, kept, row_rate);
         let rate_max = (0..n)
             .into_par_iter()
             .filter(|&i| !held[i])
@@ -801,7 +773,7 @@ impl Stage for ThermalStep {
         if self.skin > 0.0 {
             f.insert(
                 "neighbour_candidate_builds".into(),
-                scratch.candidate_builds.into(),
+                scratch.candidates.builds().into(),
             );
         }
         let scheme = match self.scheme {
