@@ -141,3 +141,33 @@ fn a_tank_with_coarse_walls_holds_still_water_as_one_with_fine_walls() {
         assert_eq!(p["particles_left_column"], 0);
     }
 }
+
+/// Issue 19's still tank: water 0.5 m deep in a tank whose 16 cm walls are at 4 times
+/// the water's spacing, 10 s of creep flow with particle shifting (A = 0.01 at the
+/// default radius): the bottom pressure is ρ g H within 1 % over 1–10 s, and no
+/// particle moves 0.1 r0 from where it was at 1 s. (Walls at 2 times and at the
+/// water's spacing give the same figures: the test above, and docs/notes.md, where
+/// without shifting the lattice shears from the surface's corners, 0.30 r0.)
+#[test]
+fn a_tank_with_coarse_walls_holds_still_water_for_10_s_with_shifting() {
+    let case = "configs/validation/hydrostatic_2d.yaml";
+    let r0 = 0.04;
+    let set = [
+        "regions[0].shape.box_shell.thickness=0.16".to_string(),
+        format!("regions[0].r0={r0}"),
+        "time.end=10".into(),
+        "stages[1].probe_hydrostatic.average=[1.0,10.0]".into(),
+        "stages[0].flow_step.shifting={coefficient: 0.01}".into(),
+        "output.every=1".into(),
+    ];
+    let p = run_case(case, &set)["stages"]["probe_hydrostatic"].clone();
+    let f = |k: &str| p[k].as_f64().unwrap();
+    eprintln!(
+        "tank walls at {r0} m, 10 s with shifting: bottom pressure {:.3} % from ρgH, farthest move {:.3} r0",
+        100.0 * f("error_relative"),
+        f("max_displacement_r0")
+    );
+    assert!(f("error_relative").abs() < 0.01, "{p}");
+    assert!(f("max_displacement_r0") < 0.1, "{p}");
+    assert_eq!(p["particles_left_column"], 0);
+}

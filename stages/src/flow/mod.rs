@@ -8,6 +8,7 @@
 //! - [`ppe`]: the pressure Poisson equation's rows and source (eq. 10);
 //! - [`pockets`]: liquid sealed from every free surface, held at p = 0 at its top;
 //! - [`corrector`]: the minimum-pressure gradient corrector (eq. 11);
+//! - [`shifting`]: particle shifting of the liquid (optional);
 //! - [`collision`]: the collision guard;
 //! - [`step`]: the stage, running the phases in order; [`state`] its state and scratch.
 
@@ -18,10 +19,11 @@ pub mod pockets;
 pub mod pour_defaults;
 pub mod ppe;
 pub mod predictor;
+pub mod shifting;
 pub mod state;
 pub mod step;
 pub mod surface;
 
-pub use params::{FlowParams, PpeSource, SurfaceTest};
+pub use params::{FlowParams, PpeSource, ShiftingParams, SurfaceTest};
 pub use state::{FlowScratch, FlowState};
 pub use step::FlowStep;

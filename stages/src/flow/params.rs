@@ -29,6 +29,27 @@ pub enum SurfaceTest {
     NeighbourDistribution,
 }
 
+/// Particle shifting of the liquid (`shifting::shift`).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ShiftingParams {
+    /// A: the fraction of a particle's displacement from a regular arrangement
+    /// removed each step, in (0, 1].
+    pub coefficient: f64,
+    /// c_s: the shifting kernel's radius in r0. Default 2.3 in 2-D and 2.5 in 3-D,
+    /// where the mps weight's shifting resists a zig-zag shear of the square
+    /// (cubic) lattice (`shifting`).
+    #[serde(default)]
+    pub radius: Option<f64>,
+}
+
+impl ShiftingParams {
+    /// c_s in dimension `d`.
+    pub fn radius_in(&self, d: usize) -> f64 {
+        self.radius.unwrap_or(if d == 3 { 2.5 } else { 2.3 })
+    }
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlowParams {
@@ -117,6 +138,9 @@ pub struct FlowParams {
     /// either way; with a skin they are in ascending row order. Default 0.
     #[serde(default)]
     pub neighbour_skin: f64,
+    /// Particle shifting of the liquid after the corrector. Default none.
+    #[serde(default)]
+    pub shifting: Option<ShiftingParams>,
     /// Viscous limit Δt ≤ viscous_number r0²/ν. Default 0.2.
     #[serde(default = "default::viscous_number")]
     pub viscous_number: f64,
@@ -195,6 +219,20 @@ impl FlowParams {
                 "neighbour_skin",
                 format!("must lie in [0, 2] (r0), not {}", p.neighbour_skin),
             );
+        }
+        if let Some(s) = p.shifting {
+            if !(s.coefficient > 0.0 && s.coefficient <= 1.0) {
+                return bad(
+                    "shifting.coefficient",
+                    format!("must lie in (0, 1], not {}", s.coefficient),
+                );
+            }
+            if s.radius.is_some_and(|r| !(1.0..=4.0).contains(&r)) {
+                return bad(
+                    "shifting.radius",
+                    format!("must lie in [1, 4] (r0), not {:?}", s.radius),
+                );
+            }
         }
         if !(0.0..=1.0).contains(&p.restitution) {
             return bad(

@@ -232,7 +232,7 @@ impl Ppe<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::flow::surface::{number_density, pair_volumes, search};
     use crate::operators::MixedKernel;
@@ -241,7 +241,14 @@ mod tests {
 
     /// A block of `m`^d liquid particles of size `r0` at spacing `s` r0, velocity
     /// (α x, 0, 0), density ρ.
-    fn block(d: usize, m: usize, r0: f64, s: f64, alpha: f64, rho: f64) -> ParticleTable {
+    pub(crate) fn block(
+        d: usize,
+        m: usize,
+        r0: f64,
+        s: f64,
+        alpha: f64,
+        rho: f64,
+    ) -> ParticleTable {
         let mut t = ParticleTable::new(d);
         let count = m.pow(d as u32);
         for c in 0..count {
@@ -293,6 +300,7 @@ mod tests {
                     n0_lap: lat.n0,
                     lambda_lap: lat.lambda,
                     r0,
+                    shift: None,
                 };
                 let liquid = vec![true; n];
                 let (nl, wall) = search(

@@ -20,7 +20,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 use super::params::{FlowParams, PpeSource, SurfaceTest};
 use super::state::{figures, FlowScratch, FlowState};
 use super::surface::{free_surface, number_density, pair_volumes, search, Kernels};
-use super::{collision, corrector, pockets, ppe, predictor};
+use super::{collision, corrector, pockets, ppe, predictor, shifting};
 use crate::neighbour::NeighbourList;
 use crate::operators::MixedKernel;
 use crate::solver::Stop;
@@ -95,11 +95,12 @@ impl Stage for FlowStep {
         }
         let creep = self.p.creep || self.p.creep_after.is_some_and(|t| ctx.time >= t);
         let flow: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
-        let max_r0 = reach_r0(t, &flow, &liquid, ctx.r0, ctx.kernel);
+        let shift_ratio = self.p.shifting.map_or(0.0, |s| s.radius_in(d));
+        let max_r0 = reach_r0(t, &flow, &liquid, ctx.r0, ctx.kernel, shift_ratio);
         let inp = StepInputs {
             t,
             ctx,
-            k: kernels(ctx, d),
+            k: kernels(ctx, d, &self.p),
             vol: t.volumes(),
             flow,
             liquid,
@@ -134,8 +135,14 @@ impl Stage for FlowStep {
         let mut pos = predictor::predict_position(&t.position, &vel, liq, d, dt);
         let mut pressure = t.pressure.clone();
         let mut last_nl = nl0;
+        let (mut whole, mut surface) = (None, vec![]);
         for _pass in 0..self.p.corrections {
-            last_nl = self.pass(&inp, s, sc, &mut timer, &mut pos, &mut vel, &mut pressure)?;
+            (last_nl, whole, surface) =
+                self.pass(&inp, s, sc, &mut timer, &mut pos, &mut vel, &mut pressure)?;
+        }
+        // 5b. shifting, over the whole lists (they reach its radius)
+        if let (Some(sp), Some(sk), Some(nl)) = (self.p.shifting, k.shift, &whole) {
+            shifting::shift(t, liq, &surface, nl, &sk, vol, sp.coefficient, &mut pos);
         }
         // 6. collision guard
         let before = pos.clone();
@@ -183,9 +190,10 @@ fn reach_r0(
     liquid: &[bool],
     case_r0: f64,
     kernel: &mpscast_pipeline::config::KernelConfig,
+    shift_ratio: f64,
 ) -> f64 {
     let d = t.dim;
-    let c = kernel.re_pnd.max(kernel.re_laplacian);
+    let c = kernel.re_pnd.max(kernel.re_laplacian).max(shift_ratio);
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     let mut base = case_r0;
     for i in (0..t.len()).filter(|&i| liquid[i]) {
@@ -209,7 +217,7 @@ fn reach_r0(
 }
 
 /// The kernels of the step on the scene's lattice.
-fn kernels(ctx: &StepContext, d: usize) -> Kernels {
+fn kernels(ctx: &StepContext, d: usize, p: &FlowParams) -> Kernels {
     let pnd = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_pnd, d);
     let lap = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_laplacian, d);
     let (lp, ll) = (pnd.lattice(ctx.r0), lap.lattice(ctx.r0));
@@ -220,12 +228,16 @@ fn kernels(ctx: &StepContext, d: usize) -> Kernels {
         n0_lap: ll.n0,
         lambda_lap: ll.lambda,
         r0: ctx.r0,
+        shift: p
+            .shifting
+            .map(|s| shifting::ShiftKernel::new(ctx.kernel.weight, s.radius_in(d), d)),
     }
 }
 
 impl FlowStep {
     /// Steps 2–5 from the predicted (or last corrected) `pos`, `vel`; returns the
-    /// neighbour lists at `pos` before the correction.
+    /// neighbour lists at `pos` before the correction (the PND radius's pairs and,
+    /// when the step shifts, the whole lists) and the rows held at p = 0.
     #[allow(clippy::too_many_arguments)]
     fn pass(
         &self,
@@ -236,7 +248,7 @@ impl FlowStep {
         pos: &mut [f64],
         vel: &mut [f64],
         pressure: &mut [f64],
-    ) -> Result<NeighbourList, StageError> {
+    ) -> Result<(NeighbourList, Option<NeighbourList>, Vec<bool>), StageError> {
         let (t, k, liquid) = (inp.t, &inp.k, &inp.liquid);
         let (n, d) = (t.len(), t.dim);
         // 2–3. number density, free surface, walls at the predicted positions
@@ -372,6 +384,7 @@ impl FlowStep {
         );
         // the collision guard reaches α r0 < the PND radius: the near pairs hold all
         // it can find
-        Ok(pv.into_near(nl))
+        let whole = self.p.shifting.map(|_| nl.clone());
+        Ok((pv.into_near(nl), whole, surface))
     }
 }

@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use mpscast_pipeline::ParticleTable;
 
 use super::params::{FlowParams, SurfaceTest};
+use super::shifting::ShiftKernel;
 use crate::neighbour::{
     CellList, ClassGrids, KeptCandidates, NeighbourList, PairSearch, Reach, Verlet,
 };
@@ -26,9 +27,18 @@ pub struct Kernels {
     pub lambda_lap: f64,
     /// The case's r0 (the finest spacing).
     pub r0: f64,
+    /// The shifting's kernel, when the step shifts (its radius may exceed the
+    /// others': the search then reaches it).
+    pub shift: Option<ShiftKernel>,
 }
 
 impl Kernels {
+    /// c_k of the widest kernel, the search's.
+    pub fn reach_ratio(&self) -> f64 {
+        let r = self.lap.ratio.max(self.pnd.ratio);
+        self.shift.map_or(r, |s| r.max(s.kernel.ratio))
+    }
+
     /// λ_i/λ of a particle of spacing `r0_i`: λ scales with the square of the spacing
     /// of the particle's lattice (n0 does not), the one of its spacing class.
     #[inline]
@@ -60,9 +70,7 @@ pub fn search(
     kept: &mut KeptCandidates,
 ) -> (NeighbourList, Vec<bool>) {
     let d = t.dim;
-    let rl = k.lap.search_radius(max_r0);
-    let rp = k.pnd.search_radius(max_r0);
-    let h = rl.max(rp);
+    let h = k.reach_ratio() * max_r0;
     // Only particles within reach of the liquid can be its neighbours or walls:
     // binning the rest (most of a thick mold) would cost without use. The box is
     // widened by two search radii, one for the neighbours of the liquid and one for
@@ -85,7 +93,7 @@ pub fn search(
             })
             .collect()
     };
-    let ratio = k.lap.ratio.max(k.pnd.ratio);
+    let ratio = k.reach_ratio();
     let reach_of = |near: &[bool]| {
         // With several spacings within reach, a grid per spacing class: one grid
         // with cells of the coarse radius would give every liquid row the coarse

@@ -4,5 +4,5 @@
 mod lattice;
 mod weight;
 
-pub use lattice::{lattice_constants, spacing_class, LatticeConstants};
+pub use lattice::{displacement_gain, lattice_constants, spacing_class, LatticeConstants};
 pub use weight::{Weight, WeightFn};
