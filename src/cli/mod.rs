@@ -9,6 +9,7 @@ mod progress;
 mod render;
 mod report;
 mod run;
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -172,11 +173,46 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// A parameter study: one case per point of SWEEP.yaml (`base: CASE.yaml` and
+    /// `grid: {KEY: [values]}` or `points: [{KEY: value}]`), run here N at a time
+    /// or written as a Slurm job array; `sweep report DIR` gathers the reports.
+    #[command(args_conflicts_with_subcommands = true)]
+    Sweep {
+        #[command(subcommand)]
+        action: Option<SweepAction>,
+        /// The sweep file.
+        sweep: Option<PathBuf>,
+        /// The sweep's folder (default: runs/<sweep file name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Write the points as a job array of this scheduler and submit it.
+        #[arg(long, value_enum)]
+        scheduler: Option<sweep::Scheduler>,
+        /// Write the cases (and the job array) but run or submit nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Points run at a time here.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Write over a sweep in the folder (and the points' results).
+        #[arg(long)]
+        force: bool,
+    },
     /// Validate a case and print what it would run.
     Check {
         config: PathBuf,
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+    },
+}
+
+#[derive(Subcommand)]
+enum SweepAction {
+    /// One CSV row per point: its values and its report (default DIR/sweep.csv).
+    Report {
+        dir: PathBuf,
+        #[arg(short = 'o', long = "out")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -219,6 +255,7 @@ pub fn main() -> ExitCode {
         None => 0,
     };
     let caps = cli.caps;
+    let asked_threads = cli.threads;
     let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
         Ok(pool) => pool,
         Err(e) => {
@@ -235,6 +272,29 @@ pub fn main() -> ExitCode {
         } => run::run(config, out, &set, force, &caps),
         Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set, &caps),
         Command::Check { config, set } => check::check(&config, &set, &caps),
+        Command::Sweep {
+            action,
+            sweep,
+            out,
+            scheduler,
+            dry_run,
+            jobs,
+            force,
+        } => match (action, sweep) {
+            (Some(SweepAction::Report { dir, out }), _) => sweep::report(&dir, out.as_deref()),
+            (None, Some(file)) => sweep::sweep(sweep::SweepArgs {
+                sweep: file,
+                out,
+                scheduler,
+                dry_run,
+                jobs,
+                force,
+                threads: asked_threads,
+            }),
+            (None, None) => Err(anyhow::anyhow!(
+                "sweep: give a sweep file (mpscast sweep SWEEP.yaml) or `report DIR`"
+            )),
+        },
         Command::New {
             template,
             file,

@@ -36,7 +36,7 @@ pub const MAX_CASE_BYTES: u64 = 10 << 20;
 
 /// A case file's text, refused before it is read if it is not a regular file or is
 /// larger than [`MAX_CASE_BYTES`].
-fn read_case(p: &Path) -> Result<String> {
+pub(super) fn read_case(p: &Path) -> Result<String> {
     use std::io::Read;
     let what = || format!("cannot read the case file {}", p.display());
     let meta = std::fs::metadata(p).with_context(what)?;

@@ -137,8 +137,13 @@ fn error_at(
     }
 }
 
-/// Loads and validates a case from its YAML text.
-pub fn load_str(text: &str, file: &str, overrides: &[Override]) -> Result<Case, ConfigErrors> {
+/// The case's tree (YAML text → generic tree) with the `--set` overrides applied,
+/// before presets are expanded: what a case written out with its overrides holds.
+pub fn overridden_tree(
+    text: &str,
+    file: &str,
+    overrides: &[Override],
+) -> Result<serde_json::Value, ConfigErrors> {
     let one = |origin, key: &str, message: String| {
         ConfigErrors(vec![ConfigError {
             file: file.to_string(),
@@ -168,6 +173,12 @@ pub fn load_str(text: &str, file: &str, overrides: &[Override]) -> Result<Case, 
         set_path(&mut tree, &o.path, value)
             .map_err(|m| one(Origin::Override(o.to_string()), &o.path, m))?;
     }
+    Ok(tree)
+}
+
+/// Loads and validates a case from its YAML text.
+pub fn load_str(text: &str, file: &str, overrides: &[Override]) -> Result<Case, ConfigErrors> {
+    let mut tree = overridden_tree(text, file, overrides)?;
     let index = LocationIndex::build(text);
     super::presets::expand(&mut tree).map_err(|(key, message)| {
         ConfigErrors(vec![error_at(file, &index, overrides, &key, message)])
@@ -223,7 +234,7 @@ pub fn deserialize_with_path<T: serde::de::DeserializeOwned>(
 
 /// The first line of a parser message, without the parser's own "error: line L
 /// column C:" prefix (the position is printed in front already).
-fn first_line(s: &str) -> String {
+pub fn first_line(s: &str) -> String {
     let line = s.lines().next().unwrap_or("").trim();
     let line = line.strip_prefix("error: ").unwrap_or(line);
     if line.starts_with("line ") {

@@ -9,8 +9,8 @@ mod schema;
 mod validate;
 
 pub use load::{
-    deserialize_with_path, load_str, parse_override, Case, ConfigError, ConfigErrors, Origin,
-    Override,
+    deserialize_with_path, first_line, load_str, overridden_tree, parse_override, Case,
+    ConfigError, ConfigErrors, Origin, Override,
 };
 pub use locate::{LocationIndex, Position};
 pub use schema::*;
