@@ -176,7 +176,8 @@ enum Search<'a> {
 /// give the same bits, and with radii 3.1 and 2.1 they are over half the list.
 pub struct PairVolumes {
     /// The entries with a PND weight, in list order; None when the Laplacian kernel
-    /// is the PND kernel (then every entry of the list).
+    /// is the PND kernel and the lists reach no farther (no shifting): then every
+    /// entry of the list.
     near: Option<NeighbourList>,
     /// S_ij of the PND kernel, one per entry of `near` (or of the list).
     pub pnd: Vec<f64>,
@@ -211,7 +212,8 @@ pub fn pair_volumes(
 ) -> PairVolumes {
     let d = t.dim;
     const ROWS: usize = 256;
-    if k.lap == k.pnd {
+    // with the shifting's wider lists the PND operators read only their own pairs
+    if k.lap == k.pnd && k.shift.is_none() {
         let mut pnd = vec![0.0; nl.pairs()];
         nl.pair_blocks(&mut pnd, ROWS)
             .into_par_iter()
