@@ -72,7 +72,7 @@ impl ShiftKernel {
 
 /// Moves the liquid rows of `pos` by their shifts with coefficient `a`, computed from
 /// `pos` over the pairs of `nl` (which must hold every pair within the shifting's
-/// radius); `surface` flags the rows held at p = 0. Returns the largest shift, in r0.
+/// radius); `surface` flags the rows held at p = 0.
 #[allow(clippy::too_many_arguments)]
 pub fn shift(
     t: &ParticleTable,
@@ -83,7 +83,7 @@ pub fn shift(
     vol: &[f64],
     a: f64,
     pos: &mut [f64],
-) -> f64 {
+) {
     let d = t.dim;
     let at: &[f64] = pos;
     let deltas: Vec<[f64; 3]> = (0..t.len())
@@ -130,15 +130,11 @@ pub fn shift(
             dr
         })
         .collect();
-    let mut largest = 0.0f64;
     for (i, dr) in deltas.iter().enumerate().filter(|(i, _)| liquid[*i]) {
-        let len = dr.iter().map(|x| x * x).sum::<f64>().sqrt();
-        largest = largest.max(len / t.r0[i]);
         for c in 0..d {
             pos[i * d + c] += dr[c];
         }
     }
-    largest
 }
 
 #[cfg(test)]

@@ -95,12 +95,12 @@ impl Stage for FlowStep {
         }
         let creep = self.p.creep || self.p.creep_after.is_some_and(|t| ctx.time >= t);
         let flow: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
-        let shift_ratio = self.p.shifting.map_or(0.0, |s| s.radius_in(d));
-        let max_r0 = reach_r0(t, &flow, &liquid, ctx.r0, ctx.kernel, shift_ratio);
+        let k = kernels(ctx, d, &self.p);
+        let max_r0 = reach_r0(t, &flow, &liquid, ctx.r0, k.reach_ratio());
         let inp = StepInputs {
             t,
             ctx,
-            k: kernels(ctx, d, &self.p),
+            k,
             vol: t.volumes(),
             flow,
             liquid,
@@ -141,7 +141,8 @@ impl Stage for FlowStep {
                 self.pass(&inp, s, sc, &mut timer, &mut pos, &mut vel, &mut pressure)?;
         }
         // 5b. shifting, over the whole lists (they reach its radius)
-        if let (Some(sp), Some(sk), Some(nl)) = (self.p.shifting, k.shift, &whole) {
+        if let (Some(sp), Some(sk)) = (self.p.shifting, k.shift) {
+            let nl = whole.as_ref().unwrap_or(&last_nl);
             shifting::shift(t, liq, &surface, nl, &sk, vol, sp.coefficient, &mut pos);
         }
         // 6. collision guard
@@ -183,17 +184,9 @@ impl Stage for FlowStep {
 /// one. A pair has a weight within c_k max(r0_i, r0_j), so a particle farther than
 /// c_k r0_j from the liquid's bounding box (and a spacing more, for the step's move)
 /// has none: the coarse mold behind the wall layer (`regions[*].r0`) does not widen
-/// the cells.
-fn reach_r0(
-    t: &ParticleTable,
-    flow: &[bool],
-    liquid: &[bool],
-    case_r0: f64,
-    kernel: &mpscast_pipeline::config::KernelConfig,
-    shift_ratio: f64,
-) -> f64 {
+/// the cells. `c` is the widest kernel's c_k (`Kernels::reach_ratio`).
+fn reach_r0(t: &ParticleTable, flow: &[bool], liquid: &[bool], case_r0: f64, c: f64) -> f64 {
     let d = t.dim;
-    let c = kernel.re_pnd.max(kernel.re_laplacian).max(shift_ratio);
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     let mut base = case_r0;
     for i in (0..t.len()).filter(|&i| liquid[i]) {
@@ -384,7 +377,7 @@ impl FlowStep {
         );
         // the collision guard reaches α r0 < the PND radius: the near pairs hold all
         // it can find
-        let whole = self.p.shifting.map(|_| nl.clone());
-        Ok((pv.into_near(nl), whole, surface))
+        let (near, whole) = pv.into_lists(nl);
+        Ok((near, whole, surface))
     }
 }

@@ -197,9 +197,14 @@ impl PairVolumes {
         self.near.as_ref().unwrap_or(nl)
     }
 
-    /// [`PairVolumes::near`], kept after the pair volumes are dropped.
-    pub fn into_near(self, nl: NeighbourList) -> NeighbourList {
-        self.near.unwrap_or(nl)
+    /// [`PairVolumes::near`], kept after the pair volumes are dropped, with the pass's
+    /// whole list `nl` when it is a list of its own (None: the near pairs are the
+    /// whole list).
+    pub fn into_lists(self, nl: NeighbourList) -> (NeighbourList, Option<NeighbourList>) {
+        match self.near {
+            Some(near) => (near, Some(nl)),
+            None => (nl, None),
+        }
     }
 }
 
@@ -234,7 +239,9 @@ pub fn pair_volumes(
         };
     }
     // both kernels in one pass over the pairs (one distance a pair), the near pairs
-    // gathered in blocks of rows joined in order
+    // gathered in blocks of rows joined in order; with one kernel (lists widened by
+    // the shifting) one evaluation a pair
+    let same = k.lap == k.pnd;
     let mut lap = vec![0.0; nl.pairs()];
     let blocks: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = nl
         .pair_blocks(&mut lap, ROWS)
@@ -250,8 +257,13 @@ pub fn pair_volumes(
                     let ju = j as usize;
                     let r = separation(pos, d, i, ju).1.sqrt();
                     let (r0i, r0j, vi, vj) = (t.r0[i], t.r0[ju], vol[i], vol[ju]);
-                    sl[e - base] = k.lap.pair_volume(r, r0i, r0j, vi, vj);
-                    let s = k.pnd.pair_volume(r, r0i, r0j, vi, vj);
+                    let sl_e = k.lap.pair_volume(r, r0i, r0j, vi, vj);
+                    sl[e - base] = sl_e;
+                    let s = if same {
+                        sl_e
+                    } else {
+                        k.pnd.pair_volume(r, r0i, r0j, vi, vj)
+                    };
                     if s > 0.0 {
                         index.push(j);
                         pnd.push(s);
