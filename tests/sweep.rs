@@ -142,7 +142,7 @@ fn a_2x2_sweep_of_the_al_pour_runs_here_and_is_tabulated() {
 }
 
 /// Reference: `--scheduler slurm --dry-run` writes the cases and a bash script with
-/// one array task per point (`#SBATCH --array=0-3`) and submits nothing; the
+/// one array task per point (`#SBATCH --array=0-3`, one CPU each) and submits nothing; the
 /// script, run as Slurm would run array task 2, runs point 2 with the program that
 /// wrote it and writes its report, and the table then shows point 2 done and the
 /// others without a report.
@@ -155,7 +155,8 @@ fn a_sweep_for_slurm_is_a_job_array_whose_task_runs_its_point() {
     let text = std::fs::read_to_string(&script).unwrap();
     assert!(text.starts_with("#!/bin/bash\n"));
     assert!(text.contains("\n#SBATCH --array=0-3\n"), "{text}");
-    assert!(text.contains("\n#SBATCH --cpus-per-task="), "{text}");
+    // one CPU a task unless --threads says otherwise
+    assert!(text.contains("\n#SBATCH --cpus-per-task=1\n"), "{text}");
     assert!(!out.join("point_000/run").exists(), "a dry run ran a point");
     let syntax = std::process::Command::new("bash")
         .arg("-n")

@@ -185,7 +185,8 @@ enum Command {
         /// The sweep's folder (default: runs/<sweep file name>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Write the points as a job array of this scheduler and submit it.
+        /// Write the points as a job array of this scheduler and submit it (each task
+        /// with --threads CPUs, default 1).
         #[arg(long, value_enum)]
         scheduler: Option<sweep::Scheduler>,
         /// Write the cases (and the job array) but run or submit nothing.

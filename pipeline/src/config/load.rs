@@ -178,7 +178,22 @@ pub fn overridden_tree(
 
 /// Loads and validates a case from its YAML text.
 pub fn load_str(text: &str, file: &str, overrides: &[Override]) -> Result<Case, ConfigErrors> {
-    let mut tree = overridden_tree(text, file, overrides)?;
+    load_tree(
+        overridden_tree(text, file, overrides)?,
+        text,
+        file,
+        overrides,
+    )
+}
+
+/// [`load_str`] from the tree [`overridden_tree`] gave for the same text and
+/// overrides.
+pub fn load_tree(
+    mut tree: serde_json::Value,
+    text: &str,
+    file: &str,
+    overrides: &[Override],
+) -> Result<Case, ConfigErrors> {
     let index = LocationIndex::build(text);
     super::presets::expand(&mut tree).map_err(|(key, message)| {
         ConfigErrors(vec![error_at(file, &index, overrides, &key, message)])

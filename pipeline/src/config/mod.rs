@@ -9,7 +9,7 @@ mod schema;
 mod validate;
 
 pub use load::{
-    deserialize_with_path, first_line, load_str, overridden_tree, parse_override, Case,
+    deserialize_with_path, first_line, load_str, load_tree, overridden_tree, parse_override, Case,
     ConfigError, ConfigErrors, Origin, Override,
 };
 pub use locate::{LocationIndex, Position};

@@ -32,7 +32,8 @@ pub struct SweepArgs {
     pub dry_run: bool,
     pub jobs: usize,
     pub force: bool,
-    /// `--threads`: each point's threads (default: the cores shared among the jobs).
+    /// `--threads`: each point's threads (default: here, this machine's cores shared
+    /// among the jobs; in a job array, one CPU a task).
     pub threads: Option<usize>,
 }
 
@@ -72,7 +73,9 @@ pub fn sweep(a: SweepArgs) -> Result<ExitCode> {
     let threads = a.threads.unwrap_or_else(|| (cores / a.jobs).max(1));
     match a.scheduler {
         Some(Scheduler::Slurm) => {
-            let script = slurm::write(&sw, &dir, threads, a.force)?;
+            // the cluster's nodes are not this machine: its cores say nothing there
+            let cpus = a.threads.unwrap_or(1);
+            let script = slurm::write(&sw, &dir, cpus, a.force)?;
             if a.dry_run {
                 eprintln!("dry run: submit with `sbatch {}`", script.display());
                 return Ok(ExitCode::SUCCESS);

@@ -12,7 +12,7 @@ use serde::de::{Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 
 use mpscast_pipeline::config::{
-    deserialize_with_path, first_line, load_str, overridden_tree, Override,
+    deserialize_with_path, first_line, load_tree, overridden_tree, Override,
 };
 
 /// A map that keeps the order of its keys as written.
@@ -21,8 +21,8 @@ pub struct Ordered<V>(pub Vec<(String, V)>);
 
 impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V0<V>(std::marker::PhantomData<V>);
-        impl<'de, V: Deserialize<'de>> Visitor<'de> for V0<V> {
+        struct OrderedVisitor<V>(std::marker::PhantomData<V>);
+        impl<'de, V: Deserialize<'de>> Visitor<'de> for OrderedVisitor<V> {
             type Value = Ordered<V>;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
                 f.write_str("a mapping of `--set` keys")
@@ -38,7 +38,7 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
                 Ok(Ordered(out))
             }
         }
-        d.deserialize_map(V0(std::marker::PhantomData))
+        d.deserialize_map(OrderedVisitor(std::marker::PhantomData))
     }
 }
 
@@ -178,9 +178,10 @@ impl Sweep {
                 |e: &dyn fmt::Display| anyhow::anyhow!("{shown}: point {index} ({label}):\n{e}");
             // what a run checks before its first step: the case, its stages'
             // parameters, the chain's fields and the scene
-            let case = load_str(&base_text, &base_name, &all).map_err(|e| bad(&e))?;
-            mpscast_pipeline::RunSetup::prepare(case, &registry).map_err(|e| bad(&e))?;
             let tree = overridden_tree(&base_text, &base_name, &all).map_err(|e| bad(&e))?;
+            let case =
+                load_tree(tree.clone(), &base_text, &base_name, &all).map_err(|e| bad(&e))?;
+            mpscast_pipeline::RunSetup::prepare(case, &registry).map_err(|e| bad(&e))?;
             let case_text = write_case(&tree, &shown, &base_name, index, &all)?;
             // the written case is the case: it loads to the same tree
             let back: serde_json::Value = serde_saphyr::from_str(&case_text)

@@ -13,7 +13,7 @@ use anyhow::{Context, Result};
 
 /// Scalars of a report as (column, text), in the report's order.
 fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>) {
-    use serde_json::Value::*;
+    use serde_json::Value as V;
     let key = |k: &str| {
         if prefix.is_empty() {
             k.to_string()
@@ -22,21 +22,21 @@ fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>)
         }
     };
     match v {
-        Object(m) => {
+        V::Object(m) => {
             for (k, x) in m {
                 flatten(&key(k), x, out);
             }
         }
-        Array(a) if !a.is_empty() && a.iter().all(|x| x.is_number()) => out.push((
+        V::Array(a) if !a.is_empty() && a.iter().all(|x| x.is_number()) => out.push((
             prefix.to_string(),
             a.iter()
                 .map(|x| x.to_string())
                 .collect::<Vec<_>>()
                 .join(";"),
         )),
-        Array(a) => out.push((key("count"), a.len().to_string())),
-        String(s) => out.push((prefix.to_string(), s.clone())),
-        Null => out.push((prefix.to_string(), std::string::String::new())),
+        V::Array(a) => out.push((key("count"), a.len().to_string())),
+        V::String(s) => out.push((prefix.to_string(), s.clone())),
+        V::Null => out.push((prefix.to_string(), String::new())),
         x => out.push((prefix.to_string(), x.to_string())),
     }
 }
