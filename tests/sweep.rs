@@ -142,10 +142,10 @@ fn a_2x2_sweep_of_the_al_pour_runs_here_and_is_tabulated() {
 }
 
 /// Reference: `--scheduler slurm --dry-run` writes the cases and a bash script with
-/// one array task per point (`#SBATCH --array=0-3`, one CPU each) and submits nothing; the
-/// script, run as Slurm would run array task 2, runs point 2 with the program that
-/// wrote it and writes its report, and the table then shows point 2 done and the
-/// others without a report.
+/// one array task per point (`#SBATCH --array=0-3`, one CPU each) and submits
+/// nothing; the script, run as Slurm would run array task 2, runs point 2 with the
+/// program that wrote it and writes its report, and the table then shows point 2
+/// done and the others without a report.
 #[test]
 fn a_sweep_for_slurm_is_a_job_array_whose_task_runs_its_point() {
     let tmp = tempfile::tempdir().unwrap();
