@@ -146,8 +146,8 @@ fn a_tank_with_coarse_walls_holds_still_water_as_one_with_fine_walls() {
 /// the water's spacing, 10 s of creep flow with particle shifting (A = 0.01 at the
 /// default radius): the bottom pressure is ρ g H within 1 % over 1–10 s, and no
 /// particle moves 0.1 r0 from where it was at 1 s. (Walls at 2 times and at the
-/// water's spacing give the same figures: the test above, and docs/notes.md, where
-/// without shifting the lattice shears from the surface's corners, 0.30 r0.)
+/// water's spacing give the same figures: the test above. Without shifting the
+/// lattice shears from the surface's corners past 0.1 r0: docs/notes.md.)
 #[test]
 fn a_tank_with_coarse_walls_holds_still_water_for_10_s_with_shifting() {
     let case = "configs/validation/hydrostatic_2d.yaml";

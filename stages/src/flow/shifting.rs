@@ -17,13 +17,13 @@
 //! on it. Koshizuka's p̂ pressure gradient acts as a sum of central repulsions, and on
 //! the square lattice every such sum meets a zig-zag shear (rows moving left and
 //! right in turn) with a negative stiffness: the still melt's lattice slowly shears
-//! from the free surface's corners (docs/notes.md, 2026-12-23). The shifting's vector
-//! with the mps weight has a positive one just past the radius where a shell of
-//! neighbours enters: c_s in 2.25–2.45 in 2-D (+0.28 at 2.3, in units of the nearest
-//! weight) and 2.45–2.70 in 3-D (+1.1 at 2.5, for the shear of one row against its
-//! neighbours). At the default c_s (2.3, 2.5) the shifting resists that shear, which
-//! the pressure gradient drives, as well as evening out crowding; in 3-D the still
-//! column's surface edges move all the same (docs/notes.md).
+//! from the free surface's corners. The shifting's vector with the mps weight has a
+//! positive one just past the radius where a shell of neighbours enters: c_s in
+//! 2.25–2.45 in 2-D and 2.45–2.70 in 3-D, for the shear of one row against its
+//! neighbours (the values by radius are in docs/notes.md, 2026-12-23). At the default
+//! c_s (2.3, 2.5) the shifting resists that shear, which the pressure gradient
+//! drives, as well as evening out crowding. It does not reach the particles where the
+//! free surface meets a wall, whose stencils both cut.
 //!
 //! At the free surface a_i points into the liquid because the liquid ends there, not
 //! because the particles are crowded: a surface particle (p = 0) does not shift, and
