@@ -361,6 +361,66 @@ fn report_finds_the_liquid_shut_in_under_a_bridge() {
         "bridge {b}"
     );
     assert_eq!(b["above"], "pipe");
+    // no cavity in the core's former extent: none of its shrinkage is a cavity yet
+    assert_eq!(p["cavity_volume"].as_f64().unwrap(), 0.0);
+    assert_eq!(p["captured"].as_f64().unwrap(), 0.0);
+    assert_eq!(iso["captured"].as_f64().unwrap(), 0.0);
+}
+
+/// A core of melt 30 × 30 mm (900 particles, r0 = 1 mm) at 510 K sealed in a 5 mm
+/// shell of solid tin, in sand held at 298 K: it freezes inward in about 130 s.
+const SEALED_CORE: &str = r#"
+name: a core of melt sealed in solid tin
+dimension: 2
+r0: 0.001
+kernel: {weight: mps, re_pnd: 2.1, re_laplacian: 2.1}
+materials:
+  tin: {density: {liquid: 6957, solid: 7157}, conductivity: {liquid: 30, solid: 60}, specific_heat: {liquid: 250, solid: 240}, latent_heat: 59200, solidus: 505.08, liquidus: 505.08, viscosity: 1.9e-3}
+  sand: {density: 1600, conductivity: 0.52, specific_heat: 1170}
+interfaces:
+  - {between: [tin, sand], resistance: 1.0e-2}
+regions:
+  - {material: sand, kind: mold, temperature: 298, shape: {box_shell: {min: [0, 0], max: [0.04, 0.04], thickness: 0.004, open_top: false}}}
+  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0, 0], max: [0.04, 0.005]}}}
+  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0, 0.005], max: [0.005, 0.035]}}}
+  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0.035, 0.005], max: [0.04, 0.035]}}}
+  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0, 0.035], max: [0.04, 0.04]}}}
+  - {material: tin, kind: liquid, temperature: 510, shape: {box: {min: [0.005, 0.005], max: [0.035, 0.035]}}}
+domain: {min: [-0.006, -0.006], max: [0.046, 0.046]}
+time: {end: 300, until_solid: true, dt_max: 0.01}
+stages:
+  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8, surface_test: neighbour_distribution}
+  - thermal_step: {held: [sand]}
+  - shrinkage_update: {}
+output: {every: 1}
+"#;
+
+/// Issue 20, item 1, on the sealed core of `SEALED_CORE`: its 900 particles are one
+/// pocket from the first frame, with the shrinkage (1 − 6957/7157) × 900 mm²
+/// (to 1e-9), and at least 80 % of it must end as internal cavities in its former
+/// extent, not as gaps between the particles. Measured (docs/notes.md, 2026-12-24):
+/// 19 %, one cavity of 4.7 mm² under the lid, the rest as gaps of about 3 % of a
+/// particle's cell around every particle that froze (53 s wall).
+#[test]
+#[ignore = "not met: 19 % of a sealed pocket's shrinkage ends as a cavity, the rest as gaps (the cavity issue)"]
+fn a_sealed_core_leaves_its_shrinkage_in_a_cavity() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = run_case(tmp.path(), "core.yaml", SEALED_CORE);
+    let rep = run_ok(&["report", out.join("result.nc").to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    let iso = &r["isolated_liquid"];
+    let p = &iso["pockets"][0];
+    println!("{}", serde_json::to_string_pretty(iso).unwrap());
+    assert_eq!(p["particles"].as_u64().unwrap(), 900);
+    let expected = 900.0e-6 * (1.0 - 6957.0 / 7157.0);
+    let shrinkage = p["shrinkage"].as_f64().unwrap();
+    assert!((shrinkage / expected - 1.0).abs() < 1e-9, "{shrinkage}");
+    let captured = iso["captured"].as_f64().unwrap();
+    assert!(
+        captured >= 0.8,
+        "{:.0} % of the shrinkage in a cavity",
+        100.0 * captured
+    );
 }
 
 /// Renders one 260 × 230 panel of `nc` at time `t` with the extra `args`, checks the
@@ -717,6 +777,67 @@ fn sn_bridging_2d_bridge_and_internal_cavity() {
     let cav = r["internal_cavities"].as_array().unwrap();
     assert!(!cav.is_empty(), "no internal cavity");
     assert_eq!(cav[0]["bridge"]["above"], "pipe");
+}
+
+/// A block of alloy 4 × 3 particles (r0 = 1 mm) at 505 K, half solid (solidus 495 K,
+/// liquidus 515 K, the lever rule), with air above it and sand below; every
+/// material held at its temperature.
+const SKIN: &str = r#"
+name: a skin at the free surface
+dimension: 2
+r0: 0.001
+materials:
+  alloy: {density: {liquid: 6957, solid: 7157}, conductivity: 30, specific_heat: 250, latent_heat: 59200, solidus: 495, liquidus: 515}
+  sand: {density: 1600, conductivity: 0.52, specific_heat: 1170}
+  air: {density: 1.161, conductivity: 0.0263, specific_heat: 1007}
+regions:
+  - {material: sand, kind: mold, temperature: 300, shape: {box: {min: [0, -0.003], max: [0.004, 0]}}}
+  - {material: alloy, kind: liquid, temperature: 505, shape: {box: {min: [0, 0], max: [0.004, 0.003]}}}
+  - {material: air, kind: air, temperature: 300, shape: {box: {min: [0, 0.003], max: [0.004, 0.005]}}}
+time: {end: 1, dt_max: 0.001}
+output: {every: 1}
+stages:
+  # every material held: no heat moves, so the step's only change is the freezing
+  - thermal_step: {held: [alloy, sand, air]}
+  - shrinkage_update: SHRINKAGE
+"#;
+
+/// The skin rule (`shrinkage_update.skin`): one step on the half-solid block of
+/// `SKIN`. The top row's centres are 1 r0 from the air's, the middle row's 2 r0. With
+/// a skin threshold at or under the block's solid fraction (0.5) and the default reach
+/// (1.5 r0) the top row becomes solid and the rows under it stay liquid; a reach of
+/// 2.1 r0 takes the middle row too, 0.9 r0 none; above 0.5, or without a skin,
+/// nothing freezes. Freezing changes neither mass nor enthalpy (to the bit).
+#[test]
+fn a_skin_threshold_freezes_the_half_solid_particles_next_to_air_only() {
+    let frozen = |shrinkage: &str| {
+        let text = SKIN.replace("SHRINKAGE", shrinkage);
+        let case = load_str(&text, "skin.yaml", &[]).unwrap();
+        let (setup, table) = RunSetup::prepare(case, &mpscast_stages::registry()).unwrap();
+        let before = (table.mass.clone(), table.enthalpy.clone());
+        let s0 = setup.initial_state(table);
+        let mut s1 = setup.initial_state(mpscast_pipeline::ParticleTable::new(2));
+        setup.step(&s0, &mut s1, &mut setup.workspace()).unwrap();
+        let t = &s1.table;
+        assert_eq!((t.mass.clone(), t.enthalpy.clone()), before);
+        let mut rows: Vec<f64> = (0..t.len())
+            .filter(|&i| t.kind[i] == Kind::Solid)
+            .map(|i| {
+                assert!((t.solid_fraction[i] - 0.5).abs() < 1e-9);
+                t.position[2 * i + 1]
+            })
+            .collect();
+        rows.sort_by(f64::total_cmp);
+        rows.dedup();
+        let solid = (0..t.len()).filter(|&i| t.kind[i] == Kind::Solid).count();
+        (solid, rows)
+    };
+    assert_eq!(frozen("{skin: {threshold: 0.4}}"), (4, vec![0.0025]));
+    assert_eq!(frozen("{skin: {threshold: 0.5}}"), (4, vec![0.0025]));
+    assert_eq!(frozen("{skin: {threshold: 0.4, reach: 2.1}}").0, 8);
+    assert_eq!(frozen("{skin: {threshold: 0.4, reach: 0.9}}").0, 0);
+    assert_eq!(frozen("{skin: {threshold: 0.6}}").0, 0);
+    assert_eq!(frozen("{}").0, 0);
 }
 
 /// The first step of a pour keeps the Courant condition on the inlet speed, though

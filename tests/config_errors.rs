@@ -96,6 +96,26 @@ fn thermal_scheme_keys() {
     ));
 }
 
+/// A skin threshold above the bulk one, and a skin key misspelt, are refused naming
+/// the key.
+#[test]
+fn skin_keys() {
+    insta::assert_snapshot!(refuse(
+        &edit(
+            "  - shrinkage_update: {}",
+            "  - shrinkage_update: {solid_threshold: 0.8, skin: {threshold: 0.9}}"
+        ),
+        &[]
+    ));
+    insta::assert_snapshot!(refuse(
+        &edit(
+            "  - shrinkage_update: {}",
+            "  - shrinkage_update: {skin: {treshold: 0.5}}"
+        ),
+        &[]
+    ));
+}
+
 #[test]
 fn unknown_material() {
     insta::assert_snapshot!(refuse(

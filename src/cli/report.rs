@@ -103,6 +103,14 @@ pub fn text(r: &Report) -> String {
         v(iso.shrinkage),
         share(iso.shrinkage)
     );
+    if let Some(c) = iso.captured {
+        let _ = writeln!(
+            s,
+            "    as internal cavities where it was: {} ({:.0} % of its shrinkage; the rest stays as gaps between particles)",
+            v(iso.cavity_volume),
+            100.0 * c
+        );
+    }
     const LISTED: usize = 5;
     for (k, p) in iso.pockets.iter().take(LISTED).enumerate() {
         let at: Vec<String> = p.centroid.iter().map(|x| mm(*x)).collect();
@@ -119,6 +127,9 @@ pub fn text(r: &Report) -> String {
             mm(p.bottom),
             mm(p.top)
         );
+        if let Some(c) = p.captured {
+            let _ = write!(s, ", {:.0} % of it in a cavity there", 100.0 * c);
+        }
         match &p.bridge {
             Some(b) => {
                 let _ = writeln!(

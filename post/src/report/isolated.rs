@@ -63,9 +63,35 @@ pub struct Pocket {
     /// highest particle; `above` is "pipe", "top", "cavity", "mold" or "liquid" (metal
     /// that is not solid there: φ_solid < ½ ≤ φ_metal).
     pub bridge: Option<Bridge>,
+    /// Internal cavities of the last frame in its former extent (a cavity's centroid
+    /// within [`EXTENT`] r0 of one of its particles at the cut-off frame), m³.
+    pub cavity_volume: f64,
+    /// `cavity_volume` / `shrinkage`: how much of the shrinkage it could not feed
+    /// ended as a cavity where it was (the rest stays as gaps between particles).
+    pub captured: Option<f64>,
     /// Ids of its particles (for outlining where it froze).
     #[serde(skip)]
     pub ids: Vec<usize>,
+    /// Their positions at the cut-off frame, flat.
+    #[serde(skip)]
+    pub positions: Vec<f64>,
+}
+
+/// A cavity lies in a pocket's former extent if its centroid is within this × r0 of
+/// one of the pocket's particles at the cut-off frame (a particle's own cell and
+/// its nearest neighbours' half-way points).
+pub const EXTENT: f64 = 1.5;
+
+impl Pocket {
+    /// The least distance from `x` to its particles at the cut-off frame.
+    pub fn distance_to(&self, x: &[f64]) -> f64 {
+        let d = x.len();
+        self.positions
+            .chunks(d)
+            .map(|p| (0..d).map(|a| (p[a] - x[a]).powi(2)).sum::<f64>())
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
+    }
 }
 
 /// All pockets of a result, largest shrinkage first.
@@ -74,6 +100,9 @@ pub struct IsolatedLiquid {
     pub pockets: Vec<Pocket>,
     /// Σ of the pockets' shrinkage.
     pub shrinkage: f64,
+    /// Σ of the pockets' `cavity_volume`, and its share of `shrinkage`.
+    pub cavity_volume: f64,
+    pub captured: Option<f64>,
     /// Frames examined.
     pub frames: usize,
 }
@@ -355,20 +384,108 @@ pub fn isolated_liquid(file: &ResultFile, voxel: f64) -> Result<IsolatedLiquid, 
             bottom,
             top,
             bridge,
+            cavity_volume: 0.0,
+            captured: None,
             ids: rows.iter().map(|&q| l.id[q]).collect(),
+            positions: rows.iter().flat_map(|&q| l.pos(q).to_vec()).collect(),
         });
     }
     pockets.sort_by(|a, b| b.shrinkage.total_cmp(&a.shrinkage));
     Ok(IsolatedLiquid {
         shrinkage: pockets.iter().fold(0.0, |a, p| a + p.shrinkage),
+        cavity_volume: 0.0,
+        captured: None,
         pockets,
         frames,
     })
 }
 
+/// Gives each internal cavity to the pocket in whose former extent it lies (the
+/// nearest, if several), and sums what each pocket and all of them hold.
+pub fn assign_cavities(iso: &mut IsolatedLiquid, cavities: &[super::Cavity], r0: f64) {
+    for c in cavities {
+        let best = iso
+            .pockets
+            .iter()
+            .enumerate()
+            .map(|(n, p)| (p.distance_to(&c.centroid), n))
+            .filter(|&(dist, _)| dist <= EXTENT * r0)
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((_, n)) = best {
+            iso.pockets[n].cavity_volume += c.volume;
+        }
+    }
+    let share = |v: f64, s: f64| (s > 0.0).then(|| v / s);
+    for p in &mut iso.pockets {
+        p.captured = share(p.cavity_volume, p.shrinkage);
+    }
+    iso.cavity_volume = iso.pockets.iter().map(|p| p.cavity_volume).sum();
+    iso.captured = share(iso.cavity_volume, iso.shrinkage);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A pocket of the 2-D particles at `at` (r0 = 1 mm) with shrinkage `s`.
+    fn pocket(at: &[[f64; 2]], s: f64) -> Pocket {
+        Pocket {
+            cut_off_at: 0.0,
+            particles: at.len(),
+            liquid_volume: 0.0,
+            shrinkage: s,
+            centroid: vec![0.0, 0.0],
+            bottom: 0.0,
+            top: 0.0,
+            bridge: None,
+            cavity_volume: 0.0,
+            captured: None,
+            ids: (0..at.len()).collect(),
+            positions: at.iter().flatten().copied().collect(),
+        }
+    }
+
+    fn cavity(volume: f64, x: f64, y: f64) -> super::super::Cavity {
+        super::super::Cavity {
+            volume,
+            centroid: vec![x, y],
+            bottom: y,
+            top: y,
+            bridge: None,
+        }
+    }
+
+    /// Pocket A is two particles at (0, 0) and (1, 0) mm, pocket B one at (10, 0) mm,
+    /// r0 = 1 mm. A cavity centred 1.4 mm above A's second particle is A's (within
+    /// 1.5 r0); one 1.2 mm from A's first and 8.8 mm from B is A's (the nearer); one
+    /// 1.5 mm right of B is B's; one 1.6 mm under B is nobody's. A holds 3 of its 4,
+    /// B 1 of its 2; of 6 in all, 4.
+    #[test]
+    fn a_cavity_counts_for_the_pocket_in_whose_extent_it_lies() {
+        let mut iso = IsolatedLiquid {
+            pockets: vec![
+                pocket(&[[0.0, 0.0], [1e-3, 0.0]], 4.0),
+                pocket(&[[10e-3, 0.0]], 2.0),
+            ],
+            shrinkage: 6.0,
+            cavity_volume: 0.0,
+            captured: None,
+            frames: 1,
+        };
+        let cavities = [
+            cavity(2.0, 1e-3, 1.4e-3),
+            cavity(1.0, -1.2e-3, 0.0),
+            cavity(1.0, 11.5e-3, 0.0),
+            cavity(5.0, 10e-3, -1.6e-3),
+        ];
+        assign_cavities(&mut iso, &cavities, 1e-3);
+        assert_eq!(iso.pockets[0].cavity_volume, 3.0);
+        assert_eq!(iso.pockets[0].captured, Some(0.75));
+        assert_eq!(iso.pockets[1].cavity_volume, 1.0);
+        assert_eq!(iso.pockets[1].captured, Some(0.5));
+        assert_eq!(iso.cavity_volume, 4.0);
+        assert_eq!(iso.captured, Some(4.0 / 6.0));
+    }
 
     /// Particle 0 is cut off in every frame; 1 is cut off, open for a frame (a pocket
     /// that was not yet shut), then cut off until it freezes after frame 3; 2 is open

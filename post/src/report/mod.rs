@@ -347,7 +347,8 @@ pub fn analyse(file: &ResultFile, opt: &ReportOptions) -> Result<Report, PostErr
         .filter(|v| v.is_finite())
         .collect();
     nys.sort_by(f64::total_cmp);
-    let isolated_liquid = isolated::isolated_liquid(file, opt.voxel)?;
+    let mut isolated_liquid = isolated::isolated_liquid(file, opt.voxel)?;
+    isolated::assign_cavities(&mut isolated_liquid, &cavities, r0);
     // where each pocket's particles are at the end, on the section
     let by_id: std::collections::HashMap<usize, usize> =
         (0..frame.len()).map(|i| (frame.id[i], i)).collect();

@@ -4,6 +4,14 @@
 //! reaches the threshold becomes `solid` (fixed in space, a wall for the flow), and
 //! its freezing record is written: time, G = |∇T| and Ṫ = −(dh/dt)/c_s at that moment.
 //!
+//! With `skin`, a liquid particle with an air particle within `skin.reach` × r0
+//! becomes solid at the lower solid fraction `skin.threshold`: the solid that forms
+//! first on a particle's air side makes the particle a rigid skin before its bulk
+//! has frozen (the free surface's counterpart of the casting codes' critical solid
+//! fraction, which SOLIDCast sets at 20–50 % by alloy: casting_facts.md §6.1). Only
+//! the kind changes, so mass and enthalpy stay exact; what it does to the report
+//! over 0.3–1.0 is in docs/notes.md (2026-12-24).
+//!
 //! Ṫ uses c_s: at the moment f_s reaches 1 a pure metal's temperature is still T_m,
 //! and −ḣ/c_s is the rate at which it falls from then on. A solid particle stays
 //! solid (no remelting), as in the article.
@@ -24,6 +32,25 @@ pub struct ShrinkageParams {
     /// Solid fraction at which a liquid particle becomes solid (default 1.0).
     #[serde(default = "default_threshold")]
     pub solid_threshold: f64,
+    /// A skin at the free surface: a liquid particle with air within `reach` × r0
+    /// becomes solid at this (lower) solid fraction.
+    #[serde(default)]
+    pub skin: Option<SkinParams>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SkinParams {
+    /// Solid fraction at which a liquid particle next to air becomes solid.
+    pub threshold: f64,
+    /// How near an air particle must be, in the particle's r0 (default 1.5: the
+    /// nearest and diagonal lattice neighbours).
+    #[serde(default = "default_skin_reach")]
+    pub reach: f64,
+}
+
+fn default_skin_reach() -> f64 {
+    1.5
 }
 
 fn default_threshold() -> f64 {
@@ -39,6 +66,7 @@ const THRESHOLD_ROUNDING: f64 = 1e-12;
 
 pub struct ShrinkageUpdate {
     threshold: f64,
+    skin: Option<SkinParams>,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -61,8 +89,26 @@ impl ShrinkageUpdate {
                 format!("must lie in (0, 1], not {}", p.solid_threshold),
             ));
         }
+        if let Some(k) = p.skin {
+            if !(k.threshold > 0.0 && k.threshold <= p.solid_threshold) {
+                return Err((
+                    "skin.threshold".into(),
+                    format!(
+                        "must lie in (0, solid_threshold = {}], not {}",
+                        p.solid_threshold, k.threshold
+                    ),
+                ));
+            }
+            if !(k.reach > 0.0 && k.reach <= 3.0) {
+                return Err((
+                    "skin.reach".into(),
+                    format!("must lie in (0, 3] (in r0), not {}", k.reach),
+                ));
+            }
+        }
         Ok(ShrinkageUpdate {
             threshold: p.solid_threshold,
+            skin: p.skin,
         })
     }
 }
@@ -103,6 +149,41 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
                 false,
             );
             g.iter().map(|x| x * x).sum::<f64>().sqrt()
+        })
+        .collect()
+}
+
+/// Liquid particles below the bulk threshold whose solid fraction has reached the
+/// skin's and that have an air particle within the skin's reach.
+fn skin_rows(t: &ParticleTable, ctx: &StepContext, k: &SkinParams, bulk: f64) -> Vec<usize> {
+    let d = t.dim;
+    let cand: Vec<usize> = (0..t.len())
+        .filter(|&i| {
+            let f = t.solid_fraction[i];
+            t.kind[i] == Kind::Liquid
+                && f >= k.threshold - THRESHOLD_ROUNDING
+                && f < bulk - THRESHOLD_ROUNDING
+        })
+        .collect();
+    if cand.is_empty() {
+        return cand;
+    }
+    let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
+    let cl = step_grid(t, ctx, k.reach * max_r0);
+    cand.into_par_iter()
+        .filter(|&i| {
+            let reach2 = (k.reach * t.r0[i]).powi(2);
+            let pi = &t.position[i * d..(i + 1) * d];
+            let mut near = false;
+            cl.for_candidates(pi, |j| {
+                if !near && t.kind[j] == Kind::Air {
+                    let r2 = (0..d)
+                        .map(|a| (t.position[j * d + a] - pi[a]).powi(2))
+                        .sum::<f64>();
+                    near = r2 <= reach2;
+                }
+            });
+            near
         })
         .collect()
 }
@@ -175,12 +256,16 @@ impl Stage for ShrinkageUpdate {
                     (*rho, *r0) = mats.get(mat[i]).shrunk(temp[i], fs[i], mass[i], d);
                 });
         }
-        let freezing: Vec<usize> = (0..t.len())
+        let mut freezing: Vec<usize> = (0..t.len())
             .filter(|&i| {
                 t.kind[i] == Kind::Liquid
                     && t.solid_fraction[i] >= self.threshold - THRESHOLD_ROUNDING
             })
             .collect();
+        if let Some(k) = self.skin {
+            freezing.extend(skin_rows(t, ctx, &k, self.threshold));
+            freezing.sort_unstable();
+        }
         if !freezing.is_empty() {
             let g = gradient_magnitude(t, ctx, &freezing);
             let when = ctx.time + ctx.dt;
