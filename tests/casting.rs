@@ -368,7 +368,7 @@ fn report_finds_the_liquid_shut_in_under_a_bridge() {
 }
 
 /// A core of melt 30 × 30 mm (900 particles, r0 = 1 mm) at 510 K sealed in a 5 mm
-/// shell of solid tin, in sand held at 298 K: it freezes inward in about 130 s.
+/// shell of solid tin, in sand held at 298 K: it freezes inward from the shell.
 const SEALED_CORE: &str = r#"
 name: a core of melt sealed in solid tin
 dimension: 2
@@ -398,11 +398,10 @@ output: {every: 1}
 /// Issue 20, item 1, on the sealed core of `SEALED_CORE`: its 900 particles are one
 /// pocket from the first frame, with the shrinkage (1 − 6957/7157) × 900 mm²
 /// (to 1e-9), and at least 80 % of it must end as internal cavities in its former
-/// extent, not as gaps between the particles. Measured (docs/notes.md, 2026-12-24):
-/// 19 %, one cavity of 4.7 mm² under the lid, the rest as gaps of about 3 % of a
-/// particle's cell around every particle that froze (53 s wall).
+/// extent, not as gaps between the particles (what it gives now, and why: docs/notes.md,
+/// 2026-12-24).
 #[test]
-#[ignore = "not met: 19 % of a sealed pocket's shrinkage ends as a cavity, the rest as gaps (the cavity issue)"]
+#[ignore = "not met: most of a sealed pocket's shrinkage ends as gaps between particles, not as a cavity (the cavity issue)"]
 fn a_sealed_core_leaves_its_shrinkage_in_a_cavity() {
     let tmp = tempfile::tempdir().unwrap();
     let out = run_case(tmp.path(), "core.yaml", SEALED_CORE);

@@ -24,7 +24,7 @@ use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
 use crate::neighbour::step_grid;
-use crate::operators::{gradient, MixedKernel};
+use crate::operators::{gradient, separation, MixedKernel};
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -115,12 +115,16 @@ impl ShrinkageUpdate {
 
 /// |∇T_i| by the MPS gradient over neighbours of the same material, design §2 (with
 /// T_j − T_i; no minimum correction, which is for pressure).
-fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> Vec<f64> {
+/// `kernel` is the PND kernel and `radius` its reach for the table's largest r0.
+fn gradient_magnitude(
+    t: &ParticleTable,
+    ctx: &StepContext,
+    kernel: &MixedKernel,
+    radius: f64,
+    rows: &[usize],
+) -> Vec<f64> {
     let d = t.dim;
-    let kernel = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_pnd, d);
     let n0 = kernel.lattice(ctx.r0).n0;
-    let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
-    let radius = kernel.search_radius(max_r0);
     // the thermal step's grid of this step; the material test keeps metal only
     let cl = step_grid(t, ctx, radius);
     rows.par_iter()
@@ -153,39 +157,16 @@ fn gradient_magnitude(t: &ParticleTable, ctx: &StepContext, rows: &[usize]) -> V
         .collect()
 }
 
-/// Liquid particles below the bulk threshold whose solid fraction has reached the
-/// skin's and that have an air particle within the skin's reach.
-fn skin_rows(t: &ParticleTable, ctx: &StepContext, k: &SkinParams, bulk: f64) -> Vec<usize> {
+/// Whether an air particle lies within `reach` × r0_i of particle i, over the step's
+/// shared grid `cl`.
+fn air_within(t: &ParticleTable, cl: &crate::neighbour::CellList, i: usize, reach: f64) -> bool {
     let d = t.dim;
-    let cand: Vec<usize> = (0..t.len())
-        .filter(|&i| {
-            let f = t.solid_fraction[i];
-            t.kind[i] == Kind::Liquid
-                && f >= k.threshold - THRESHOLD_ROUNDING
-                && f < bulk - THRESHOLD_ROUNDING
-        })
-        .collect();
-    if cand.is_empty() {
-        return cand;
-    }
-    let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
-    let cl = step_grid(t, ctx, k.reach * max_r0);
-    cand.into_par_iter()
-        .filter(|&i| {
-            let reach2 = (k.reach * t.r0[i]).powi(2);
-            let pi = &t.position[i * d..(i + 1) * d];
-            let mut near = false;
-            cl.for_candidates(pi, |j| {
-                if !near && t.kind[j] == Kind::Air {
-                    let r2 = (0..d)
-                        .map(|a| (t.position[j * d + a] - pi[a]).powi(2))
-                        .sum::<f64>();
-                    near = r2 <= reach2;
-                }
-            });
-            near
-        })
-        .collect()
+    let reach2 = (reach * t.r0[i]).powi(2);
+    let mut near = false;
+    cl.for_candidates(&t.position[i * d..(i + 1) * d], |j| {
+        near = near || (t.kind[j] == Kind::Air && separation(&t.position, d, i, j).1 <= reach2);
+    });
+    near
 }
 
 impl Stage for ShrinkageUpdate {
@@ -256,18 +237,29 @@ impl Stage for ShrinkageUpdate {
                     (*rho, *r0) = mats.get(mat[i]).shrunk(temp[i], fs[i], mass[i], d);
                 });
         }
+        // liquid at or past the lowest threshold that applies; under the bulk one only
+        // the skin's, for a particle next to air
+        let bulk = self.threshold - THRESHOLD_ROUNDING;
+        let least = self.skin.map_or(bulk, |k| k.threshold - THRESHOLD_ROUNDING);
         let mut freezing: Vec<usize> = (0..t.len())
-            .filter(|&i| {
-                t.kind[i] == Kind::Liquid
-                    && t.solid_fraction[i] >= self.threshold - THRESHOLD_ROUNDING
-            })
+            .filter(|&i| t.kind[i] == Kind::Liquid && t.solid_fraction[i] >= least)
             .collect();
+        let max_r0 = t.r0.iter().cloned().fold(0.0, f64::max);
+        let kernel = MixedKernel::new(ctx.kernel.weight, ctx.kernel.re_pnd, d);
+        let radius = kernel.search_radius(max_r0);
         if let Some(k) = self.skin {
-            freezing.extend(skin_rows(t, ctx, &k, self.threshold));
-            freezing.sort_unstable();
+            if freezing.iter().any(|&i| t.solid_fraction[i] < bulk) {
+                // the one grid the gradient below uses too
+                let cl = step_grid(t, ctx, radius.max(k.reach * max_r0));
+                let tb: &ParticleTable = t;
+                freezing = freezing
+                    .into_par_iter()
+                    .filter(|&i| tb.solid_fraction[i] >= bulk || air_within(tb, &cl, i, k.reach))
+                    .collect();
+            }
         }
         if !freezing.is_empty() {
-            let g = gradient_magnitude(t, ctx, &freezing);
+            let g = gradient_magnitude(t, ctx, &kernel, radius, &freezing);
             let when = ctx.time + ctx.dt;
             for (&i, gi) in freezing.iter().zip(g) {
                 t.kind[i] = Kind::Solid;
