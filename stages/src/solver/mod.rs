@@ -5,4 +5,4 @@ pub mod multigrid;
 pub mod pcg;
 pub mod reduce;
 
-pub use pcg::{Csr, Pcg, PcgReport, Preconditioner, Stop};
+pub use pcg::{Csr, Operator, Pcg, PcgReport, Preconditioner, Stop};

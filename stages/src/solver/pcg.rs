@@ -88,6 +88,38 @@ impl Csr {
     }
 }
 
+/// A symmetric positive definite operator the PCG can solve with: a [`Csr`] matrix,
+/// or a product computed from its factors without forming the matrix (the moment
+/// correction's pair blocks). IC(0) and the multigrid need the matrix's entries; an
+/// operator that has none (`csr` gives None) is solved with the Jacobi preconditioner.
+pub trait Operator: Sync {
+    /// The number of rows.
+    fn rows(&self) -> usize;
+    /// y = A x, the same bits for any thread count.
+    fn matvec(&self, x: &[f64], y: &mut [f64]);
+    /// The diagonal of A.
+    fn diagonal(&self) -> Vec<f64>;
+    /// The matrix, if the operator is one.
+    fn csr(&self) -> Option<&Csr> {
+        None
+    }
+}
+
+impl Operator for Csr {
+    fn rows(&self) -> usize {
+        self.n
+    }
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        Csr::matvec(self, x, y)
+    }
+    fn diagonal(&self) -> Vec<f64> {
+        Csr::diagonal(self)
+    }
+    fn csr(&self) -> Option<&Csr> {
+        Some(self)
+    }
+}
+
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Preconditioner {
@@ -234,7 +266,7 @@ impl Pcg {
     /// Solves A x = b from the initial guess in `x`, to ‖r‖ ≤ tol ‖b‖ or `max_iter`.
     pub fn solve(
         &mut self,
-        a: &Csr,
+        a: &impl Operator,
         b: &[f64],
         x: &mut [f64],
         tol: f64,
@@ -251,7 +283,7 @@ impl Pcg {
     /// Solves A x = b from the initial guess in `x` until `stop` holds or `max_iter`.
     pub fn solve_until(
         &mut self,
-        a: &Csr,
+        a: &impl Operator,
         b: &[f64],
         x: &mut [f64],
         stop: &Stop,
@@ -259,7 +291,12 @@ impl Pcg {
         kind: Preconditioner,
     ) -> PcgReport {
         let tol = stop.relative;
-        let n = a.n;
+        let n = a.rows();
+        let kind = if a.csr().is_some() {
+            kind
+        } else {
+            Preconditioner::Jacobi
+        };
         for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q] {
             v.clear();
             v.resize(n, 0.0);
@@ -277,8 +314,8 @@ impl Pcg {
             Preconditioner::Jacobi => {
                 self.inv_diag = a.diagonal().iter().map(|d| 1.0 / d).collect();
             }
-            Preconditioner::IncompleteCholesky => self.factor_ic0(a),
-            Preconditioner::Multigrid => self.mg.setup(a),
+            Preconditioner::IncompleteCholesky => self.factor_ic0(a.csr().expect("a matrix")),
+            Preconditioner::Multigrid => self.mg.setup(a.csr().expect("a matrix")),
         }
         a.matvec(x, &mut self.q);
         self.r

@@ -25,7 +25,9 @@
 //! with one multiplier vector ν_i per row of Z (zero elsewhere), from a symmetric
 //! positive definite system solved by the project's PCG, scaled by the Cholesky
 //! factors of its diagonal blocks (block Jacobi; IC(0) breaks down on these blocks,
-//! which are not an M-matrix). g' is symmetric in
+//! which are not an M-matrix). A pair's block of that system is an outer product of
+//! two vectors, so the product is taken from them ([`PairBlocks`]) without forming
+//! the matrix. g' is symmetric in
 //! (i, j) to the bit, so Q_ij = −Q_ji still holds. It is the optimisation-based
 //! construction of conservative, consistent meshless fluxes of Trask, Perego &
 //! Bochev (SIAM J. Sci. Comput. 39, A479, 2017), on the rows where the plain pairs
@@ -43,7 +45,9 @@ use mpscast_pipeline::{Kind, ParticleTable};
 use crate::kernel::spacing_class;
 use crate::neighbour::NeighbourList;
 use crate::operators::{separation, MixedKernel};
-use crate::solver::{Csr, Pcg, Preconditioner};
+use rayon::prelude::*;
+
+use crate::solver::{Operator, Pcg, Preconditioner};
 
 /// Relative residual of the solve.
 const TOLERANCE: f64 = 1e-12;
@@ -278,12 +282,19 @@ pub fn correction(
         let y = forward(&factors[k], &bk, q);
         b[k * q..k * q + q].copy_from_slice(&y[..q]);
     }
-    let mut csr = Csr::default();
-    csr.clear(m);
+    // Each pair's block of the scaled system is w (L_i⁻¹ φ(r_ij)) (L_j⁻¹ φ(r_ji))ᵀ, an
+    // outer product: the product is taken from the two vectors (2q multiplications a
+    // pair) instead of a stored q × q block (q², and q² column indices to read).
+    let mut a = PairBlocks {
+        q,
+        start: vec![0],
+        slot: Vec::new(),
+        w: Vec::new(),
+        u: Vec::new(),
+        v: Vec::new(),
+    };
     for (k, &i) in rows.iter().enumerate() {
         let e0 = nl.start[i];
-        // L_i⁻¹ φ(r_ij) and L_j⁻¹ φ(r_ji) of each pair within the zone
-        let mut pairs: Vec<(u32, f64, [f64; 9], [f64; 9])> = Vec::new();
         for (e, &j) in nl.of(i).iter().enumerate() {
             let (g, sj) = (geom[e0 + e], slot[j as usize]);
             if g == 0.0 || sj == u32::MAX {
@@ -292,29 +303,16 @@ pub fn correction(
             let (r, r2) = separation(&t.position, d, i, j as usize);
             phi(&r, 1.0, h, d, &mut f);
             phi(&r, -1.0, h, d, &mut fr);
-            let u = forward(&factors[k], &f, q);
-            let v = forward(&factors[sj as usize], &fr, q);
-            pairs.push((sj, g * h * h / r2, u, v));
+            a.u.extend_from_slice(&forward(&factors[k], &f, q)[..q]);
+            a.v.extend_from_slice(&forward(&factors[sj as usize], &fr, q)[..q]);
+            a.slot.push(sj);
+            a.w.push(g * h * h / r2);
         }
-        for a in 0..q {
-            csr.col.push((k * q + a) as u32);
-            csr.val.push(1.0);
-            for c in (0..q).filter(|&c| c != a) {
-                csr.col.push((k * q + c) as u32);
-                csr.val.push(0.0);
-            }
-            for (sj, w, u, v) in &pairs {
-                for c in 0..q {
-                    csr.col.push(sj * q as u32 + c as u32);
-                    csr.val.push(w * u[a] * v[c]);
-                }
-            }
-            csr.row_ptr.push(csr.col.len());
-        }
+        a.start.push(a.slot.len());
     }
     let mut y = vec![0.0; m];
     let report = Pcg::default().solve(
-        &csr,
+        &a,
         &b,
         &mut y,
         TOLERANCE,
@@ -372,6 +370,51 @@ pub fn correction(
     Some(moments)
 }
 
+/// The moment system scaled by its diagonal blocks' factors: I + Σ over the pairs of
+/// the zone of w_ij u_ij v_ijᵀ in block (i, j), with u_ij = L_i⁻¹ φ(r_ij) and
+/// v_ij = L_j⁻¹ φ(r_ji) (block (j, i) is its transpose, so the operator is symmetric).
+struct PairBlocks {
+    /// Unknowns per row of the zone.
+    q: usize,
+    /// Row k's pairs: `start[k]..start[k + 1]`.
+    start: Vec<usize>,
+    /// The partner's row in the zone, w, and u, v (`q` each) of every pair.
+    slot: Vec<u32>,
+    w: Vec<f64>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl Operator for PairBlocks {
+    fn rows(&self) -> usize {
+        (self.start.len() - 1) * self.q
+    }
+
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        let q = self.q;
+        y.par_chunks_mut(q)
+            .with_min_len(64)
+            .enumerate()
+            .for_each(|(k, yk)| {
+                yk.copy_from_slice(&x[k * q..k * q + q]);
+                for e in self.start[k]..self.start[k + 1] {
+                    let j = self.slot[e] as usize;
+                    let v = &self.v[e * q..e * q + q];
+                    let s: f64 = v.iter().zip(&x[j * q..j * q + q]).map(|(a, b)| a * b).sum();
+                    let ws = self.w[e] * s;
+                    for (ya, ua) in yk.iter_mut().zip(&self.u[e * q..e * q + q]) {
+                        *ya += ws * ua;
+                    }
+                }
+            });
+    }
+
+    fn diagonal(&self) -> Vec<f64> {
+        // the diagonal blocks are I: a pair joins two different rows
+        vec![1.0; self.rows()]
+    }
+}
+
 impl Moments {
     /// The corrected g'_ij of the pair of particle ids (i, j) at `r` = x_j − x_i:
     /// symmetric in (i, j) to the bit, as a sum of the two rows' terms is. Particles
@@ -397,5 +440,107 @@ impl Moments {
         };
         let r2: f64 = r[..d].iter().map(|x| x * x).sum();
         g * (1.0 + self.h * self.h / r2 * (dot(vi, &f) + dot(vj, &fr)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbour::ClassGrids;
+    use crate::thermal::pair::pair_geometry;
+    use mpscast_pipeline::config::WeightKind;
+    use mpscast_pipeline::Particle;
+
+    /// Mold on the lattice of spacing `s` filling [x0, x1) × [0, w)^(d−1).
+    fn fill(t: &mut ParticleTable, d: usize, s: f64, x0: f64, x1: f64, w: f64) {
+        let (nx, nw) = (((x1 - x0) / s).round() as usize, (w / s).round() as usize);
+        let count = nx * nw.pow(d as u32 - 1);
+        for c in 0..count {
+            let idx = [c % nx, (c / nx) % nw, c / (nx * nw)];
+            let mut x: Vec<f64> = (0..d).map(|a| (idx[a] as f64 + 0.5) * s).collect();
+            x[0] += x0;
+            t.push(Particle {
+                kind: Kind::Mold,
+                material: 0,
+                position: x,
+                velocity: vec![0.0; d],
+                mass: 1600.0 * s.powi(d as i32),
+                enthalpy: 0.0,
+                temperature: 300.0,
+                solid_fraction: 1.0,
+                density: 1600.0,
+                r0: s,
+            });
+        }
+    }
+
+    /// Reference: the correction's defining conditions, on every row of its zone,
+    /// Σ_j g'_ij (x_j − x_i) = 0 and Σ_j g'_ij (x_j − x_i)(x_j − x_i)ᵀ = 2 V_i I (the
+    /// lattice's moments), for a block of mold with a 1:2 spacing jump, 2-D and 3-D.
+    /// Tolerance 1e-8 of 2 V_i/h² in units of h (the solve stops at a relative residual of
+    /// 1e-12).
+    #[test]
+    fn the_corrected_pairs_have_the_lattice_moments_across_a_jump() {
+        let h = 0.001;
+        for (d, len, w) in [(2usize, 24.0, 24.0), (3, 12.0, 12.0)] {
+            let mut t = ParticleTable::new(d);
+            fill(&mut t, d, h, 0.0, len * h, w * h);
+            fill(&mut t, d, 2.0 * h, len * h, 2.0 * len * h, w * h);
+            let kernel = MixedKernel::new(WeightKind::Mps, 2.1, d);
+            let c = 2.0 * d as f64 / kernel.lattice(h).n0;
+            let nl = ClassGrids::build(&t.position, d, &t.r0, h, kernel.ratio, None).neighbours(
+                &t.position,
+                &t.r0,
+                None,
+            );
+            let vol = t.volumes();
+            let mut geom = vec![0.0; nl.pairs()];
+            for i in 0..t.len() {
+                for e in nl.start[i]..nl.start[i + 1] {
+                    let j = nl.index[e] as usize;
+                    let r2 = separation(&t.position, d, i, j).1;
+                    let pair = (t.r0[i], t.r0[j]);
+                    geom[e] = pair_geometry(&kernel, c, r2.sqrt(), r2, pair, (vol[i], vol[j]));
+                }
+            }
+            let m = correction(&t, &kernel, h, &nl, &geom).expect("a jump");
+            let q = width(d);
+            let mut zone = 0;
+            for i in 0..t.len() {
+                let id = t.id[i] as usize;
+                if m.nu[id * q..id * q + q].iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                zone += 1;
+                let (mut first, mut second) = ([0.0; 3], [[0.0; 3]; 3]);
+                for e in nl.start[i]..nl.start[i + 1] {
+                    let j = nl.index[e] as usize;
+                    let (r, _) = separation(&t.position, d, i, j);
+                    let g = m.corrected(geom[e], id, t.id[j] as usize, &r);
+                    for a in 0..d {
+                        first[a] += g * r[a];
+                        for b in 0..d {
+                            second[a][b] += g * r[a] * r[b];
+                        }
+                    }
+                }
+                // in units of h, as the system is
+                let scale = 2.0 * vol[i] / (h * h);
+                for a in 0..d {
+                    assert!(
+                        (first[a] / h).abs() < 1e-8 * scale,
+                        "{d}-D row {i}: first moment {first:?}"
+                    );
+                    for b in 0..d {
+                        let want = if a == b { scale } else { 0.0 };
+                        assert!(
+                            (second[a][b] / (h * h) - want).abs() < 1e-8 * scale,
+                            "{d}-D row {i}: second moment {second:?} against {scale}"
+                        );
+                    }
+                }
+            }
+            assert!(zone > 10, "{d}-D: {zone} rows corrected");
+        }
     }
 }
