@@ -86,7 +86,11 @@ stages:
   # neighbour_skin: the melt moves a fraction of a per cent of r0 a step, so the
   # neighbour candidates within reach + 0.3 r0 serve many steps (the same pairs as a
   # fresh search; docs/notes.md, 2026-12-22).
-  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3}
+  # preconditioner: the multigrid reaches the same relative residual 1e-8 in about 9
+  # iterations against IC(0)'s 35 on this case's 33 000 metal rows, in half the time
+  # (docs/notes.md, 2026-12-24).
+  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3,
+      preconditioner: multigrid}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]}}
   # neighbour_skin: the same for the heat's pairs (built again when air moves a site)
   - thermal_step: {held: [air], neighbour_skin: 0.3}
