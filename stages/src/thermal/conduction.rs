@@ -511,14 +511,25 @@ fn pairs<'c>(
 /// g'_ij of every pair of `pairs` with the moment correction `m`.
 fn correct(t: &ParticleTable, pairs: &mut Pairs, m: &Moments) {
     let d = t.dim;
-    for i in 0..pairs.nl.len() {
-        for e in pairs.nl.start[i]..pairs.nl.start[i + 1] {
-            let j = pairs.nl.index[e] as usize;
-            let (r, _) = separation(&t.position, d, i, j);
-            let (a, b) = (t.id[i] as usize, t.id[j] as usize);
-            pairs.geom[e] = m.corrected(pairs.geom[e], a, b, &r);
-        }
-    }
+    let nl = &pairs.nl;
+    // most rows of a step's fresh pairs (metal, air) are far from the zone: only
+    // the pairs with a row in it are computed
+    nl.pair_blocks(&mut pairs.geom, 1024)
+        .into_par_iter()
+        .for_each(|(rows, g)| {
+            let base = nl.start[rows.start];
+            for i in rows {
+                let a = t.id[i] as usize;
+                for e in nl.start[i]..nl.start[i + 1] {
+                    let j = nl.index[e] as usize;
+                    let b = t.id[j] as usize;
+                    if m.touches(a, b) {
+                        let (r, _) = separation(&t.position, d, i, j);
+                        g[e - base] = m.corrected(g[e - base], a, b, &r);
+                    }
+                }
+            }
+        });
 }
 
 /// The geometry and resistance of every pair in `nl`.

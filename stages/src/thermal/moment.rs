@@ -64,6 +64,8 @@ const RINGS: usize = 2;
 /// move), or `None` when no mold row has a neighbour of another spacing.
 pub struct Moments {
     pub nu: Vec<f64>,
+    /// Whether a particle id's multipliers are not all zero (it is in the zone).
+    zone: Vec<bool>,
     /// The length unit h of φ (the case's r0).
     pub h: f64,
     pub d: usize,
@@ -339,7 +341,8 @@ pub fn correction(
         let id = t.id[i] as usize;
         nu[id * q..id * q + q].copy_from_slice(&x[k * q..k * q + q]);
     }
-    let moments = Moments { nu, h, d };
+    let zone = nu.chunks(q).map(|v| v.iter().any(|&x| x != 0.0)).collect();
+    let moments = Moments { nu, zone, h, d };
     let (mut lowest, mut highest) = (f64::INFINITY, 0.0f64);
     for &i in &rows {
         let e0 = nl.start[i];
@@ -416,21 +419,30 @@ impl Operator for PairBlocks {
 }
 
 impl Moments {
+    /// Whether the pair of particle ids (i, j) has a row in the zone, so that
+    /// [`Moments::corrected`] changes its factor.
+    #[inline]
+    pub fn touches(&self, i: usize, j: usize) -> bool {
+        let z = |k: usize| self.zone.get(k).is_some_and(|&z| z);
+        z(i) || z(j)
+    }
+
     /// The corrected g'_ij of the pair of particle ids (i, j) at `r` = x_j − x_i:
     /// symmetric in (i, j) to the bit, as a sum of the two rows' terms is. Particles
     /// added after the correction was computed have none.
     #[inline]
     pub fn corrected(&self, g: f64, i: usize, j: usize, r: &[f64]) -> f64 {
-        let (d, q) = (self.d, width(self.d));
-        let take = |k: usize| {
-            self.nu
-                .get(k * q..k * q + q)
-                .filter(|v| v.iter().any(|&x| x != 0.0))
-        };
-        let (vi, vj) = (take(i), take(j));
-        if vi.is_none() && vj.is_none() {
+        if !self.touches(i, j) {
             return g;
         }
+        let (d, q) = (self.d, width(self.d));
+        let take = |k: usize| {
+            self.zone
+                .get(k)
+                .is_some_and(|&z| z)
+                .then(|| &self.nu[k * q..k * q + q])
+        };
+        let (vi, vj) = (take(i), take(j));
         let mut f = [0.0; 9];
         let mut fr = [0.0; 9];
         phi(r, 1.0, self.h, d, &mut f);
