@@ -1,5 +1,6 @@
 //! Preconditioned conjugate gradients for a sparse symmetric positive definite
-//! matrix in CSR form, warm-started from the previous solution. Matrix-vector
+//! matrix in CSR form, or an [`Operator`] that gives its product without one,
+//! warm-started from the previous solution. Matrix-vector
 //! products are parallel over rows and dot products use fixed-order reductions, so the
 //! iterates are the same bits for 1 or 2 threads.
 //!

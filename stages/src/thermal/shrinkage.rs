@@ -249,7 +249,8 @@ impl Stage for ShrinkageUpdate {
         let radius = kernel.search_radius(max_r0);
         if let Some(k) = self.skin {
             if freezing.iter().any(|&i| t.solid_fraction[i] < bulk) {
-                // the one grid the gradient below uses too
+                // the step's shared grid: the one the gradient below uses, unless the
+                // skin reaches farther than the PND kernel
                 let cl = step_grid(t, ctx, radius.max(k.reach * max_r0));
                 let tb: &ParticleTable = t;
                 freezing = freezing
