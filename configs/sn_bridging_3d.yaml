@@ -69,7 +69,7 @@ time:
   # Δt² κ g, 0.05 r0 at 0.02 s, which in 3-D breaks the cubic lattice into a denser
   # disordered packing at the same number density (interior +10 % within 5 s, the top
   # 0.67 mm down, voids +93 % of the deficit); at 0.01 s: +28 %; at 0.005 s: +18 %;
-  # at 0.005 s with κ = 0.0125 (below), 0.0015 r0 a step: +5.7 % (README)
+  # at 0.005 s with κ = 0.0125 (below), 0.0015 r0 a step: +5.7 % (docs/notes.md)
   dt_max: 0.005
 stages:
   # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term.
@@ -83,10 +83,17 @@ stages:
   # neighbour_skin: the melt moves a fraction of a per cent of r0 a step, so the
   # neighbour candidates within reach + 0.3 r0 serve many steps (the same pairs as a
   # fresh search; docs/notes.md, 2026-12-22).
-  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3}
+  # preconditioner: the multigrid takes 10.8 CG iterations a solve against IC(0)'s 16.9,
+  # to the same 1e-8 (docs/notes.md, 2026-12-24 (night)).
+  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3,
+      preconditioner: multigrid}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]}}
-  # neighbour_skin: the same for the heat's pairs (built again when air moves a site)
-  - thermal_step: {held: [air], neighbour_skin: 0.3}
+  # neighbour_skin: the same for the heat's pairs (built again when air moves a site).
+  # every_steps: the heat is stepped every 8th step, over 0.04 s (its explicit limit is
+  # 9 ms, so 4–5 sub-steps on the same pairs): the freezing takes 160 s, and the
+  # report moves within the round-off scatter of the flow (voids +5.9 % against +5.7 %
+  # stepping it every step; docs/notes.md).
+  - thermal_step: {held: [air], neighbour_skin: 0.3, every_steps: 8}
   - shrinkage_update: {}
 output: {every: 5}
 checkpoint: {every_time: 60}

@@ -72,7 +72,7 @@ time:
   # Δt² κ g, 0.05 r0 at 0.02 s, which in 3-D breaks the cubic lattice into a denser
   # disordered packing at the same number density (interior +10 % within 5 s, the top
   # 0.67 mm down, voids +93 % of the deficit); at 0.01 s: +28 %; at 0.005 s: +18 %;
-  # at 0.005 s with κ = 0.0125 (below), 0.0015 r0 a step: +5.7 % (README)
+  # at 0.005 s with κ = 0.0125 (below), 0.0015 r0 a step: +5.7 % (docs/notes.md)
   dt_max: 0.005
 stages:
   # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term.

@@ -96,6 +96,15 @@ fn thermal_scheme_keys() {
     ));
 }
 
+/// A heat step on every 0th step is refused, naming the key.
+#[test]
+fn thermal_every_steps_zero() {
+    insta::assert_snapshot!(refuse(
+        &edit("  - thermal_step: {}", "  - thermal_step: {every_steps: 0}"),
+        &[]
+    ));
+}
+
 /// A skin threshold above the bulk one, and a skin key misspelt, are refused naming
 /// the key.
 #[test]

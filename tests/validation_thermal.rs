@@ -149,19 +149,54 @@ fn implicit_heat_keeps_the_energy_of_an_adiabatic_box() {
 }
 
 /// The Sn 2-D section (configs/sn_bridging_2d.yaml) freezes at the same time with
-/// either heat scheme, within 1 %, at the case's own steps.
+/// either heat scheme, and with the explicit heat stepped on every 2nd step only
+/// (`every_steps`: a heat step of 0.04 s, as the 3-D case's 8 × 5 ms, the flow moving
+/// on between), within 1 %, at the case's own steps.
 #[test]
-fn explicit_and_implicit_heat_freeze_the_sn_section_at_the_same_time() {
+fn the_sn_section_freezes_at_the_same_time_with_either_scheme_and_every_second_step() {
     let case = "configs/sn_bridging_2d.yaml";
-    let time = |scheme: &str| {
-        let s = run_case(case, &[format!("stages[2].thermal_step.scheme={scheme}")]);
+    let time = |set: &str| {
+        let s = run_case(case, &[format!("stages[2].thermal_step.{set}")]);
         assert_eq!(s["status"], "solidified");
         s["simulated_time"].as_f64().unwrap()
     };
-    let (explicit, implicit) = (time("explicit"), time("implicit"));
-    eprintln!("sn_bridging_2d: solid at {explicit:.2} s explicit, {implicit:.2} s implicit");
-    assert!(
-        (implicit / explicit - 1.0).abs() < 0.01,
-        "solid at {explicit} s explicit, {implicit} s implicit"
+    let explicit = time("scheme=explicit");
+    let implicit = time("scheme=implicit");
+    let every = time("every_steps=2");
+    eprintln!(
+        "sn_bridging_2d: solid at {explicit:.2} s explicit, {implicit:.2} s implicit, {every:.2} s every 2nd step"
     );
+    for (what, t) in [("implicit", implicit), ("every 2nd step", every)] {
+        assert!(
+            (t / explicit - 1.0).abs() < 0.01,
+            "solid at {explicit} s explicit, {t} s {what}"
+        );
+    }
+}
+
+/// The heat stepped on every 4th step over the time since it last was: the Stefan
+/// front within the explicit test's 3 % (time lost or counted twice would move it by
+/// half), and with nothing held Σ m h kept to round-off (1e-12 relative).
+#[test]
+fn heat_stepped_every_fourth_step_keeps_the_stefan_front_and_the_energy() {
+    let base = [
+        "r0=0.0005",
+        "stages[1].probe_stefan.wall=-0.00025",
+        "stages[0].thermal_step.every_steps=4",
+    ];
+    let s = run_case("configs/validation/stefan_sn.yaml", &base);
+    let (th, steps) = (&s["stages"]["thermal_step"], s["steps"].as_u64().unwrap());
+    assert_eq!(th["steps"], steps / 4, "of {steps} steps: {th}");
+    let e = s["stages"]["probe_stefan"]["error_relative"]
+        .as_f64()
+        .unwrap();
+    eprintln!("stefan_sn every 4th step: front error {:.2} %", 100.0 * e);
+    assert!(e.abs() < 0.03, "front error {e}");
+    let mut set = base.to_vec();
+    set.push("stages[0].thermal_step.held=[]");
+    let s = run_case("configs/validation/stefan_sn.yaml", &set);
+    let e = s["stages"]["thermal_step"]["energy_balance_relative"]
+        .as_f64()
+        .unwrap();
+    assert!(e.abs() < 1e-12, "energy balance {e}");
 }

@@ -66,7 +66,17 @@ pub struct ThermalParams {
     /// Default 0.
     #[serde(default)]
     pub neighbour_skin: f64,
+    /// N: the heat is stepped on every N-th step of the run, over the time since it
+    /// last was (the steps between, the flow moves on and the temperatures stay):
+    /// operator splitting with a heat step N times the flow's. Its own stability
+    /// limit still holds (the explicit scheme sub-cycles under it). Default 1.
+    #[serde(default)]
+    pub every_steps: Option<u64>,
 }
+
+/// The largest `every_steps`: beyond it the temperatures lag the flow by more steps
+/// than any casting's freezing can follow.
+const MAX_EVERY_STEPS: u64 = 1000;
 
 const DEFAULT_SAFETY: f64 = 0.9;
 
@@ -78,6 +88,8 @@ pub struct ThermalStep {
     held: Vec<bool>,
     /// `neighbour_skin`, in r0.
     skin: f64,
+    /// `every_steps`.
+    every: u64,
     /// (material index, name) of each held material, in the order given.
     held_materials: Vec<(u8, String)>,
     /// h of a flat face of every other material (liquid where it melts) to each held
@@ -108,6 +120,28 @@ pub struct ThermalState {
     pub residual_kelvin: f64,
     /// The smallest explicit stability limit of a step so far (Gershgorin bound), s.
     pub explicit_limit: Option<f64>,
+    /// With `every_steps` > 1: the run's time since the heat was last stepped, s.
+    pub pending: f64,
+}
+
+/// The state as written before `every_steps` (format 3 checkpoints of that time): no
+/// pending time.
+#[derive(Deserialize)]
+#[serde(rename = "ThermalState")]
+struct ThermalStateV2 {
+    steps: u64,
+    substeps: u64,
+    max_substeps: u64,
+    energy: f64,
+    energy_initial: f64,
+    held_heat: BTreeMap<String, f64>,
+    held_power: BTreeMap<String, f64>,
+    newton_iterations: u64,
+    max_newton_iterations: u64,
+    solver_iterations: u64,
+    max_solver_iterations: u64,
+    residual_kelvin: f64,
+    explicit_limit: Option<f64>,
 }
 
 /// The state as written before the implicit scheme (checkpoint format 1, and format 3
@@ -151,6 +185,37 @@ fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
     bincode::serde::encode_to_vec(&s, cfg).map_err(|e| e.to_string())
 }
 
+/// A [`ThermalStateV2`] in this build's encoding: nothing pending (the state was
+/// written by a build that stepped the heat every step).
+fn migrate_v2(bytes: &[u8]) -> Result<Vec<u8>, String> {
+    let cfg = bincode::config::standard();
+    let (v, used): (ThermalStateV2, usize) =
+        bincode::serde::decode_from_slice(bytes, cfg).map_err(|e| e.to_string())?;
+    if used != bytes.len() {
+        return Err(format!(
+            "{} bytes left over in a thermal_step state of the second layout",
+            bytes.len() - used
+        ));
+    }
+    let s = ThermalState {
+        steps: v.steps,
+        substeps: v.substeps,
+        max_substeps: v.max_substeps,
+        energy: v.energy,
+        energy_initial: v.energy_initial,
+        held_heat: v.held_heat,
+        held_power: v.held_power,
+        newton_iterations: v.newton_iterations,
+        max_newton_iterations: v.max_newton_iterations,
+        solver_iterations: v.solver_iterations,
+        max_solver_iterations: v.max_solver_iterations,
+        residual_kelvin: v.residual_kelvin,
+        explicit_limit: v.explicit_limit,
+        pending: 0.0,
+    };
+    bincode::serde::encode_to_vec(&s, cfg).map_err(|e| e.to_string())
+}
+
 /// The stage's scratch: the mold's pairs and the implicit solver's buffers.
 #[derive(Default)]
 pub struct ThermalScratch {
@@ -186,6 +251,13 @@ impl ThermalStep {
             return Err((
                 "neighbour_skin".into(),
                 format!("must lie in [0, 2] (r0), not {}", p.neighbour_skin),
+            ));
+        }
+        let every = p.every_steps.unwrap_or(1);
+        if !(1..=MAX_EVERY_STEPS).contains(&every) {
+            return Err((
+                "every_steps".into(),
+                format!("must lie in [1, {MAX_EVERY_STEPS}] (steps), not {every}"),
             ));
         }
         let implicit = p.solver.clone().unwrap_or_default();
@@ -230,6 +302,7 @@ impl ThermalStep {
             implicit,
             held,
             skin: p.neighbour_skin,
+            every,
             held_materials: p
                 .held
                 .iter()
@@ -631,6 +704,15 @@ impl Stage for ThermalStep {
         scratch: &mut ThermalScratch,
         ctx: &StepContext,
     ) -> Result<(), StageError> {
+        // every N-th step, over the time since the last (with N = 1, 0 + Δt is Δt to
+        // the bit)
+        let dt = s.pending + ctx.dt;
+        if ctx.step % self.every != 0 {
+            s.pending = dt;
+            return Ok(());
+        }
+        s.pending = 0.0;
+        let ctx = &StepContext { dt, ..*ctx };
         let n = t.len();
         let mats = ctx.materials;
         let held: Vec<bool> = t.material.iter().map(|&m| self.held[m as usize]).collect();
@@ -765,8 +847,14 @@ impl Stage for ThermalStep {
     }
 
     fn migrate_layout(&self, layout: u64, bytes: &[u8]) -> Option<Result<Vec<u8>, String>> {
-        (layout == mpscast_pipeline::layout::fingerprint::<ThermalStateV1>())
-            .then(|| migrate_v1(bytes))
+        use mpscast_pipeline::layout::fingerprint;
+        if layout == fingerprint::<ThermalStateV1>() {
+            Some(migrate_v1(bytes))
+        } else if layout == fingerprint::<ThermalStateV2>() {
+            Some(migrate_v2(bytes))
+        } else {
+            None
+        }
     }
 
     fn series(&self, s: &ThermalState) -> Vec<SeriesValue> {
@@ -792,6 +880,7 @@ impl Stage for ThermalStep {
             Scheme::Implicit => "implicit",
         };
         f.insert("scheme".into(), scheme.into());
+        f.insert("every_steps".into(), self.every.into());
         if let Some(l) = s.explicit_limit {
             f.insert("explicit_limit".into(), l.into());
         }
@@ -858,5 +947,34 @@ mod tests {
             mpscast_pipeline::layout::fingerprint::<ThermalState>(),
             0x1aaa_940e_87cc_a350
         );
+    }
+
+    /// The second layout is the one the checkpoints written before `every_steps`
+    /// hold (`mpscast checkpoint info` of a run of that build), and its bytes become
+    /// the same state with nothing pending.
+    #[test]
+    fn the_second_layout_is_recognised_and_migrated() {
+        use mpscast_pipeline::layout::fingerprint;
+        assert_eq!(fingerprint::<ThermalStateV2>(), 0x5e91_03e7_1019_afbc);
+        assert_ne!(fingerprint::<ThermalState>(), 0x5e91_03e7_1019_afbc);
+        let mut s = ThermalState {
+            steps: 7,
+            substeps: 9,
+            energy: 1.5,
+            explicit_limit: Some(0.25),
+            residual_kelvin: 1e-9,
+            ..Default::default()
+        };
+        s.held_heat.insert("air".into(), -3.0);
+        let cfg = bincode::config::standard();
+        // the old layout is the new one without its last field
+        let mut old = bincode::serde::encode_to_vec(&s, cfg).unwrap();
+        let tail = bincode::serde::encode_to_vec(0.0f64, cfg).unwrap();
+        old.truncate(old.len() - tail.len());
+        let new = migrate_v2(&old).unwrap();
+        let (back, _): (ThermalState, usize) =
+            bincode::serde::decode_from_slice(&new, cfg).unwrap();
+        assert_eq!(format!("{back:?}"), format!("{s:?}"));
+        assert!(migrate_v2(&new).is_err(), "bytes left over are refused");
     }
 }
