@@ -87,7 +87,10 @@ stages:
   # to the same 1e-8 (docs/notes.md, 2026-12-24 (night)).
   - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3,
       preconditioner: multigrid}
-  - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]}}
+  # every_steps: the air moves and is re-seeded on the heat's steps only (the air
+  # matters to the heat alone)
+  - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]},
+      every_steps: 8}
   # neighbour_skin: the same for the heat's pairs (built again when air moves a site).
   # every_steps: the heat is stepped every 8th step, over 0.04 s (its explicit limit is
   # 9 ms, so 4–5 sub-steps on the same pairs): the freezing takes 160 s, and the

@@ -96,12 +96,25 @@ fn thermal_scheme_keys() {
     ));
 }
 
-/// A heat step on every 0th step is refused, naming the key.
+/// A heat step on every 0th step is refused, naming the key; so is a heat step on
+/// steps where the air it reads has not been put back on its sites.
 #[test]
 fn thermal_every_steps_zero() {
     insta::assert_snapshot!(refuse(
         &edit("  - thermal_step: {}", "  - thermal_step: {every_steps: 0}"),
         &[]
+    ));
+}
+
+#[test]
+fn air_restored_on_fewer_steps_than_the_heat_reads_it() {
+    let case = std::fs::read_to_string(repo().join("configs/sn_bridging_2d.yaml")).unwrap();
+    insta::assert_snapshot!(refuse(
+        &case,
+        &[
+            "stages[1].air_coupling.every_steps=3",
+            "stages[2].thermal_step.every_steps=4",
+        ]
     ));
 }
 

@@ -48,9 +48,9 @@ fn cases() -> Vec<String> {
         "configs/validation/conduction_jump.yaml|regions[2].r0=0.002|stages[0].thermal_step.neighbour_skin=0.3",
         // particle shifting, beside coarse walls
         "configs/validation/hydrostatic_2d.yaml|regions[0].shape.box_shell.thickness=0.16|regions[0].r0=0.04|stages[0].flow_step.shifting={coefficient: 0.01}",
-        // the heat stepped every 3rd step: the checkpoint at step 20 holds 2 steps'
+        // the air and the heat every 3rd step: the checkpoint at step 20 holds 2 steps'
         // pending time
-        "configs/sn_bridging_2d.yaml|stages[2].thermal_step.every_steps=3",
+        "configs/sn_bridging_2d.yaml|stages[1].air_coupling.every_steps=3|stages[2].thermal_step.every_steps=3",
         // the multigrid-preconditioned pressure solve
         "configs/validation/dam_break_2d.yaml|stages[0].flow_step.preconditioner=multigrid",
     ]

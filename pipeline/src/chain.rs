@@ -208,11 +208,38 @@ impl RunSetup {
                 || stages.iter().any(|s| s.writes().contains(&Field::AirSites));
             let mut have: Vec<Field> = SCENE_FIELDS.to_vec();
             have.push(Field::AirSites);
-            // which stage left a field spoiled
+            // which stage left a field spoiled, and which wrote each field last
             let mut spoiled: Vec<(Field, usize)> = Vec::new();
+            let mut writer: Vec<(Field, usize)> = Vec::new();
+            let spoilt_by_some = |f: &Field| {
+                stages
+                    .iter()
+                    .any(|x| x.spoils().contains(f) && !x.writes().contains(f))
+            };
             for (i, s) in stages.iter().enumerate() {
                 for f in s.reads() {
-                    if have.contains(f) || s.writes().contains(f) {
+                    if s.writes().contains(f) {
+                        continue;
+                    }
+                    if have.contains(f) {
+                        // a field that a stage spoils is fresh on the reader's steps
+                        // only if its restorer works on all of them
+                        let w = writer.iter().rev().find(|(g, _)| g == f).map(|&(_, j)| j);
+                        if let Some(j) = w.filter(|_| spoilt_by_some(f)) {
+                            let (n, m) = (s.every_steps(), stages[j].every_steps());
+                            if n % m != 0 {
+                                errors.push(case.error_at(
+                                    &format!("stages[{i}].{}", s.name()),
+                                    format!(
+                                        "stage `{}` works every {n} steps and reads `{}`, which `{}` (stages[{j}]) restores only every {m} steps: its every_steps must be a multiple of {m} (or `{}`'s divide {n})",
+                                        s.name(),
+                                        f.name(),
+                                        stages[j].name(),
+                                        stages[j].name()
+                                    ),
+                                ));
+                            }
+                        }
                         continue;
                     }
                     let msg = match spoiled.iter().find(|(g, _)| g == f) {
@@ -239,6 +266,7 @@ impl RunSetup {
                         have.push(*f);
                     }
                     spoiled.retain(|(g, _)| g != f);
+                    writer.push((*f, i));
                 }
                 for f in s.spoils() {
                     if (*f == Field::AirSites && !has_air) || s.writes().contains(f) {

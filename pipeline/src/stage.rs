@@ -175,6 +175,13 @@ pub trait Stage: Send + Sync + 'static {
         &[]
     }
 
+    /// N: the stage works on the steps whose index is a multiple of N only (1: every
+    /// step). The chain check refuses a stage that reads a field restored by a stage
+    /// that works on fewer of the steps than it does.
+    fn every_steps(&self) -> u64 {
+        1
+    }
+
     /// The state at the start of a run (default: `State::default()`).
     fn initial_state(&self, _table: &ParticleTable, _ctx: &StepContext) -> Self::State {
         Self::State::default()
@@ -348,6 +355,7 @@ pub trait DynStage: Send + Sync {
     fn reads(&self) -> &'static [Field];
     fn writes(&self) -> &'static [Field];
     fn spoils(&self) -> &'static [Field];
+    fn every_steps(&self) -> u64;
     fn capacity(&self) -> usize;
     fn places(&self) -> Vec<(&'static str, Vec<f64>)>;
     fn repeatable(&self) -> bool;
@@ -390,6 +398,9 @@ impl<S: Stage> DynStage for S {
     }
     fn spoils(&self) -> &'static [Field] {
         Stage::spoils(self)
+    }
+    fn every_steps(&self) -> u64 {
+        Stage::every_steps(self)
     }
     fn capacity(&self) -> usize {
         Stage::capacity(self)

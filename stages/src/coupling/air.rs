@@ -4,7 +4,8 @@
 //!
 //! The air lives on sites of the r0 lattice inside `region` (default: the domain). A
 //! site is **blocked** when a metal or mold particle is closer than `clearance` · r0;
-//! metal and mold are walls for the air, and the flow never sees air. Each step:
+//! metal and mold are walls for the air, and the flow never sees air. Each step (or
+//! each `every_steps`-th, to go with a `thermal_step` of that cadence):
 //!
 //! 1. air on a blocked site moves to a free open neighbour site (upward first); if
 //!    there is none, it has been pushed out: it leaves through the open top and comes
@@ -59,6 +60,11 @@ pub struct AirParams {
     /// spacing of the air's region (`regions[*].r0`).
     #[serde(default)]
     pub r0: Option<f64>,
+    /// N: the air is moved and re-seeded on every N-th step only (the steps whose
+    /// index N divides), as for a `thermal_step` with the same `every_steps`: the air
+    /// matters to the heat alone. Default 1.
+    #[serde(default)]
+    pub every_steps: Option<u64>,
 }
 
 fn d_clearance() -> f64 {
@@ -77,6 +83,7 @@ pub struct AirCoupling {
     budget: u64,
     dim: usize,
     r0: f64,
+    every: u64,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -126,6 +133,13 @@ impl AirCoupling {
         if !(p.reserve >= 0.0) {
             return Err(("reserve".into(), "must be >= 0".into()));
         }
+        let every = p.every_steps.unwrap_or(1);
+        if !(1..=1000).contains(&every) {
+            return Err((
+                "every_steps".into(),
+                format!("must lie in [1, 1000] (steps), not {every}"),
+            ));
+        }
         let region = match p
             .region
             .clone()
@@ -164,6 +178,7 @@ impl AirCoupling {
             budget: (p.reserve * sites as f64).ceil() as u64,
             dim: d,
             r0,
+            every,
         })
     }
 
@@ -235,6 +250,9 @@ impl Stage for AirCoupling {
             Field::Enthalpy,
         ]
     }
+    fn every_steps(&self) -> u64 {
+        self.every
+    }
     fn writes(&self) -> &'static [Field] {
         // it creates and moves particles (every field the scene sets) and puts the
         // air back on sites clear of the metal
@@ -252,6 +270,9 @@ impl Stage for AirCoupling {
         _scratch: &mut (),
         ctx: &StepContext,
     ) -> Result<(), StageError> {
+        if ctx.step % self.every != 0 {
+            return Ok(());
+        }
         let d = self.dim;
         let up = d - 1;
         let ns = self.sites();

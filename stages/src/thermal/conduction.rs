@@ -669,6 +669,9 @@ impl Stage for ThermalStep {
             Field::AirSites,
         ]
     }
+    fn every_steps(&self) -> u64 {
+        self.every
+    }
     fn writes(&self) -> &'static [Field] {
         &[
             Field::Enthalpy,
