@@ -227,7 +227,7 @@ impl RunSetup {
                         let w = writer.iter().rev().find(|(g, _)| g == f).map(|&(_, j)| j);
                         if let Some(j) = w.filter(|_| spoilt_by_some(f)) {
                             let (n, m) = (s.every_steps(), stages[j].every_steps());
-                            if n % m != 0 {
+                            if !n.is_multiple_of(m) {
                                 errors.push(case.error_at(
                                     &format!("stages[{i}].{}", s.name()),
                                     format!(

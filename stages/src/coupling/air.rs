@@ -270,7 +270,7 @@ impl Stage for AirCoupling {
         _scratch: &mut (),
         ctx: &StepContext,
     ) -> Result<(), StageError> {
-        if ctx.step % self.every != 0 {
+        if !ctx.step.is_multiple_of(self.every) {
             return Ok(());
         }
         let d = self.dim;

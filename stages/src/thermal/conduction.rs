@@ -125,7 +125,8 @@ pub struct ThermalState {
 }
 
 /// The state as written before `every_steps` (format 3 checkpoints of that time): no
-/// pending time.
+/// pending time. Decoded only to check that the bytes are of this layout.
+#[allow(dead_code)]
 #[derive(Deserialize)]
 #[serde(rename = "ThermalState")]
 struct ThermalStateV2 {
@@ -159,19 +160,25 @@ struct ThermalStateV1 {
     held_power: BTreeMap<String, f64>,
 }
 
+/// `bytes` decoded whole as the old layout `T` (`which`: its place in the error).
+fn decode_whole<T: serde::de::DeserializeOwned>(bytes: &[u8], which: &str) -> Result<T, String> {
+    let cfg = bincode::config::standard();
+    let (v, used): (T, usize) =
+        bincode::serde::decode_from_slice(bytes, cfg).map_err(|e| e.to_string())?;
+    if used != bytes.len() {
+        return Err(format!(
+            "{} bytes left over in a thermal_step state of the {which} layout",
+            bytes.len() - used
+        ));
+    }
+    Ok(v)
+}
+
 /// A [`ThermalStateV1`] in this build's encoding: the counts kept, the implicit
 /// scheme's zero (an explicit run wrote it) and the explicit limit found again on the
 /// next step.
 fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
-    let cfg = bincode::config::standard();
-    let (v, used): (ThermalStateV1, usize) =
-        bincode::serde::decode_from_slice(bytes, cfg).map_err(|e| e.to_string())?;
-    if used != bytes.len() {
-        return Err(format!(
-            "{} bytes left over in a thermal_step state of the first layout",
-            bytes.len() - used
-        ));
-    }
+    let v: ThermalStateV1 = decode_whole(bytes, "first")?;
     let s = ThermalState {
         steps: v.steps,
         substeps: v.substeps,
@@ -182,38 +189,19 @@ fn migrate_v1(bytes: &[u8]) -> Result<Vec<u8>, String> {
         held_power: v.held_power,
         ..Default::default()
     };
-    bincode::serde::encode_to_vec(&s, cfg).map_err(|e| e.to_string())
+    bincode::serde::encode_to_vec(&s, bincode::config::standard()).map_err(|e| e.to_string())
 }
 
 /// A [`ThermalStateV2`] in this build's encoding: nothing pending (the state was
-/// written by a build that stepped the heat every step).
+/// written by a build that stepped the heat every step). The second layout is this
+/// one without its last field, and the encoding puts the fields one after the other,
+/// so the bytes gain the encoded 0.
 fn migrate_v2(bytes: &[u8]) -> Result<Vec<u8>, String> {
+    let _: ThermalStateV2 = decode_whole(bytes, "second")?;
     let cfg = bincode::config::standard();
-    let (v, used): (ThermalStateV2, usize) =
-        bincode::serde::decode_from_slice(bytes, cfg).map_err(|e| e.to_string())?;
-    if used != bytes.len() {
-        return Err(format!(
-            "{} bytes left over in a thermal_step state of the second layout",
-            bytes.len() - used
-        ));
-    }
-    let s = ThermalState {
-        steps: v.steps,
-        substeps: v.substeps,
-        max_substeps: v.max_substeps,
-        energy: v.energy,
-        energy_initial: v.energy_initial,
-        held_heat: v.held_heat,
-        held_power: v.held_power,
-        newton_iterations: v.newton_iterations,
-        max_newton_iterations: v.max_newton_iterations,
-        solver_iterations: v.solver_iterations,
-        max_solver_iterations: v.max_solver_iterations,
-        residual_kelvin: v.residual_kelvin,
-        explicit_limit: v.explicit_limit,
-        pending: 0.0,
-    };
-    bincode::serde::encode_to_vec(&s, cfg).map_err(|e| e.to_string())
+    let mut out = bytes.to_vec();
+    out.extend(bincode::serde::encode_to_vec(0.0f64, cfg).map_err(|e| e.to_string())?);
+    Ok(out)
 }
 
 /// The stage's scratch: the mold's pairs and the implicit solver's buffers.
@@ -710,7 +698,7 @@ impl Stage for ThermalStep {
         // every N-th step, over the time since the last (with N = 1, 0 + Δt is Δt to
         // the bit)
         let dt = s.pending + ctx.dt;
-        if ctx.step % self.every != 0 {
+        if !ctx.step.is_multiple_of(self.every) {
             s.pending = dt;
             return Ok(());
         }
