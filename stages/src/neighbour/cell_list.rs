@@ -47,12 +47,14 @@ pub fn row_blocks<'a, T>(
 }
 
 /// The lists of the rows with `query[i]` (all of the `n` rows if None), row i's
-/// entries pushed by `row(i, out)`. Rows go in blocks, one allocation per block, not
-/// per row; the blocks are joined in order, so the lists do not depend on the
-/// thread count.
+/// entries pushed by `row(i, out)`; `room(i)` is what to reserve for row i (at least
+/// its entries, when known, so that a block's buffer is never grown and copied).
+/// Rows go in blocks, one allocation per block, not per row; the blocks are joined in
+/// order, so the lists do not depend on the thread count.
 pub(super) fn lists_by_blocks(
     n: usize,
     query: Option<&[bool]>,
+    room: impl Fn(usize) -> usize + Sync,
     row: impl Fn(usize, &mut Vec<u32>) + Sync,
 ) -> NeighbourList {
     const BLOCK: usize = 256;
@@ -60,7 +62,7 @@ pub(super) fn lists_by_blocks(
         .into_par_iter()
         .map(|b| {
             let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
-            let mut idx = Vec::with_capacity(rows.len() * 16);
+            let mut idx = Vec::with_capacity(rows.clone().map(&room).sum());
             let mut counts = Vec::with_capacity(rows.len());
             for i in rows {
                 let before = idx.len();
@@ -105,11 +107,19 @@ impl NeighbourList {
 
     /// The list of consecutive blocks of rows, each given as its entries and the
     /// entry count of each of its rows, joined in order.
-    pub fn from_blocks<'a>(blocks: impl IntoIterator<Item = (&'a [u32], &'a [u32])>) -> Self {
+    pub fn from_blocks<'a>(
+        blocks: impl IntoIterator<Item = (&'a [u32], &'a [u32])> + Clone,
+    ) -> Self {
+        // sized once: the entries are copied once, not again as the list grows
+        let (rows, entries) = blocks
+            .clone()
+            .into_iter()
+            .fold((0, 0), |(r, e), (i, c)| (r + c.len(), e + i.len()));
         let mut l = NeighbourList {
-            start: vec![0],
-            index: Vec::new(),
+            start: Vec::with_capacity(rows + 1),
+            index: Vec::with_capacity(entries),
         };
+        l.start.push(0);
         for (index, counts) in blocks {
             for &c in counts {
                 l.start.push(l.start.last().unwrap() + c as usize);
@@ -287,28 +297,33 @@ impl CellList {
     ) -> NeighbourList {
         let n = position.len() / D;
         let r2max = radius * radius;
-        lists_by_blocks(n, query, |i, idx| {
-            let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
-            self.for_runs::<D>(&pi, |s, e| {
-                let cand = self.sorted[s..e]
-                    .iter()
-                    .zip(self.sorted_pos[s * D..e * D].chunks_exact(D));
-                // A branch on the test, not a write of every candidate with only the
-                // neighbours kept: on particles near their lattice (a still melt) the
-                // branch predicts well, and the branchless loop was slower there
-                // (README, Speed)
-                for (&j, pj) in cand {
-                    let mut r2 = 0.0;
-                    for a in 0..D {
-                        let x = pj[a] - pi[a];
-                        r2 += x * x;
+        lists_by_blocks(
+            n,
+            query,
+            |_| 16,
+            |i, idx| {
+                let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
+                self.for_runs::<D>(&pi, |s, e| {
+                    let cand = self.sorted[s..e]
+                        .iter()
+                        .zip(self.sorted_pos[s * D..e * D].chunks_exact(D));
+                    // A branch on the test, not a write of every candidate with only the
+                    // neighbours kept: on particles near their lattice (a still melt) the
+                    // branch predicts well, and the branchless loop was slower there
+                    // (README, Speed)
+                    for (&j, pj) in cand {
+                        let mut r2 = 0.0;
+                        for a in 0..D {
+                            let x = pj[a] - pi[a];
+                            r2 += x * x;
+                        }
+                        if r2 < r2max && j as usize != i {
+                            idx.push(j);
+                        }
                     }
-                    if r2 < r2max && j as usize != i {
-                        idx.push(j);
-                    }
-                }
-            });
-        })
+                });
+            },
+        )
     }
 
     /// Calls `f(s, e)` for the runs `sorted[s..e]` of the cells around `p`: the cells

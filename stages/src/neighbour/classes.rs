@@ -147,29 +147,34 @@ impl ClassGrids {
         query: Option<&[bool]>,
     ) -> NeighbourList {
         let n = position.len() / D;
-        lists_by_blocks(n, query, |i, idx| {
-            let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
-            let own = match self.class_of[i] {
-                u8::MAX => r0[i],
-                c => self.classes[c as usize].0,
-            };
-            for (largest, grid) in &self.classes {
-                // rings of this class's cells within the row's widest reach
-                let cell = self.ratio * largest + self.skin;
-                let m = ((self.ratio * own.max(*largest) + self.skin) / cell).ceil() as usize;
-                grid.for_candidates_within::<D>(&pi, m, |j, pj| {
-                    let mut r2 = 0.0;
-                    for a in 0..D {
-                        let x = pj[a] - pi[a];
-                        r2 += x * x;
-                    }
-                    let lim = pair_reach2(self.ratio, r0[i], r0[j as usize], self.skin);
-                    if r2 < lim && j as usize != i {
-                        idx.push(j);
-                    }
-                });
-            }
-        })
+        lists_by_blocks(
+            n,
+            query,
+            |_| 16,
+            |i, idx| {
+                let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
+                let own = match self.class_of[i] {
+                    u8::MAX => r0[i],
+                    c => self.classes[c as usize].0,
+                };
+                for (largest, grid) in &self.classes {
+                    // rings of this class's cells within the row's widest reach
+                    let cell = self.ratio * largest + self.skin;
+                    let m = ((self.ratio * own.max(*largest) + self.skin) / cell).ceil() as usize;
+                    grid.for_candidates_within::<D>(&pi, m, |j, pj| {
+                        let mut r2 = 0.0;
+                        for a in 0..D {
+                            let x = pj[a] - pi[a];
+                            r2 += x * x;
+                        }
+                        let lim = pair_reach2(self.ratio, r0[i], r0[j as usize], self.skin);
+                        if r2 < lim && j as usize != i {
+                            idx.push(j);
+                        }
+                    });
+                }
+            },
+        )
     }
 }
 

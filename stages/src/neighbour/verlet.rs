@@ -202,7 +202,15 @@ impl Verlet {
             Reach::Radius(h) => h * h,
             Reach::Classes { .. } => 0.0,
         };
-        lists_by_blocks(n, Some(query), |i, idx| {
+        // a row's pairs are among its candidates
+        let room = |i: usize| {
+            if query[i] {
+                self.candidates.of(i).len()
+            } else {
+                0
+            }
+        };
+        lists_by_blocks(n, Some(query), room, |i, idx| {
             let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
             for &j in self.candidates.of(i) {
                 let ju = j as usize;
