@@ -489,6 +489,24 @@ pub struct BuildContext<'a> {
 /// A parameter error inside a stage's map: (path below the stage's key, message).
 pub type ParamError = (String, String);
 
+/// The largest `every_steps` a stage takes: beyond it the temperatures lag the flow
+/// by more steps than any casting's freezing can follow.
+pub const MAX_EVERY_STEPS: u64 = 1000;
+
+/// A stage's `every_steps` key ([`Stage::every_steps`]; absent: 1), checked to lie in
+/// [1, [`MAX_EVERY_STEPS`]].
+pub fn every_steps(key: Option<u64>) -> Result<u64, ParamError> {
+    let n = key.unwrap_or(1);
+    if (1..=MAX_EVERY_STEPS).contains(&n) {
+        Ok(n)
+    } else {
+        Err((
+            "every_steps".into(),
+            format!("must lie in [1, {MAX_EVERY_STEPS}] (steps), not {n}"),
+        ))
+    }
+}
+
 type Factory = Box<
     dyn Fn(&serde_json::Value, &BuildContext) -> Result<Box<dyn DynStage>, ParamError>
         + Send

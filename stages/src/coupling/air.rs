@@ -133,13 +133,7 @@ impl AirCoupling {
         if !(p.reserve >= 0.0) {
             return Err(("reserve".into(), "must be >= 0".into()));
         }
-        let every = p.every_steps.unwrap_or(1);
-        if !(1..=1000).contains(&every) {
-            return Err((
-                "every_steps".into(),
-                format!("must lie in [1, 1000] (steps), not {every}"),
-            ));
-        }
+        let every = mpscast_pipeline::stage::every_steps(p.every_steps)?;
         let region = match p
             .region
             .clone()

@@ -74,10 +74,6 @@ pub struct ThermalParams {
     pub every_steps: Option<u64>,
 }
 
-/// The largest `every_steps`: beyond it the temperatures lag the flow by more steps
-/// than any casting's freezing can follow.
-const MAX_EVERY_STEPS: u64 = 1000;
-
 const DEFAULT_SAFETY: f64 = 0.9;
 
 pub struct ThermalStep {
@@ -241,13 +237,7 @@ impl ThermalStep {
                 format!("must lie in [0, 2] (r0), not {}", p.neighbour_skin),
             ));
         }
-        let every = p.every_steps.unwrap_or(1);
-        if !(1..=MAX_EVERY_STEPS).contains(&every) {
-            return Err((
-                "every_steps".into(),
-                format!("must lie in [1, {MAX_EVERY_STEPS}] (steps), not {every}"),
-            ));
-        }
+        let every = mpscast_pipeline::stage::every_steps(p.every_steps)?;
         let implicit = p.solver.clone().unwrap_or_default();
         implicit
             .check()
