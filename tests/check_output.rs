@@ -165,3 +165,104 @@ fn bench_times_the_steps_after_a_given_time_by_stage() {
         common::stderr(&o)
     );
 }
+
+#[test]
+fn partition_splits_a_case_and_counts_the_halo_exchanges_of_its_steps() {
+    let partition = |args: &[&str]| {
+        common::bin()
+            .current_dir(common::repo())
+            .args(["partition", "configs/al_pour_fast_2d.yaml"])
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let o = partition(&[
+        "--steps", "5", "--after", "0.5", "--ranks", "1,2,3", "--json",
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // the halo's depth is the widest kernel of the case (re = 2.1 r0 for both)
+    assert_eq!(v["reach"], 2.1, "{v}");
+    let n = v["particles"].as_f64().unwrap();
+    let rates = v["exchanges"].as_array().unwrap();
+    let pcg = rates
+        .iter()
+        .find(|r| r["stage"] == "flow_step" && r["what"] == "PCG search direction")
+        .unwrap();
+    // metal flows by 0.5 s: the solves iterate, two global sums an iteration
+    assert!(pcg["per_step"].as_f64().unwrap() > 1.0, "{pcg}");
+    assert_eq!(pcg["reductions"], 2);
+    let per_byte: f64 = rates
+        .iter()
+        .map(|r| r["per_step"].as_f64().unwrap() * r["bytes_per_particle"].as_f64().unwrap())
+        .sum();
+    let splits = v["splits"].as_array().unwrap();
+    assert_eq!(splits.len(), 6, "three rank counts, two methods");
+    for s in splits {
+        let (ranks, halo) = (
+            s["ranks"].as_u64().unwrap(),
+            s["halo_fraction"].as_f64().unwrap(),
+        );
+        if ranks == 1 {
+            assert_eq!(halo, 0.0);
+            assert_eq!(s["bytes"], 0.0);
+            continue;
+        }
+        // a 2-D section split in two or three: its halo rows are a few per cent
+        assert!(halo > 0.01 && halo < 0.5, "{s}");
+        assert!(s["imbalance"].as_f64().unwrap() < 0.1, "{s}");
+        // every exchange sends its bytes for every halo row
+        let bytes = s["bytes"].as_f64().unwrap();
+        assert!((bytes - halo * n * per_byte).abs() <= 1e-9 * bytes, "{s}");
+    }
+    // the scene alone (no step): the same split at t = 0, no exchanges counted
+    let o = partition(&["--steps", "0"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("no steps taken"), "{out}");
+    // a wider Laplacian widens the halo: the flow and the heat read its pairs
+    let o = common::bin()
+        .current_dir(common::repo())
+        .args([
+            "partition",
+            "configs/al_pour_fast_2d.yaml",
+            "--steps",
+            "0",
+            "--json",
+        ])
+        .args(["--set", "kernel.re_laplacian=3.1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["reach"], 3.1, "{v}");
+    let wide = v["splits"][2]["halo_fraction"].as_f64().unwrap();
+    assert!(wide > splits[2]["halo_fraction"].as_f64().unwrap(), "{v}");
+    // split by work (a liquid row weighing 7), the work is nearer even than split by
+    // count, which balances the rows
+    let work = |by: &[&str]| {
+        let mut args = vec!["--after", "0.5", "--steps", "1", "--json", "--ranks", "3"];
+        args.extend_from_slice(&["--method", "bisection", "--liquid-weight", "7"]);
+        args.extend_from_slice(by);
+        let o = partition(&args);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let s = &v["splits"][0];
+        (
+            s["work_imbalance"].as_f64().unwrap(),
+            s["imbalance"].as_f64().unwrap(),
+        )
+    };
+    let ((by_count, rows_by_count), (by_work, rows_by_work)) = (work(&[]), work(&["--by-work"]));
+    assert!(
+        by_work < by_count && rows_by_work > rows_by_count,
+        "{by_work} {by_count}"
+    );
+    let o = partition(&["--ranks", "0"]);
+    assert!(!o.status.success());
+    assert!(
+        common::stderr(&o).contains("--ranks 0"),
+        "{}",
+        common::stderr(&o)
+    );
+}

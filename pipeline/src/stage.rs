@@ -107,6 +107,67 @@ pub const AIR_FIELDS: &[Field] = &[
 /// too, which the chain check takes as given).
 pub const SCENE_FIELDS: &[Field] = AIR_FIELDS.split_at(AIR_FIELDS.len() - 1).0;
 
+impl Field {
+    /// Bytes of the field per particle in a `dim`-dimensional table (0 for
+    /// [`Field::AirSites`], a property of positions and kinds).
+    pub fn bytes(self, dim: usize) -> usize {
+        match self {
+            Field::Kind | Field::Material => 1,
+            Field::Position | Field::Velocity => 8 * dim,
+            Field::FreezeRecord => 24,
+            Field::AirSites => 0,
+            _ => 8,
+        }
+    }
+}
+
+/// How often a stage makes a [`HaloExchange`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Times {
+    /// n times on each step the stage works on (`every_steps`).
+    EachStep(u32),
+    /// This many times in the run so far (a solver's iterations, counted in the
+    /// stage's state).
+    Total(f64),
+}
+
+/// One refresh of the halo a stage needs on a rank: values of the rows within its
+/// reach that other ranks own, and the global sums (all-reduce) that go with it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HaloExchange {
+    pub what: &'static str,
+    /// Columns of the table sent per halo particle.
+    pub fields: Vec<Field>,
+    /// f64 values per halo particle that are not columns (predicted positions, a
+    /// solver's search direction).
+    pub values: usize,
+    /// Global sums over all ranks that the phase needs, each time it runs.
+    pub reductions: u32,
+    pub times: Times,
+}
+
+impl HaloExchange {
+    pub fn of_fields(what: &'static str, fields: &[Field], times: Times) -> Self {
+        HaloExchange {
+            what,
+            fields: fields.to_vec(),
+            values: 0,
+            reductions: 0,
+            times,
+        }
+    }
+
+    pub fn of_values(what: &'static str, values: usize, reductions: u32, times: Times) -> Self {
+        HaloExchange {
+            what,
+            fields: vec![],
+            values,
+            reductions,
+            times,
+        }
+    }
+}
+
 /// What a stage sees of the run besides the table.
 #[derive(Clone, Copy, Debug)]
 pub struct StepContext<'a> {
@@ -180,6 +241,35 @@ pub trait Stage: Send + Sync + 'static {
     /// that works on fewer of the steps than it does.
     fn every_steps(&self) -> u64 {
         1
+    }
+
+    /// How far the stage reads other particles' fields: a particle's update reads a
+    /// row j within `reach` × max(r0_i, r0_j) of it (0: each particle's update reads
+    /// its own row only). A domain decomposition copies every row within the chain's
+    /// largest reach of a rank's own rows (its halo) before such a stage runs.
+    fn reach(&self, _kernel: &KernelConfig) -> f64 {
+        0.0
+    }
+
+    /// The halo exchanges the stage makes when the particles are spread over ranks,
+    /// with how many it has made in the run to `state` (default: one of the fields it
+    /// reads on each step it works, if it reaches other particles at all). A stage
+    /// whose work has inner phases (a solver's iterations, sub-steps) lists them.
+    fn halo_exchanges(
+        &self,
+        _state: &Self::State,
+        kernel: &KernelConfig,
+        _dim: usize,
+    ) -> Vec<HaloExchange> {
+        if self.reach(kernel) > 0.0 {
+            vec![HaloExchange::of_fields(
+                "entry",
+                self.reads(),
+                Times::EachStep(1),
+            )]
+        } else {
+            vec![]
+        }
     }
 
     /// The state at the start of a run (default: `State::default()`).
@@ -356,6 +446,13 @@ pub trait DynStage: Send + Sync {
     fn writes(&self) -> &'static [Field];
     fn spoils(&self) -> &'static [Field];
     fn every_steps(&self) -> u64;
+    fn reach(&self, kernel: &KernelConfig) -> f64;
+    fn halo_exchanges(
+        &self,
+        state: &StageState,
+        kernel: &KernelConfig,
+        dim: usize,
+    ) -> Vec<HaloExchange>;
     fn capacity(&self) -> usize;
     fn places(&self) -> Vec<(&'static str, Vec<f64>)>;
     fn repeatable(&self) -> bool;
@@ -401,6 +498,17 @@ impl<S: Stage> DynStage for S {
     }
     fn every_steps(&self) -> u64 {
         Stage::every_steps(self)
+    }
+    fn reach(&self, kernel: &KernelConfig) -> f64 {
+        Stage::reach(self, kernel)
+    }
+    fn halo_exchanges(
+        &self,
+        state: &StageState,
+        kernel: &KernelConfig,
+        dim: usize,
+    ) -> Vec<HaloExchange> {
+        Stage::halo_exchanges(self, typed::<S>(state), kernel, dim)
     }
     fn capacity(&self) -> usize {
         Stage::capacity(self)

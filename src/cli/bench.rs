@@ -19,39 +19,8 @@ pub fn bench(config: &Path, set: &[String], steps: u64, after: Option<f64>) -> R
     if steps == 0 {
         anyhow::bail!("--steps 0: time at least one step");
     }
-    let mut set = set.to_vec();
-    set.push("output.every=1e9".into());
-    let registry = mpscast_stages::registry();
     let tmp = std::env::temp_dir().join(format!("mpscast-bench-{}", std::process::id()));
-    let (mut runner, from, solves) = match after {
-        None => {
-            set.push(format!("time.max_steps={steps}"));
-            let (setup, table) = RunSetup::prepare(load_case(Some(config), &set)?, &registry)?;
-            (Runner::start(setup, table, &tmp, true)?, 0, (0.0, 0.0))
-        }
-        Some(t0) => {
-            let end = load_case(Some(config), &set)?.config.time.end;
-            if !(t0 > 0.0 && t0 < end) {
-                anyhow::bail!("--after {t0}: must lie between 0 and the case's time.end ({end} s)");
-            }
-            let mut first = set.clone();
-            first.push(format!("time.end={t0}"));
-            let (setup, table) = RunSetup::prepare(load_case(Some(config), &first)?, &registry)?;
-            let mut r = Runner::start(setup, table, &tmp, true)?;
-            let s = r.run(&AtomicBool::new(false), &mut |_| {})?;
-            let solves = solve_counts(&s);
-            let ck = s
-                .last_checkpoint
-                .context("the run to --after left no checkpoint")?;
-            let more = overrides(&[
-                format!("time.end={end}"),
-                format!("time.max_steps={}", s.steps + steps),
-            ])?;
-            drop(r);
-            let r = Runner::resume(&ck, &more, &registry, &Limits::machine())?;
-            (r, s.steps, solves)
-        }
-    };
+    let (mut runner, from, solves) = start_at(config, set, steps, after, &tmp)?;
     let (particles, t_start) = (runner.state.table.len(), runner.state.time);
     let clock = Instant::now();
     let s = runner.run(&AtomicBool::new(false), &mut |_| {})?;
@@ -91,6 +60,51 @@ pub fn bench(config: &Path, set: &[String], steps: u64, after: Option<f64>) -> R
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A runner at the state `steps` steps are to be taken from, writing to `tmp`, set to
+/// stop after them: the case's start, or with `after` the state at that simulated
+/// time (reached by a run first). Also the step it starts from and the flow's CG
+/// iterations and solves to then.
+pub(super) fn start_at(
+    config: &Path,
+    set: &[String],
+    steps: u64,
+    after: Option<f64>,
+    tmp: &Path,
+) -> Result<(Runner, u64, (f64, f64))> {
+    let mut set = set.to_vec();
+    set.push("output.every=1e9".into());
+    let registry = mpscast_stages::registry();
+    Ok(match after {
+        None => {
+            set.push(format!("time.max_steps={steps}"));
+            let (setup, table) = RunSetup::prepare(load_case(Some(config), &set)?, &registry)?;
+            (Runner::start(setup, table, tmp, true)?, 0, (0.0, 0.0))
+        }
+        Some(t0) => {
+            let end = load_case(Some(config), &set)?.config.time.end;
+            if !(t0 > 0.0 && t0 < end) {
+                anyhow::bail!("--after {t0}: must lie between 0 and the case's time.end ({end} s)");
+            }
+            let mut first = set.clone();
+            first.push(format!("time.end={t0}"));
+            let (setup, table) = RunSetup::prepare(load_case(Some(config), &first)?, &registry)?;
+            let mut r = Runner::start(setup, table, tmp, true)?;
+            let s = r.run(&AtomicBool::new(false), &mut |_| {})?;
+            let solves = solve_counts(&s);
+            let ck = s
+                .last_checkpoint
+                .context("the run to --after left no checkpoint")?;
+            let more = overrides(&[
+                format!("time.end={end}"),
+                format!("time.max_steps={}", s.steps + steps),
+            ])?;
+            drop(r);
+            let r = Runner::resume(&ck, &more, &registry, &Limits::machine())?;
+            (r, s.steps, solves)
+        }
+    })
 }
 
 /// The flow step's CG iterations and pressure solves since t = 0 (0 without one).

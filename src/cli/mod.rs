@@ -5,6 +5,7 @@ mod bench;
 mod check;
 mod checkpoint;
 mod new;
+mod partition;
 mod progress;
 mod render;
 mod report;
@@ -102,6 +103,36 @@ enum Command {
         /// a pour's first steps have no metal in the mold).
         #[arg(long)]
         after: Option<f64>,
+    },
+    /// Split a case's particles over ranks and measure what a step's halo exchanges
+    /// would cost on each split (halo rows, bytes, messages, global sums, migrants).
+    Partition {
+        config: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Rank counts to split over.
+        #[arg(long, value_delimiter = ',', default_value = "2,3,4")]
+        ranks: Vec<usize>,
+        /// bisection (recursive coordinate bisection), slabs, or both.
+        #[arg(long, default_value = "both")]
+        method: PartitionMethod,
+        /// Split the state at this simulated time, s (reached first).
+        #[arg(long)]
+        after: Option<f64>,
+        /// Steps over which the exchanges and the migrants are counted (0: split the
+        /// scene only, take no step).
+        #[arg(long, default_value_t = 20)]
+        steps: u64,
+        /// A liquid row's work against another row's (the flow works on the
+        /// liquid): the balance of the work is reported with it.
+        #[arg(long, default_value_t = 1.0)]
+        liquid_weight: f64,
+        /// Split by that work instead of by the rows' count.
+        #[arg(long)]
+        by_work: bool,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Shrinkage report of a result: pipe, internal cavities, freezing time, Niyama,
     /// and the volume balance.
@@ -205,6 +236,14 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+}
+
+/// How `mpscast partition` splits.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum PartitionMethod {
+    Bisection,
+    Slabs,
+    Both,
 }
 
 #[derive(Subcommand)]
@@ -311,6 +350,35 @@ pub fn main() -> ExitCode {
             steps,
             after,
         } => bench::bench(&config, &set, steps, after),
+        Command::Partition {
+            config,
+            set,
+            ranks,
+            method,
+            after,
+            steps,
+            liquid_weight,
+            by_work,
+            json,
+        } => {
+            use mpscast_stages::decompose::Method;
+            let methods: &[Method] = match method {
+                PartitionMethod::Bisection => &[Method::Bisection],
+                PartitionMethod::Slabs => &[Method::Slabs],
+                PartitionMethod::Both => &[Method::Bisection, Method::Slabs],
+            };
+            partition::partition(partition::PartitionArgs {
+                config: &config,
+                set: &set,
+                ranks: &ranks,
+                methods,
+                after,
+                steps,
+                json,
+                liquid_weight,
+                by_work,
+            })
+        }
         Command::Report {
             result,
             json,

@@ -20,6 +20,7 @@
 //! # Modules
 //!
 //! - [`coupling`]: `air_coupling`, air following the metal surface (design §6).
+//! - [`decompose`]: the particles split over ranks, their halos and the traffic.
 //! - [`fill`]: `fill_inflow`, pouring through an inlet patch (design §6).
 //! - [`flow`]: `flow_step`, the semi-implicit MPS step (design §3), a file a phase.
 //! - [`solver`]: PCG for the pressure Poisson equation (IC(0), Jacobi, multigrid).
@@ -31,6 +32,7 @@
 //! - [`probe`]: read-only validation probes writing errors to the summary.
 
 pub mod coupling;
+pub mod decompose;
 pub mod fill;
 pub mod flow;
 pub mod kernel;

@@ -33,7 +33,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use mpscast_pipeline::config::BoxSpec;
+use mpscast_pipeline::config::{BoxSpec, KernelConfig};
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError, AIR_FIELDS};
 use mpscast_pipeline::table::Particle;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
@@ -243,6 +243,10 @@ impl Stage for AirCoupling {
             Field::Mass,
             Field::Enthalpy,
         ]
+    }
+    fn reach(&self, _kernel: &KernelConfig) -> f64 {
+        // a site is blocked by metal or mold within the clearance
+        self.clearance
     }
     fn every_steps(&self) -> u64 {
         self.every

@@ -28,6 +28,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use mpscast_pipeline::config::KernelConfig;
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError, SCENE_FIELDS};
 use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::table::Particle;
@@ -337,6 +338,10 @@ impl Stage for FillInflow {
     fn writes(&self) -> &'static [Field] {
         // it creates particles: every field the scene sets
         SCENE_FIELDS
+    }
+    fn reach(&self, _kernel: &KernelConfig) -> f64 {
+        // a point is emitted only with no metal or mold within the clearance
+        CLEARANCE
     }
     fn spoils(&self) -> &'static [Field] {
         // metal placed where air sits

@@ -14,7 +14,8 @@
 
 use std::time::Instant;
 
-use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::config::KernelConfig;
+use mpscast_pipeline::stage::{BuildContext, Figures, HaloExchange, ParamError, Times};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
 use super::params::{FlowParams, PpeSource, SurfaceTest};
@@ -27,11 +28,15 @@ use crate::solver::Stop;
 
 pub struct FlowStep {
     p: FlowParams,
+    dim: usize,
 }
 
 impl FlowStep {
-    pub fn build(p: FlowParams, _ctx: &BuildContext) -> Result<Self, ParamError> {
-        Ok(FlowStep { p: p.validate()? })
+    pub fn build(p: FlowParams, ctx: &BuildContext) -> Result<Self, ParamError> {
+        Ok(FlowStep {
+            p: p.validate()?,
+            dim: ctx.config.dimension,
+        })
     }
 }
 
@@ -68,6 +73,48 @@ impl Stage for FlowStep {
     fn spoils(&self) -> &'static [Field] {
         // the flow ignores the air and moves metal onto its sites
         &[Field::AirSites]
+    }
+    fn reach(&self, kernel: &KernelConfig) -> f64 {
+        // the PND and Laplacian pairs, and the shifting's; the collision guard and
+        // the surface test reach no farther than the PND radius
+        let shift = self.p.shifting.map_or(0.0, |s| s.radius_in(self.dim));
+        kernel.re_pnd.max(kernel.re_laplacian).max(shift)
+    }
+    fn halo_exchanges(&self, s: &FlowState, _k: &KernelConfig, d: usize) -> Vec<HaloExchange> {
+        let passes = Times::EachStep(self.p.corrections as u32);
+        let mut x = vec![
+            HaloExchange::of_fields("the step's start", self.reads(), Times::EachStep(1)),
+            // n* and the source at the predicted positions (the last pass's: the
+            // corrected ones)
+            HaloExchange::of_values("predicted positions and velocities", 2 * d, 0, passes),
+            // which rows are cut off from every free surface: components labelled
+            // across ranks (one global reduction of the labels a pass)
+            HaloExchange::of_values("sealed pockets' labels", 1, 1, passes),
+            // the matrix-vector product each iteration, and the two dot products
+            HaloExchange::of_values(
+                "PCG search direction",
+                1,
+                2,
+                Times::Total(s.iterations as f64),
+            ),
+            HaloExchange::of_fields("pressure for the corrector", &[Field::Pressure], passes),
+        ];
+        if self.p.shifting.is_some() {
+            x.push(HaloExchange::of_values(
+                "corrected positions for the shifting",
+                d,
+                0,
+                Times::EachStep(1),
+            ));
+        }
+        // the collision guard's pairs
+        x.push(HaloExchange::of_values(
+            "positions and velocities for the collision guard",
+            2 * d,
+            0,
+            Times::EachStep(1),
+        ));
+        x
     }
 
     fn max_dt(&self, t: &ParticleTable, _s: &FlowState, ctx: &StepContext) -> Option<f64> {

@@ -15,8 +15,9 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use mpscast_pipeline::config::KernelConfig;
 use mpscast_pipeline::series::{per_depth, SeriesValue};
-use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
+use mpscast_pipeline::stage::{BuildContext, Figures, HaloExchange, ParamError, Times};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
 
 use super::implicit::{self, ImplicitParams};
@@ -646,6 +647,42 @@ impl Stage for ThermalStep {
             // bound (the weight of eq. (8) grows as 1/r)
             Field::AirSites,
         ]
+    }
+    fn reach(&self, kernel: &KernelConfig) -> f64 {
+        // the conduction pairs (the surface model and the moment correction read
+        // the same pairs)
+        conduction_kernel(kernel, self.dim).ratio
+    }
+    fn halo_exchanges(&self, s: &ThermalState, _k: &KernelConfig, _d: usize) -> Vec<HaloExchange> {
+        let mut x = vec![HaloExchange::of_fields(
+            "the heat step's start",
+            self.reads(),
+            Times::EachStep(1),
+        )];
+        match self.scheme {
+            // each sub-step after a step's first reads the enthalpies it changed
+            Scheme::Explicit => x.push(HaloExchange::of_fields(
+                "enthalpy of each further sub-step",
+                &[Field::Enthalpy],
+                Times::Total(s.substeps.saturating_sub(s.steps) as f64),
+            )),
+            Scheme::Implicit => {
+                x.push(HaloExchange::of_values(
+                    "PCG search direction",
+                    1,
+                    2,
+                    Times::Total(s.solver_iterations as f64),
+                ));
+                // the temperatures of each Newton iterate, and its convergence test
+                x.push(HaloExchange::of_values(
+                    "Newton iterate's temperatures",
+                    1,
+                    1,
+                    Times::Total(s.newton_iterations as f64),
+                ));
+            }
+        }
+        x
     }
     fn every_steps(&self) -> u64 {
         self.every

@@ -19,6 +19,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use mpscast_pipeline::config::KernelConfig;
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::table::particle_volume;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
@@ -187,6 +188,10 @@ impl Stage for ShrinkageUpdate {
             Field::EnthalpyRate,
             Field::R0,
         ]
+    }
+    fn reach(&self, kernel: &KernelConfig) -> f64 {
+        // the temperature gradient over the PND pairs, and the skin's air test
+        kernel.re_pnd.max(self.skin.map_or(0.0, |k| k.reach))
     }
     fn writes(&self) -> &'static [Field] {
         &[

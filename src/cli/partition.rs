@@ -1,0 +1,259 @@
+//! `mpscast partition CASE`: splits a case's particles over ranks as a run spread over
+//! them would, and prints what a step's halo exchanges would cost on each split:
+//! the halo (rows of other ranks within the chain's reach), bytes and messages a
+//! step, global sums, and the particles that migrate. The exchanges are those the
+//! stages declare, counted over `--steps` steps of the case (its solver iterations
+//! and sub-steps as they come); nothing is sent anywhere: this measures the
+//! decomposition on one machine.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+
+use anyhow::Result;
+use mpscast_pipeline::budget::Limits;
+use mpscast_pipeline::config::KernelConfig;
+use mpscast_pipeline::stage::Times;
+use mpscast_pipeline::{DynStage, Field, Kind, ParticleTable, RunSetup};
+use mpscast_stages::decompose::traffic::{traffic, Rate, Traffic};
+use mpscast_stages::decompose::{halo, Method, Partition};
+
+use super::bench::start_at;
+use super::run::load_case;
+
+pub struct PartitionArgs<'a> {
+    pub config: &'a Path,
+    pub set: &'a [String],
+    pub ranks: &'a [usize],
+    pub methods: &'a [Method],
+    pub after: Option<f64>,
+    pub steps: u64,
+    pub json: bool,
+    /// A liquid row's work against another row's, for the work's balance.
+    pub liquid_weight: f64,
+    /// Split by that work instead of by count.
+    pub by_work: bool,
+}
+
+pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
+    if let Some(&r) = a.ranks.iter().find(|&&r| r == 0 || r > 1 << 16) {
+        anyhow::bail!("--ranks {r}: a split has 1 to 65536 ranks");
+    }
+    if !(a.liquid_weight.is_finite() && a.liquid_weight > 0.0) {
+        anyhow::bail!(
+            "--liquid-weight {}: must be a positive number",
+            a.liquid_weight
+        );
+    }
+    if a.steps == 0 {
+        // the scene only: a case too large to step here can still be split
+        if a.after.is_some() {
+            anyhow::bail!("--after needs steps to reach it: give --steps 1 or more");
+        }
+        let registry = mpscast_stages::registry();
+        let (setup, table) =
+            RunSetup::prepare_within(load_case(Some(a.config), a.set)?, &registry, &Limits::NONE)?;
+        let reach = halo_reach(&setup.stages, &setup.case.config.kernel);
+        let moved = table.position.clone();
+        let split = Split {
+            before: &table,
+            moved: &moved,
+            time: 0.0,
+            steps: 0,
+            reach,
+            rates: vec![],
+        };
+        return split.print(&a, setup.case.config.r0);
+    }
+    let mut set = a.set.to_vec();
+    set.push("output.every=1e9".into());
+    let tmp = std::env::temp_dir().join(format!("mpscast-partition-{}", std::process::id()));
+    let (mut runner, from, _) = start_at(a.config, &set, a.steps, a.after, &tmp)?;
+    let (before, t_split) = (runner.state.table.clone(), runner.state.time);
+    let stages = &runner.setup.stages;
+    let states: Vec<_> = stages
+        .iter()
+        .zip(&runner.state.stage_states)
+        .map(|(s, st)| s.clone_state(st))
+        .collect();
+    let summary = runner.run(&AtomicBool::new(false), &mut |_| {});
+    let _ = std::fs::remove_dir_all(&tmp);
+    let summary = summary?;
+    let steps = summary.steps - from;
+    let (stages, after) = (&runner.setup.stages, &runner.state);
+    let config = &runner.setup.case.config;
+    let (d, kernel) = (before.dim, &config.kernel);
+    // columns no stage writes stay in a halo row until it leaves the halo
+    let written: BTreeSet<Field> = stages
+        .iter()
+        .flat_map(|s| s.writes().iter().copied())
+        .collect();
+    let mut rates = Vec::new();
+    for ((s, st0), st1) in stages.iter().zip(&states).zip(&after.stage_states) {
+        let (x0, x1) = (
+            s.halo_exchanges(st0, kernel, d),
+            s.halo_exchanges(st1, kernel, d),
+        );
+        for (e0, e1) in x0.iter().zip(&x1) {
+            let per_step = match (e0.times, e1.times) {
+                (Times::EachStep(n), _) => {
+                    let every = s.every_steps();
+                    let worked = (from + 1..=summary.steps)
+                        .filter(|k| k.is_multiple_of(every))
+                        .count();
+                    n as f64 * worked as f64 / steps as f64
+                }
+                (Times::Total(a), Times::Total(b)) => (b - a) / steps as f64,
+                (Times::Total(_), _) => 0.0,
+            };
+            let bytes = e1
+                .fields
+                .iter()
+                .filter(|f| written.contains(f))
+                .map(|f| f.bytes(d))
+                .sum();
+            rates.push(Rate::new(s.name(), e1, bytes, per_step));
+        }
+    }
+    let moved = moved_rows(&before, &after.table);
+    let split = Split {
+        before: &before,
+        moved: &moved,
+        time: t_split,
+        steps,
+        reach: halo_reach(stages, kernel),
+        rates,
+    };
+    split.print(&a, config.r0)
+}
+
+/// The halo's depth: the farthest any stage reads, and the stage.
+fn halo_reach(stages: &[Box<dyn DynStage>], kernel: &KernelConfig) -> (f64, &'static str) {
+    stages
+        .iter()
+        .map(|s| (s.reach(kernel), s.name()))
+        .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a })
+}
+
+/// A state to split, where its rows got to after the steps, and the exchanges.
+struct Split<'a> {
+    before: &'a ParticleTable,
+    moved: &'a [f64],
+    time: f64,
+    steps: u64,
+    reach: (f64, &'static str),
+    rates: Vec<Rate>,
+}
+
+impl Split<'_> {
+    fn print(&self, a: &PartitionArgs, case_r0: f64) -> Result<ExitCode> {
+        let (before, moved, rates, steps, t_split) =
+            (self.before, self.moved, &self.rates, self.steps, self.time);
+        let (reach, widest) = self.reach;
+        let d = before.dim;
+        let liquid: Vec<bool> = before.kind.iter().map(|k| *k == Kind::Liquid).collect();
+        let w = a.liquid_weight;
+        let weight: Vec<f64> = liquid.iter().map(|&l| if l { w } else { 1.0 }).collect();
+        let mut splits: Vec<Traffic> = Vec::new();
+        for &n in a.ranks {
+            for &m in a.methods {
+                let by = a.by_work.then_some(&weight[..]);
+                let part = Partition::new(&before.position, d, n, m, by);
+                let h = halo(&part, &before.position, d, &before.r0, case_r0, reach);
+                let migrants = part.leavers(moved, d).len() as f64 / steps.max(1) as f64;
+                let row = ParticleTable::bytes_per_row(d);
+                splits.push(traffic(&part, &h, rates, &liquid, &weight, migrants, row));
+            }
+        }
+        if a.json {
+            let out = serde_json::json!({
+                "case": a.config.display().to_string(),
+                "particles": before.len(),
+                "time": t_split,
+                "steps": steps,
+                "reach": reach,
+                "reach_stage": widest,
+                "liquid_weight": w,
+                "split_by": if a.by_work { "work" } else { "count" },
+                "liquid": liquid.iter().filter(|&&l| l).count(),
+                "exchanges": rates,
+                "splits": splits,
+            });
+            println!("{}", serde_json::to_string_pretty(&out)?);
+            return Ok(ExitCode::SUCCESS);
+        }
+        println!(
+            "case {}: {} particles at t = {t_split:.6} s; halo within {reach} × max(r0_i, r0_j) ({widest})",
+            a.config.display(),
+            before.len(),
+        );
+        if steps == 0 {
+            println!("  no steps taken: the split and its halo only");
+        } else {
+            println!("  exchanges a step, counted over {steps} steps:");
+        }
+        for r in rates {
+            println!(
+                "    {:<16} {:<48} {:>3} B/particle, {} sums, {:.2} a step",
+                r.stage, r.what, r.bytes_per_particle, r.reductions, r.per_step
+            );
+        }
+        println!(
+            "  {:>5} {:<9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}",
+            "ranks",
+            "method",
+            "imbalance",
+            "work",
+            "liquid",
+            "halo",
+            "halo max",
+            "nbrs",
+            "MB/step",
+            "MB max",
+            "msgs",
+            "msgs max",
+            "sums",
+            "migrants"
+        );
+        for t in &splits {
+            println!(
+                "  {:>5} {:<9} {:>8.2}% {:>7.2}% {:>7.2}% {:>7.2}% {:>7.2}% {:>5} {:>10.3} {:>10.3} {:>9.0} {:>9.0} {:>7.1} {:>9.2}",
+                t.ranks,
+                t.method,
+                100.0 * t.imbalance,
+                100.0 * t.work_imbalance,
+                100.0 * t.liquid_imbalance,
+                100.0 * t.halo_fraction,
+                100.0 * t.halo_fraction_max,
+                t.neighbours_max,
+                t.bytes / 1e6,
+                t.bytes_max / 1e6,
+                t.messages,
+                t.messages_max,
+                t.reductions,
+                t.migrants
+            );
+        }
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// The positions of `before`'s rows after the steps (by id; a row gone since keeps
+/// its position, and rows added since are not counted).
+fn moved_rows(before: &ParticleTable, after: &ParticleTable) -> Vec<f64> {
+    let d = before.dim;
+    let mut moved = before.position.clone();
+    let row: std::collections::HashMap<u32, usize> = before
+        .id
+        .iter()
+        .enumerate()
+        .map(|(i, &id)| (id, i))
+        .collect();
+    for (j, id) in after.id.iter().enumerate() {
+        if let Some(&i) = row.get(id) {
+            moved[i * d..(i + 1) * d].copy_from_slice(&after.position[j * d..(j + 1) * d]);
+        }
+    }
+    moved
+}
