@@ -110,6 +110,13 @@ pub struct FlowParams {
     /// The PCG's preconditioner. Default IC(0) (`incomplete_cholesky`).
     #[serde(default)]
     pub preconditioner: Preconditioner,
+    /// N: the preconditioner is built on the matrix with the couplings between N
+    /// blocks of rows dropped, the blocks a recursive coordinate bisection of the
+    /// rows' positions gives (the CG itself uses the whole matrix): the iterations a
+    /// run over N ranks with a preconditioner local to each rank takes. The pressure
+    /// is the same to the solve's tolerance. Default none (one block).
+    #[serde(default)]
+    pub preconditioner_blocks: Option<usize>,
     /// α: collision distance as a fraction of the pair's mean r0. Default 0.5.
     #[serde(default = "default::collision_distance")]
     pub collision_distance: f64,
@@ -194,6 +201,14 @@ impl FlowParams {
             return bad(
                 "tolerance",
                 format!("must lie in (0, 1), not {}", p.tolerance),
+            );
+        }
+        if p.preconditioner_blocks
+            .is_some_and(|n| !(1..=1 << 16).contains(&n))
+        {
+            return bad(
+                "preconditioner_blocks",
+                format!("must lie in [1, 65536], not {:?}", p.preconditioner_blocks),
             );
         }
         if p.volume_tolerance.is_some_and(|v| !(v > 0.0 && v < 1.0)) {

@@ -22,6 +22,7 @@ use super::params::{FlowParams, PpeSource, SurfaceTest};
 use super::state::{figures, FlowScratch, FlowState};
 use super::surface::{free_surface, number_density, pair_volumes, search, Kernels};
 use super::{collision, corrector, pockets, ppe, predictor, shifting};
+use crate::decompose::{Method, Partition};
 use crate::neighbour::NeighbourList;
 use crate::operators::MixedKernel;
 use crate::solver::Stop;
@@ -364,9 +365,19 @@ impl FlowStep {
             relative: tol,
             scaled: self.p.volume_tolerance.map(|v| (&scale[..], v)),
         };
+        // a preconditioner local to each of N blocks of rows, as on N ranks
+        let local = self.p.preconditioner_blocks.filter(|&n| n > 1).map(|n| {
+            let at: Vec<f64> = rows
+                .iter()
+                .flat_map(|&i| pos[i * d..(i + 1) * d].to_vec())
+                .collect();
+            let part = Partition::new(&at, d, n, Method::Bisection, None);
+            sc.csr.within_blocks(&part.rank)
+        });
+        let kind = self.p.preconditioner;
         let rep = sc
             .pcg
-            .solve_until(&sc.csr, &b, &mut x, &stop, max_it, self.p.preconditioner);
+            .solve_with(&sc.csr, local.as_ref(), &b, &mut x, &stop, max_it, kind);
         timer[2] += t2.elapsed().as_secs_f64();
         let m = rows.len();
         // A converged solve whose iterate is not finite, or (debug builds: one more

@@ -54,6 +54,25 @@ impl Csr {
             });
     }
 
+    /// The matrix with the entries a_ij of rows in different blocks dropped
+    /// (`block[i]` the block of row i): block-diagonal, and SPD where A is (a
+    /// principal submatrix of an SPD matrix per block).
+    pub fn within_blocks(&self, block: &[u32]) -> Csr {
+        let mut out = Csr::default();
+        out.clear(self.n);
+        for i in 0..self.n {
+            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
+                let j = self.col[k] as usize;
+                if block[j] == block[i] {
+                    out.col.push(self.col[k]);
+                    out.val.push(self.val[k]);
+                }
+            }
+            out.row_ptr.push(out.col.len());
+        }
+        out
+    }
+
     pub fn diagonal(&self) -> Vec<f64> {
         (0..self.n).map(|i| self.val[self.row_ptr[i]]).collect()
     }
@@ -291,6 +310,22 @@ impl Pcg {
         max_iter: usize,
         kind: Preconditioner,
     ) -> PcgReport {
+        self.solve_with(a, None, b, x, stop, max_iter, kind)
+    }
+
+    /// [`Pcg::solve_until`] with the preconditioner built on `m` instead of A (a
+    /// matrix of A's rows; A's couplings between ranks dropped, say).
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_with(
+        &mut self,
+        a: &impl Operator,
+        m: Option<&Csr>,
+        b: &[f64],
+        x: &mut [f64],
+        stop: &Stop,
+        max_iter: usize,
+        kind: Preconditioner,
+    ) -> PcgReport {
         let tol = stop.relative;
         let n = a.rows();
         let kind = if a.csr().is_some() {
@@ -311,12 +346,13 @@ impl Pcg {
                 converged: true,
             };
         }
+        let pm = || m.or(a.csr()).expect("a matrix");
         match kind {
             Preconditioner::Jacobi => {
                 self.inv_diag = a.diagonal().iter().map(|d| 1.0 / d).collect();
             }
-            Preconditioner::IncompleteCholesky => self.factor_ic0(a.csr().expect("a matrix")),
-            Preconditioner::Multigrid => self.mg.setup(a.csr().expect("a matrix")),
+            Preconditioner::IncompleteCholesky => self.factor_ic0(pm()),
+            Preconditioner::Multigrid => self.mg.setup(pm()),
         }
         a.matvec(x, &mut self.q);
         self.r
@@ -645,6 +681,66 @@ mod tests {
                 x1.iter().zip(&x2).all(|(p, q)| p.to_bits() == q.to_bits()),
                 "{kind:?}: a reused solver differs from a fresh one"
             );
+        }
+    }
+
+    /// A preconditioner local to blocks of rows (a rank's): the solve reaches the
+    /// same x to its tolerance, and takes more iterations as the blocks get more
+    /// (the couplings between blocks are left to the CG alone), for IC(0) and the
+    /// multigrid. Blocks are the quarters (and sixteenths) of the 64 × 64 square.
+    #[test]
+    fn a_preconditioner_local_to_blocks_solves_the_same_system_in_more_iterations() {
+        let m = 64;
+        let a = laplacian(m);
+        let b: Vec<f64> = (0..a.n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let blocks = |per_side: usize| -> Vec<u32> {
+            (0..a.n)
+                .map(|i| {
+                    let (x, y) = (i % m, i / m);
+                    (y * per_side / m * per_side + x * per_side / m) as u32
+                })
+                .collect()
+        };
+        let stop = Stop {
+            relative: 1e-10,
+            scaled: None,
+        };
+        for kind in [
+            Preconditioner::IncompleteCholesky,
+            Preconditioner::Multigrid,
+        ] {
+            let mut whole = vec![0.0; a.n];
+            let one = Pcg::default().solve_until(&a, &b, &mut whole, &stop, 2000, kind);
+            let mut last = one.iterations;
+            for per_side in [2, 4] {
+                let local = a.within_blocks(&blocks(per_side));
+                // no entry couples two blocks
+                for i in 0..a.n {
+                    let bi = blocks(per_side)[i];
+                    for k in local.row_ptr[i]..local.row_ptr[i + 1] {
+                        assert_eq!(blocks(per_side)[local.col[k] as usize], bi);
+                    }
+                }
+                let mut x = vec![0.0; a.n];
+                let rep =
+                    Pcg::default().solve_with(&a, Some(&local), &b, &mut x, &stop, 2000, kind);
+                assert!(rep.converged, "{kind:?}, {per_side}²: {rep:?}");
+                assert!(
+                    rep.iterations > last,
+                    "{kind:?}, {per_side}²: {} after {last}",
+                    rep.iterations
+                );
+                last = rep.iterations;
+                let bn = dot(&b, &b).sqrt();
+                assert!(a.true_residual(&x, &b) <= 1e-9 * bn, "{kind:?}");
+                let dx = x
+                    .iter()
+                    .zip(&whole)
+                    .map(|(p, q)| (p - q).abs())
+                    .fold(0.0, f64::max);
+                let xm = whole.iter().map(|v| v.abs()).fold(0.0, f64::max);
+                assert!(dx <= 1e-7 * xm, "{kind:?}, {per_side}²: {dx} against {xm}");
+            }
         }
     }
 }
