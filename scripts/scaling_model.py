@@ -77,7 +77,7 @@ def main():
     ap.add_argument("--iterations", default="1:9.4,2:30.8,4:33.5,8:40.0,16:48.1,64:58.9,512:79.7",
                     help="PCG iterations a solve with the multigrid local to P blocks, P:its,...")
     ap.add_argument("--solve-share", type=float, default=0.28, help="the solve's share of a step")
-    ap.add_argument("--levels", type=int, default=6, help="levels of a global multigrid")
+    ap.add_argument("--levels", type=int, default=7, help="levels of a global multigrid")
     ap.add_argument("--dt", type=float, default=0.005, help="the step, s")
     ap.add_argument("--per-rank", type=float, default=1e5, help="weak scaling: particles a rank")
     a = ap.parse_args()

@@ -211,6 +211,10 @@ fn partition_splits_a_case_and_counts_the_halo_exchanges_of_its_steps() {
         // a 2-D section split in two or three: its halo rows are a few per cent
         assert!(halo > 0.01 && halo < 0.5, "{s}");
         assert!(s["imbalance"].as_f64().unwrap() < 0.1, "{s}");
+        // the split's drift over the 5 steps: the metal poured meanwhile, owned by
+        // the box it lies in, leaves the balance by count within a few per cent
+        let drift = s["drift"][0].as_f64().unwrap();
+        assert!(drift >= 0.0 && drift < 0.1, "{s}");
         // every exchange sends its bytes for every halo row
         let bytes = s["bytes"].as_f64().unwrap();
         assert!((bytes - halo * n * per_byte).abs() <= 1e-9 * bytes, "{s}");

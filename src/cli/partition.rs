@@ -58,6 +58,8 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
         let moved = table.position.clone();
         let split = Split {
             before: &table,
+            after: None,
+            until: 0.0,
             moved: &moved,
             time: 0.0,
             steps: 0,
@@ -119,6 +121,8 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
     let moved = moved_rows(&before, &after.table);
     let split = Split {
         before: &before,
+        after: Some(&after.table),
+        until: after.time,
         moved: &moved,
         time: t_split,
         steps,
@@ -139,6 +143,9 @@ fn halo_reach(stages: &[Box<dyn DynStage>], kernel: &KernelConfig) -> (f64, &'st
 /// A state to split, where its rows got to after the steps, and the exchanges.
 struct Split<'a> {
     before: &'a ParticleTable,
+    /// The state after the steps (None without steps), and its time.
+    after: Option<&'a ParticleTable>,
+    until: f64,
     moved: &'a [f64],
     time: f64,
     steps: u64,
@@ -163,7 +170,22 @@ impl Split<'_> {
                 let h = halo(&part, &before.position, d, &before.r0, case_r0, reach);
                 let migrants = part.leavers(moved, d).len() as f64 / steps.max(1) as f64;
                 let row = ParticleTable::bytes_per_row(d);
-                splits.push(traffic(&part, &h, rates, &liquid, &weight, migrants, row));
+                let mut t = traffic(&part, &h, rates, &liquid, &weight, migrants, row);
+                t.drift = self.after.map(|after| {
+                    let w: Vec<f64> = after
+                        .kind
+                        .iter()
+                        .map(|&k| {
+                            if k == Kind::Liquid {
+                                a.liquid_weight
+                            } else {
+                                1.0
+                            }
+                        })
+                        .collect();
+                    part.drift(&after.position, d, &w)
+                });
+                splits.push(t);
             }
         }
         if a.json {
@@ -171,6 +193,7 @@ impl Split<'_> {
                 "case": a.config.display().to_string(),
                 "particles": before.len(),
                 "time": t_split,
+                "until": self.after.map(|_| self.until),
                 "steps": steps,
                 "reach": reach,
                 "reach_stage": widest,
@@ -191,7 +214,10 @@ impl Split<'_> {
         if steps == 0 {
             println!("  no steps taken: the split and its halo only");
         } else {
-            println!("  exchanges a step, counted over {steps} steps:");
+            println!(
+                "  exchanges a step, counted over {steps} steps (to t = {:.6} s; drift: the imbalance by count/work then):",
+                self.until
+            );
         }
         for r in rates {
             println!(
@@ -200,7 +226,7 @@ impl Split<'_> {
             );
         }
         println!(
-            "  {:>5} {:<9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}",
+            "  {:>5} {:<9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9} {:>15}",
             "ranks",
             "method",
             "imbalance",
@@ -214,11 +240,12 @@ impl Split<'_> {
             "msgs",
             "msgs max",
             "sums",
-            "migrants"
+            "migrants",
+            "drift"
         );
         for t in &splits {
             println!(
-                "  {:>5} {:<9} {:>8.2}% {:>7.2}% {:>7.2}% {:>7.2}% {:>7.2}% {:>5} {:>10.3} {:>10.3} {:>9.0} {:>9.0} {:>7.1} {:>9.2}",
+                "  {:>5} {:<9} {:>8.2}% {:>7.2}% {:>7.2}% {:>7.2}% {:>7.2}% {:>5} {:>10.3} {:>10.3} {:>9.0} {:>9.0} {:>7.1} {:>9.2} {:>15}",
                 t.ranks,
                 t.method,
                 100.0 * t.imbalance,
@@ -232,7 +259,8 @@ impl Split<'_> {
                 t.messages,
                 t.messages_max,
                 t.reductions,
-                t.migrants
+                t.migrants,
+                t.drift.map_or("-".into(), |(c, w)| format!("{:.2}%/{:.2}%", 100.0 * c, 100.0 * w))
             );
         }
         Ok(ExitCode::SUCCESS)

@@ -145,6 +145,25 @@ impl Partition {
         imbalance(&as_f64(&self.counts()))
     }
 
+    /// The rank whose box holds point x (the boxes tile space).
+    pub fn owner_of(&self, x: &[f64]) -> u32 {
+        self.regions.iter().position(|r| r.contains(x)).unwrap_or(0) as u32
+    }
+
+    /// The imbalance of the rows of flat positions `position` (another state: rows
+    /// moved, added, removed) with each owned by the box it lies in, by count and by
+    /// `weight`: how far the split has drifted since it was made.
+    pub fn drift(&self, position: &[f64], dim: usize, weight: &[f64]) -> (f64, f64) {
+        let mut count = vec![0.0; self.ranks()];
+        let mut work = vec![0.0; self.ranks()];
+        for (i, &w) in weight.iter().enumerate() {
+            let r = self.owner_of(&position[i * dim..(i + 1) * dim]) as usize;
+            count[r] += 1.0;
+            work[r] += w;
+        }
+        (imbalance(&count), imbalance(&work))
+    }
+
     /// The rows of flat positions `position` (the same rows, moved) that lie
     /// outside the box of the rank that owns them: those a step would migrate.
     pub fn leavers(&self, position: &[f64], dim: usize) -> Vec<usize> {

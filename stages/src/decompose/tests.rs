@@ -172,6 +172,12 @@ fn leavers_are_the_rows_moved_out_of_their_box() {
     p[2 * 9] = 10.2;
     p[0] = 0.1;
     assert_eq!(part.leavers(&p, 2), vec![9]);
+    // the drift: row 9 now on the right, 99 rows against 101
+    let (count, work) = part.drift(&p, 2, &[1.0; 200]);
+    assert!(
+        (count - 0.01).abs() < 1e-12 && (work - 0.01).abs() < 1e-12,
+        "{count} {work}"
+    );
 }
 
 #[test]

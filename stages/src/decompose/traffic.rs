@@ -62,6 +62,9 @@ pub struct Traffic {
     pub messages_max: f64,
     /// Global sums a step.
     pub reductions: f64,
+    /// The imbalance by count and by work of the state after the steps, each row
+    /// owned by the box it lies in then (None without steps): the split's drift.
+    pub drift: Option<(f64, f64)>,
     /// Rows leaving their box a step, and their bytes.
     pub migrants: f64,
     pub migrant_bytes: f64,
@@ -108,6 +111,7 @@ pub fn traffic(
         messages: halo.messages() as f64 * exchanges,
         messages_max: senders as f64 * exchanges,
         reductions: rates.iter().map(|r| r.per_step * r.reductions as f64).sum(),
+        drift: None,
         migrants,
         migrant_bytes: migrants * row_bytes as f64,
     }
