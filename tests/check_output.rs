@@ -168,14 +168,15 @@ fn bench_times_the_steps_after_a_given_time_by_stage() {
 
 #[test]
 fn partition_splits_a_case_and_counts_the_halo_exchanges_of_its_steps() {
-    let partition = |args: &[&str]| {
+    let partition_of = |case: &str, args: &[&str]| {
         common::bin()
             .current_dir(common::repo())
-            .args(["partition", "configs/al_pour_fast_2d.yaml"])
+            .args(["partition", case])
             .args(args)
             .output()
             .unwrap()
     };
+    let partition = |args: &[&str]| partition_of("configs/al_pour_fast_2d.yaml", args);
     let o = partition(&[
         "--steps", "5", "--after", "0.5", "--ranks", "1,2,3", "--json",
     ]);
@@ -192,6 +193,25 @@ fn partition_splits_a_case_and_counts_the_halo_exchanges_of_its_steps() {
     // metal flows by 0.5 s: the solves iterate, two global sums an iteration
     assert!(pcg["per_step"].as_f64().unwrap() > 1.0, "{pcg}");
     assert_eq!(pcg["reductions"], 2);
+    // the pour's inflow writes every column (of the rows it adds) each step, so the
+    // flow's start sends all it reads, 66 B a particle in 2-D
+    let start = |rates: &[serde_json::Value]| {
+        let r = rates
+            .iter()
+            .find(|r| r["stage"] == "flow_step" && r["what"] == "the step's start");
+        r.unwrap()["bytes_per_particle"].as_u64().unwrap()
+    };
+    assert_eq!(start(rates), 66);
+    // without an inflow it sends only what changed since the halo had it: not the
+    // mass (8 B) and material (1 B), which no stage changes once the heat's start
+    // has them, nor the positions (16 B), sent by the heat's start after the move
+    let o = partition_of("configs/sn_bridging_2d.yaml", &["--steps", "2", "--json"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let section: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        start(section["exchanges"].as_array().unwrap()),
+        66 - 8 - 1 - 16
+    );
     let per_byte: f64 = rates
         .iter()
         .map(|r| r["per_step"].as_f64().unwrap() * r["bytes_per_particle"].as_f64().unwrap())

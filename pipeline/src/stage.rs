@@ -144,6 +144,9 @@ pub struct HaloExchange {
     /// Global sums over all ranks that the phase needs, each time it runs.
     pub reductions: u32,
     pub times: Times,
+    /// Sent at the stage's start, of its reads: only the columns that changed since
+    /// the halo last had them need to go (an inner phase's values always go).
+    pub at_start: bool,
 }
 
 impl HaloExchange {
@@ -154,6 +157,15 @@ impl HaloExchange {
             values: 0,
             reductions: 0,
             times,
+            at_start: false,
+        }
+    }
+
+    /// The refresh of `reads` at a stage's start, on each step it works.
+    pub fn at_start(what: &'static str, reads: &[Field]) -> Self {
+        HaloExchange {
+            at_start: true,
+            ..Self::of_fields(what, reads, Times::EachStep(1))
         }
     }
 
@@ -164,6 +176,7 @@ impl HaloExchange {
             values,
             reductions,
             times,
+            at_start: false,
         }
     }
 }
@@ -262,11 +275,7 @@ pub trait Stage: Send + Sync + 'static {
         _dim: usize,
     ) -> Vec<HaloExchange> {
         if self.reach(kernel) > 0.0 {
-            vec![HaloExchange::of_fields(
-                "entry",
-                self.reads(),
-                Times::EachStep(1),
-            )]
+            vec![HaloExchange::at_start("entry", self.reads())]
         } else {
             vec![]
         }

@@ -86,13 +86,15 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
     let (stages, after) = (&runner.setup.stages, &runner.state);
     let config = &runner.setup.case.config;
     let (d, kernel) = (before.dim, &config.kernel);
-    // columns no stage writes stay in a halo row until it leaves the halo
-    let written: BTreeSet<Field> = stages
-        .iter()
-        .flat_map(|s| s.writes().iter().copied())
-        .collect();
+    // a stage's start sends the columns changed since the halo last had them
+    let fresh = start_bytes(stages, kernel, d, from, summary.steps);
     let mut rates = Vec::new();
-    for ((s, st0), st1) in stages.iter().zip(&states).zip(&after.stage_states) {
+    for (((s, st0), st1), start) in stages
+        .iter()
+        .zip(&states)
+        .zip(&after.stage_states)
+        .zip(&fresh)
+    {
         let (x0, x1) = (
             s.halo_exchanges(st0, kernel, d),
             s.halo_exchanges(st1, kernel, d),
@@ -109,12 +111,11 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
                 (Times::Total(a), Times::Total(b)) => (b - a) / steps as f64,
                 (Times::Total(_), _) => 0.0,
             };
-            let bytes = e1
-                .fields
-                .iter()
-                .filter(|f| written.contains(f))
-                .map(|f| f.bytes(d))
-                .sum();
+            let bytes = if e1.at_start {
+                *start
+            } else {
+                e1.fields.iter().map(|f| f.bytes(d)).sum()
+            };
             rates.push(Rate::new(s.name(), e1, bytes, per_step));
         }
     }
@@ -130,6 +131,57 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
         rates,
     };
     split.print(&a, config.r0)
+}
+
+/// Each stage's start refresh, in bytes a halo row (rounded to whole bytes as an
+/// average over the times it runs): over the steps `from + 1 ..= to`, in the chain's
+/// order, a stage that works on a step sends the columns it reads that a stage wrote
+/// since the halo last had them, and its writes leave the halo's copy stale. A halo
+/// row arrives whole, so a column no stage writes never goes again. The steps are
+/// gone through twice and the second pass counted, so that the first step's start
+/// does not count what the window before it wrote.
+fn start_bytes(
+    stages: &[Box<dyn DynStage>],
+    kernel: &KernelConfig,
+    d: usize,
+    from: u64,
+    to: u64,
+) -> Vec<usize> {
+    let mut stale: BTreeSet<Field> = BTreeSet::new();
+    let mut sent = vec![(0usize, 0usize); stages.len()];
+    for pass in 0..2 {
+        for k in from + 1..=to {
+            for (s, acc) in stages.iter().zip(sent.iter_mut()) {
+                if !k.is_multiple_of(s.every_steps()) {
+                    continue;
+                }
+                if s.reach(kernel) > 0.0 {
+                    let reads = s.reads();
+                    let bytes: usize = reads
+                        .iter()
+                        .filter(|f| stale.contains(f))
+                        .map(|f| f.bytes(d))
+                        .sum();
+                    for f in reads {
+                        stale.remove(f);
+                    }
+                    if pass == 1 {
+                        *acc = (acc.0 + bytes, acc.1 + 1);
+                    }
+                }
+                stale.extend(s.writes().iter().copied());
+            }
+        }
+    }
+    sent.iter()
+        .map(|&(b, n)| {
+            if n > 0 {
+                (b as f64 / n as f64).round() as usize
+            } else {
+                0
+            }
+        })
+        .collect()
 }
 
 /// The halo's depth: the farthest any stage reads, and the stage.

@@ -84,7 +84,7 @@ impl Stage for FlowStep {
     fn halo_exchanges(&self, s: &FlowState, _k: &KernelConfig, d: usize) -> Vec<HaloExchange> {
         let passes = Times::EachStep(self.p.corrections as u32);
         let mut x = vec![
-            HaloExchange::of_fields("the step's start", self.reads(), Times::EachStep(1)),
+            HaloExchange::at_start("the step's start", self.reads()),
             // n* and the source at the predicted positions (the last pass's: the
             // corrected ones)
             HaloExchange::of_values("predicted positions and velocities", 2 * d, 0, passes),

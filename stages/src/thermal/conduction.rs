@@ -654,10 +654,9 @@ impl Stage for ThermalStep {
         conduction_kernel(kernel, self.dim).ratio
     }
     fn halo_exchanges(&self, s: &ThermalState, _k: &KernelConfig, _d: usize) -> Vec<HaloExchange> {
-        let mut x = vec![HaloExchange::of_fields(
+        let mut x = vec![HaloExchange::at_start(
             "the heat step's start",
             self.reads(),
-            Times::EachStep(1),
         )];
         match self.scheme {
             // each sub-step after a step's first reads the enthalpies it changed
