@@ -108,8 +108,8 @@ pub const AIR_FIELDS: &[Field] = &[
 pub const SCENE_FIELDS: &[Field] = AIR_FIELDS.split_at(AIR_FIELDS.len() - 1).0;
 
 impl Field {
-    /// Bytes of the field per particle in a `dim`-dimensional table (0 for
-    /// [`Field::AirSites`], a property of positions and kinds).
+    /// Bytes of the field per particle in a `dim`-dimensional table, as the table
+    /// holds it (0 for [`Field::AirSites`], a property of positions and kinds).
     pub fn bytes(self, dim: usize) -> usize {
         match self {
             Field::Kind | Field::Material => 1,

@@ -172,10 +172,13 @@ impl ParticleTable {
             .finish()
     }
 
-    /// Bytes a row takes in memory (one copy of the table): id, kind, material,
-    /// position and velocity, the f64 columns.
+    /// Bytes a row takes in memory (one copy of the table): the id and every column.
     pub fn bytes_per_row(d: usize) -> usize {
-        4 + 1 + 1 + 2 * d * 8 + 11 * 8
+        std::mem::size_of::<u32>()
+            + crate::stage::COLUMN_FIELDS
+                .iter()
+                .map(|f| f.bytes(d))
+                .sum::<usize>()
     }
 
     /// V_i = r0_i^d of every row.
@@ -346,5 +349,21 @@ impl ParticleTable {
             return Err("an id is not below next_id".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row is its id (u32), kind and material (a byte each), position and velocity
+    /// (d f64 each), seven f64 columns, the freezing record (three f64) and dh/dt.
+    #[test]
+    fn a_row_takes_the_bytes_of_its_columns() {
+        assert_eq!(std::mem::size_of::<Kind>(), 1);
+        for d in [2, 3] {
+            assert_eq!(ParticleTable::bytes_per_row(d), 4 + 2 + 16 * d + 7 * 8 + 24 + 8);
+        }
+        assert_eq!(ParticleTable::bytes_per_row(3), 142);
     }
 }
