@@ -168,14 +168,8 @@ fn bench_times_the_steps_after_a_given_time_by_stage() {
 
 #[test]
 fn partition_splits_a_case_and_counts_the_halo_exchanges_of_its_steps() {
-    let partition_of = |case: &str, args: &[&str]| {
-        common::bin()
-            .current_dir(common::repo())
-            .args(["partition", case])
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let partition_of =
+        |case: &str, args: &[&str]| common::in_repo(&[&["partition", case], args].concat());
     let partition = |args: &[&str]| partition_of("configs/al_pour_fast_2d.yaml", args);
     let o = partition(&[
         "--steps", "5", "--after", "0.5", "--ranks", "1,2,3", "--json",
@@ -234,7 +228,7 @@ fn partition_splits_a_case_and_counts_the_halo_exchanges_of_its_steps() {
         // the split's drift over the 5 steps: the metal poured meanwhile, owned by
         // the box it lies in, leaves the balance by count within a few per cent
         let drift = s["drift"][0].as_f64().unwrap();
-        assert!(drift >= 0.0 && drift < 0.1, "{s}");
+        assert!((0.0..0.1).contains(&drift), "{s}");
         // every exchange sends its bytes for every halo row
         let bytes = s["bytes"].as_f64().unwrap();
         assert!((bytes - halo * n * per_byte).abs() <= 1e-9 * bytes, "{s}");
@@ -245,18 +239,7 @@ fn partition_splits_a_case_and_counts_the_halo_exchanges_of_its_steps() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("no steps taken"), "{out}");
     // a wider Laplacian widens the halo: the flow and the heat read its pairs
-    let o = common::bin()
-        .current_dir(common::repo())
-        .args([
-            "partition",
-            "configs/al_pour_fast_2d.yaml",
-            "--steps",
-            "0",
-            "--json",
-        ])
-        .args(["--set", "kernel.re_laplacian=3.1"])
-        .output()
-        .unwrap();
+    let o = partition(&["--steps", "0", "--json", "--set", "kernel.re_laplacian=3.1"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["reach"], 3.1, "{v}");

@@ -362,7 +362,10 @@ mod tests {
     fn a_row_takes_the_bytes_of_its_columns() {
         assert_eq!(std::mem::size_of::<Kind>(), 1);
         for d in [2, 3] {
-            assert_eq!(ParticleTable::bytes_per_row(d), 4 + 2 + 16 * d + 7 * 8 + 24 + 8);
+            assert_eq!(
+                ParticleTable::bytes_per_row(d),
+                4 + 2 + 16 * d + 7 * 8 + 24 + 8
+            );
         }
         assert_eq!(ParticleTable::bytes_per_row(3), 142);
     }

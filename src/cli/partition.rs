@@ -14,10 +14,10 @@ use std::sync::atomic::AtomicBool;
 use anyhow::Result;
 use mpscast_pipeline::budget::Limits;
 use mpscast_pipeline::config::KernelConfig;
-use mpscast_pipeline::stage::Times;
+use mpscast_pipeline::stage::{HaloExchange, Times};
 use mpscast_pipeline::{DynStage, Field, Kind, ParticleTable, RunSetup};
 use mpscast_stages::decompose::traffic::{traffic, Rate, Traffic};
-use mpscast_stages::decompose::{halo, Method, Partition};
+use mpscast_stages::decompose::{HaloSearch, Method, Partition};
 
 use super::bench::start_at;
 use super::run::load_case;
@@ -54,17 +54,12 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
         let registry = mpscast_stages::registry();
         let (setup, table) =
             RunSetup::prepare_within(load_case(Some(a.config), a.set)?, &registry, &Limits::NONE)?;
-        let reach = halo_reach(&setup.stages, &setup.case.config.kernel);
-        let moved = table.position.clone();
         let split = Split {
             before: &table,
-            after: None,
-            until: 0.0,
-            moved: &moved,
             time: 0.0,
-            steps: 0,
-            reach,
+            reach: halo_reach(&setup.stages, &setup.case.config.kernel),
             rates: vec![],
+            stepped: None,
         };
         return split.print(&a, setup.case.config.r0);
     }
@@ -82,33 +77,32 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
     let summary = runner.run(&AtomicBool::new(false), &mut |_| {});
     let _ = std::fs::remove_dir_all(&tmp);
     let summary = summary?;
-    let steps = summary.steps - from;
+    let (to, steps) = (summary.steps, summary.steps - from);
     let (stages, after) = (&runner.setup.stages, &runner.state);
     let config = &runner.setup.case.config;
     let (d, kernel) = (before.dim, &config.kernel);
-    // a stage's start sends the columns changed since the halo last had them
-    let fresh = start_bytes(stages, kernel, d, from, summary.steps);
-    let mut rates = Vec::new();
-    for (((s, st0), st1), start) in stages
+    // each stage's exchanges with the counts before and after the steps
+    let exchanges: Vec<(Vec<HaloExchange>, Vec<HaloExchange>)> = stages
         .iter()
         .zip(&states)
         .zip(&after.stage_states)
-        .zip(&fresh)
-    {
-        let (x0, x1) = (
-            s.halo_exchanges(st0, kernel, d),
-            s.halo_exchanges(st1, kernel, d),
-        );
-        for (e0, e1) in x0.iter().zip(&x1) {
-            let per_step = match (e0.times, e1.times) {
-                (Times::EachStep(n), _) => {
-                    let every = s.every_steps();
-                    let worked = (from + 1..=summary.steps)
-                        .filter(|k| k.is_multiple_of(every))
-                        .count();
-                    n as f64 * worked as f64 / steps as f64
-                }
-                (Times::Total(a), Times::Total(b)) => (b - a) / steps as f64,
+        .map(|((s, st0), st1)| {
+            (
+                s.halo_exchanges(st0, kernel, d),
+                s.halo_exchanges(st1, kernel, d),
+            )
+        })
+        .collect();
+    let fresh = start_bytes(stages, &exchanges, d, from, to);
+    let mut rates = Vec::new();
+    for ((s, (x0, x1)), start) in stages.iter().zip(&exchanges).zip(&fresh) {
+        let worked = (from + 1..=to)
+            .filter(|k| k.is_multiple_of(s.every_steps()))
+            .count();
+        for (e0, e1) in x0.iter().zip(x1) {
+            let times = match (e0.times, e1.times) {
+                (Times::EachStep(n), _) => n as f64 * worked as f64,
+                (Times::Total(a), Times::Total(b)) => b - a,
                 (Times::Total(_), _) => 0.0,
             };
             let bytes = if e1.at_start {
@@ -116,55 +110,58 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
             } else {
                 e1.fields.iter().map(|f| f.bytes(d)).sum()
             };
-            rates.push(Rate::new(s.name(), e1, bytes, per_step));
+            rates.push(Rate::new(s.name(), e1, bytes, times / steps as f64));
         }
     }
-    let moved = moved_rows(&before, &after.table);
     let split = Split {
         before: &before,
-        after: Some(&after.table),
-        until: after.time,
-        moved: &moved,
         time: t_split,
-        steps,
         reach: halo_reach(stages, kernel),
         rates,
+        stepped: Some(Stepped {
+            after: &after.table,
+            until: after.time,
+            steps,
+            moved: moved_rows(&before, &after.table),
+        }),
     };
     split.print(&a, config.r0)
 }
 
-/// Each stage's start refresh, in bytes a halo row (rounded to whole bytes as an
-/// average over the times it runs): over the steps `from + 1 ..= to`, in the chain's
-/// order, a stage that works on a step sends the columns it reads that a stage wrote
-/// since the halo last had them, and its writes leave the halo's copy stale. A halo
-/// row arrives whole, so a column no stage writes never goes again. The steps are
-/// gone through twice and the second pass counted, so that the first step's start
-/// does not count what the window before it wrote.
+/// Each stage's start refresh (its [`HaloExchange::at_start`] exchange, if it has
+/// one), in bytes a halo row, rounded to whole bytes as an average over the times it
+/// runs. Over the steps `from + 1 ..= to`, in the chain's order, a stage that works on
+/// a step sends the columns of its start refresh that a stage wrote since the halo
+/// last had them, and its writes leave the halo's copy stale. A halo row arrives
+/// whole, so a column no stage writes never goes again. The steps are gone through
+/// twice and the second pass counted, so that the first step's start does not count
+/// what the window before it wrote.
 fn start_bytes(
     stages: &[Box<dyn DynStage>],
-    kernel: &KernelConfig,
+    exchanges: &[(Vec<HaloExchange>, Vec<HaloExchange>)],
     d: usize,
     from: u64,
     to: u64,
 ) -> Vec<usize> {
+    let starts: Vec<Option<&[Field]>> = exchanges
+        .iter()
+        .map(|(_, x)| x.iter().find(|e| e.at_start).map(|e| &e.fields[..]))
+        .collect();
     let mut stale: BTreeSet<Field> = BTreeSet::new();
     let mut sent = vec![(0usize, 0usize); stages.len()];
     for pass in 0..2 {
         for k in from + 1..=to {
-            for (s, acc) in stages.iter().zip(sent.iter_mut()) {
+            for ((s, start), acc) in stages.iter().zip(&starts).zip(sent.iter_mut()) {
                 if !k.is_multiple_of(s.every_steps()) {
                     continue;
                 }
-                if s.reach(kernel) > 0.0 {
-                    let reads = s.reads();
-                    let bytes: usize = reads
+                if let Some(fields) = start {
+                    let bytes: usize = fields
                         .iter()
-                        .filter(|f| stale.contains(f))
+                        // sent now: the halo has it
+                        .filter(|f| stale.remove(f))
                         .map(|f| f.bytes(d))
                         .sum();
-                    for f in reads {
-                        stale.remove(f);
-                    }
                     if pass == 1 {
                         *acc = (acc.0 + bytes, acc.1 + 1);
                     }
@@ -192,64 +189,81 @@ fn halo_reach(stages: &[Box<dyn DynStage>], kernel: &KernelConfig) -> (f64, &'st
         .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a })
 }
 
-/// A state to split, where its rows got to after the steps, and the exchanges.
+/// Each row's work: `liquid_weight` for a liquid row, 1 for any other.
+fn work_of(t: &ParticleTable, liquid_weight: f64) -> Vec<f64> {
+    t.kind
+        .iter()
+        .map(|&k| {
+            if k == Kind::Liquid {
+                liquid_weight
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
+/// A state to split, the exchanges of its steps, and where its rows went.
 struct Split<'a> {
     before: &'a ParticleTable,
-    /// The state after the steps (None without steps), and its time.
-    after: Option<&'a ParticleTable>,
-    until: f64,
-    moved: &'a [f64],
     time: f64,
-    steps: u64,
     reach: (f64, &'static str),
     rates: Vec<Rate>,
+    /// None with no steps taken (the scene split alone).
+    stepped: Option<Stepped<'a>>,
+}
+
+/// The state after the steps.
+struct Stepped<'a> {
+    after: &'a ParticleTable,
+    until: f64,
+    steps: u64,
+    /// `before`'s rows at their positions after the steps.
+    moved: Vec<f64>,
 }
 
 impl Split<'_> {
     fn print(&self, a: &PartitionArgs, case_r0: f64) -> Result<ExitCode> {
-        let (before, moved, rates, steps, t_split) =
-            (self.before, self.moved, &self.rates, self.steps, self.time);
+        let (before, rates, t_split) = (self.before, &self.rates, self.time);
         let (reach, widest) = self.reach;
         let d = before.dim;
         let liquid: Vec<bool> = before.kind.iter().map(|k| *k == Kind::Liquid).collect();
-        let w = a.liquid_weight;
-        let weight: Vec<f64> = liquid.iter().map(|&l| if l { w } else { 1.0 }).collect();
+        let weight = work_of(before, a.liquid_weight);
+        let after_weight = self
+            .stepped
+            .as_ref()
+            .map(|s| work_of(s.after, a.liquid_weight));
+        let search = HaloSearch::new(&before.position, d, &before.r0, case_r0, reach);
+        let row = ParticleTable::bytes_per_row(d);
         let mut splits: Vec<Traffic> = Vec::new();
         for &n in a.ranks {
             for &m in a.methods {
                 let by = a.by_work.then_some(&weight[..]);
                 let part = Partition::new(&before.position, d, n, m, by);
-                let h = halo(&part, &before.position, d, &before.r0, case_r0, reach);
-                let migrants = part.leavers(moved, d).len() as f64 / steps.max(1) as f64;
-                let row = ParticleTable::bytes_per_row(d);
-                let mut t = traffic(&part, &h, rates, &liquid, &weight, migrants, row);
-                t.drift = self.after.map(|after| {
-                    let w: Vec<f64> = after
-                        .kind
-                        .iter()
-                        .map(|&k| {
-                            if k == Kind::Liquid {
-                                a.liquid_weight
-                            } else {
-                                1.0
-                            }
-                        })
-                        .collect();
-                    part.drift(&after.position, d, &w)
+                let h = search.halo(&part);
+                let migrants = self.stepped.as_ref().map_or(0.0, |s| {
+                    part.leavers(&s.moved, d).len() as f64 / s.steps as f64
                 });
+                let mut t = traffic(&part, &h, rates, &liquid, &weight, migrants, row);
+                t.drift = self
+                    .stepped
+                    .as_ref()
+                    .zip(after_weight.as_ref())
+                    .map(|(s, w)| part.drift(&s.after.position, d, w));
                 splits.push(t);
             }
         }
+        let steps = self.stepped.as_ref().map_or(0, |s| s.steps);
         if a.json {
             let out = serde_json::json!({
                 "case": a.config.display().to_string(),
                 "particles": before.len(),
                 "time": t_split,
-                "until": self.after.map(|_| self.until),
+                "until": self.stepped.as_ref().map(|s| s.until),
                 "steps": steps,
                 "reach": reach,
                 "reach_stage": widest,
-                "liquid_weight": w,
+                "liquid_weight": a.liquid_weight,
                 "split_by": if a.by_work { "work" } else { "count" },
                 "liquid": liquid.iter().filter(|&&l| l).count(),
                 "exchanges": rates,
@@ -263,13 +277,12 @@ impl Split<'_> {
             a.config.display(),
             before.len(),
         );
-        if steps == 0 {
-            println!("  no steps taken: the split and its halo only");
-        } else {
-            println!(
+        match &self.stepped {
+            None => println!("  no steps taken: the split and its halo only"),
+            Some(s) => println!(
                 "  exchanges a step, counted over {steps} steps (to t = {:.6} s; drift: the imbalance by count/work then):",
-                self.until
-            );
+                s.until
+            ),
         }
         for r in rates {
             println!(

@@ -33,6 +33,16 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The binary run with `args` from the repository's root (the cases' paths are
+/// relative to it); its output, whatever its status.
+pub fn in_repo(args: &[&str]) -> Output {
+    bin()
+        .current_dir(repo())
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
 pub fn run_ok(args: &[&str]) -> Output {
     let out = bin().args(args).output().expect("binary runs");
     assert!(

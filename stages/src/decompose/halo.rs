@@ -34,60 +34,75 @@ impl Halo {
 /// in 3-D).
 const BLOCK: usize = 1 << 18;
 
-/// The halo of every rank of `part` for pairs within `reach` × max(r0_i, r0_j),
-/// `case_r0` the spacing the classes are counted from.
-pub fn halo(
-    part: &Partition,
-    position: &[f64],
+/// The pairs of one state within `reach` × max(r0_i, r0_j): the grids are binned
+/// once, and each split's halo is found from them.
+pub struct HaloSearch<'a> {
+    position: &'a [f64],
     dim: usize,
-    r0: &[f64],
-    case_r0: f64,
+    r0: &'a [f64],
     reach: f64,
-) -> Halo {
-    let n = part.rank.len();
-    let ranks = part.ranks();
-    let mut from = vec![vec![]; ranks];
-    if ranks == 1 || n == 0 || reach <= 0.0 {
-        return Halo { from };
+    grids: ClassGrids,
+}
+
+impl<'a> HaloSearch<'a> {
+    /// The search of the rows of flat positions `position` (`dim` per row) with sizes
+    /// `r0`, `case_r0` the spacing the classes are counted from.
+    pub fn new(position: &'a [f64], dim: usize, r0: &'a [f64], case_r0: f64, reach: f64) -> Self {
+        HaloSearch {
+            position,
+            dim,
+            r0,
+            reach,
+            grids: ClassGrids::build(position, dim, r0, case_r0, reach, None),
+        }
     }
-    let widest = reach * r0.iter().cloned().fold(0.0, f64::max);
-    let near: Vec<usize> = (0..n)
-        .filter(|&i| {
-            let x = &position[i * dim..(i + 1) * dim];
-            part.regions[part.rank[i] as usize].depth(x) < widest
-        })
-        .collect();
-    let grids = ClassGrids::build(position, dim, r0, case_r0, reach, None);
-    // (receiving rank, row) for every row in another rank's halo
-    let mut sent: Vec<(u32, u32)> = Vec::new();
-    for block in near.chunks(BLOCK) {
+
+    /// The halo of every rank of `part`, a split of the same rows.
+    pub fn halo(&self, part: &Partition) -> Halo {
+        let (n, d) = (part.rank.len(), self.dim);
+        let mut from = vec![vec![]; part.ranks()];
+        if part.ranks() == 1 || n == 0 || self.reach <= 0.0 {
+            return Halo { from };
+        }
+        let widest = self.reach * self.r0.iter().cloned().fold(0.0, f64::max);
+        let near: Vec<usize> = (0..n)
+            .filter(|&i| {
+                let x = &self.position[i * d..(i + 1) * d];
+                part.regions[part.rank[i] as usize].depth(x) < widest
+            })
+            .collect();
+        // (receiving rank, row) for every row in another rank's halo
+        let mut sent: Vec<(u32, u32)> = Vec::new();
         let mut query = vec![false; n];
-        for &i in block {
-            query[i] = true;
+        for block in near.chunks(BLOCK) {
+            for &i in block {
+                query[i] = true;
+            }
+            let nl = self.grids.neighbours(self.position, self.r0, Some(&query));
+            for &j in block {
+                query[j] = false;
+                let owner = part.rank[j];
+                let mut to: Vec<u32> = nl
+                    .of(j)
+                    .iter()
+                    .map(|&i| part.rank[i as usize])
+                    .filter(|&a| a != owner)
+                    .collect();
+                to.sort_unstable();
+                to.dedup();
+                sent.extend(to.into_iter().map(|a| (a, j as u32)));
+            }
         }
-        let nl = grids.neighbours(position, r0, Some(&query));
-        for &j in block {
-            let owner = part.rank[j];
-            let mut to: Vec<u32> = nl
-                .of(j)
-                .iter()
-                .map(|&i| part.rank[i as usize])
-                .filter(|&a| a != owner)
-                .collect();
-            to.sort_unstable();
-            to.dedup();
-            sent.extend(to.into_iter().map(|a| (a, j as u32)));
+        sent.sort_unstable();
+        sent.dedup();
+        for (a, j) in sent {
+            let b = part.rank[j as usize];
+            let list: &mut Vec<(u32, usize)> = &mut from[a as usize];
+            match list.binary_search_by_key(&b, |&(r, _)| r) {
+                Ok(k) => list[k].1 += 1,
+                Err(k) => list.insert(k, (b, 1)),
+            }
         }
+        Halo { from }
     }
-    sent.sort_unstable();
-    sent.dedup();
-    for (a, j) in sent {
-        let b = part.rank[j as usize];
-        let list: &mut Vec<(u32, usize)> = &mut from[a as usize];
-        match list.binary_search_by_key(&b, |&(r, _)| r) {
-            Ok(k) => list[k].1 += 1,
-            Err(k) => list.insert(k, (b, 1)),
-        }
-    }
-    Halo { from }
 }

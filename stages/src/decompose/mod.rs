@@ -13,15 +13,15 @@ mod halo;
 mod slabs;
 pub mod traffic;
 
-pub use halo::{halo, Halo};
+pub use halo::{Halo, HaloSearch};
 
 /// How the particles are split.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
-    /// Recursive coordinate bisection by count: each box is cut across its longest
-    /// side at the particle that splits its ranks' share.
+    /// Recursive coordinate bisection: each box is cut across its longest side at
+    /// the particle that splits its ranks' share of the count (or the weight).
     Bisection,
-    /// Slabs across the longest side of the whole domain, equal counts.
+    /// Slabs across the longest side of the whole domain, equal counts (or weights).
     Slabs,
 }
 
@@ -52,12 +52,12 @@ impl Region {
     /// the sides at ±∞ (the domain's outside) do not count.
     pub fn depth(&self, x: &[f64]) -> f64 {
         let mut d = f64::INFINITY;
-        for a in 0..x.len() {
-            if self.lo[a].is_finite() {
-                d = d.min(x[a] - self.lo[a]);
+        for ((&x, &lo), &hi) in x.iter().zip(&self.lo).zip(&self.hi) {
+            if lo.is_finite() {
+                d = d.min(x - lo);
             }
-            if self.hi[a].is_finite() {
-                d = d.min(self.hi[a] - x[a]);
+            if hi.is_finite() {
+                d = d.min(hi - x);
             }
         }
         d
@@ -122,20 +122,11 @@ impl Partition {
         c
     }
 
-    /// Rows with `marked` owned by each rank.
-    pub fn counts_of(&self, marked: &[bool]) -> Vec<usize> {
-        let mut c = vec![0; self.ranks()];
-        for (&r, _) in self.rank.iter().zip(marked).filter(|(_, &m)| m) {
-            c[r as usize] += 1;
-        }
-        c
-    }
-
-    /// The sum of `weight` over each rank's rows.
-    pub fn sums_of(&self, weight: &[f64]) -> Vec<f64> {
+    /// The sum of `weight(i)` over each rank's rows i.
+    pub fn sums_of(&self, weight: impl Fn(usize) -> f64) -> Vec<f64> {
         let mut c = vec![0.0; self.ranks()];
-        for (&r, &w) in self.rank.iter().zip(weight) {
-            c[r as usize] += w;
+        for (i, &r) in self.rank.iter().enumerate() {
+            c[r as usize] += weight(i);
         }
         c
     }

@@ -11,6 +11,15 @@ fn lattice(nx: usize, ny: usize, h: f64) -> Vec<f64> {
     p
 }
 
+/// A 20 × 10 lattice of spacing 1 in two slabs cut at x = 10, and its halo within
+/// 2.1 spacings.
+fn two_slabs() -> (Vec<f64>, Partition, Halo) {
+    let p = lattice(20, 10, 1.0);
+    let part = Partition::new(&p, 2, 2, Method::Slabs, None);
+    let h = HaloSearch::new(&p, 2, &[1.0; 200], 1.0, 2.1).halo(&part);
+    (p, part, h)
+}
+
 #[test]
 fn bisection_splits_a_lattice_into_equal_boxes_that_own_their_rows() {
     let p = lattice(40, 20, 1.0);
@@ -89,15 +98,16 @@ fn a_halo_holds_the_rows_of_the_other_rank_within_the_reach() {
     // two slabs of a 20 × 10 lattice cut at x = 10: with a reach of 2.1 spacings a
     // rank receives the other's two columns next to the cut (x = 10.5, 11.5 for the
     // left one), 20 rows, in one message
-    let p = lattice(20, 10, 1.0);
-    let r0 = vec![1.0; 200];
-    let part = Partition::new(&p, 2, 2, Method::Slabs, None);
-    let h = halo(&part, &p, 2, &r0, 1.0, 2.1);
+    let (p, part, h) = two_slabs();
     assert_eq!(h.sizes(), vec![20, 20]);
     assert_eq!(h.messages(), 2);
     assert_eq!(h.from[0], vec![(1, 20)]);
     // a reach of 3.1: three columns
-    assert_eq!(halo(&part, &p, 2, &r0, 1.0, 3.1).sizes(), vec![30, 30]);
+    let r0 = vec![1.0; 200];
+    assert_eq!(
+        HaloSearch::new(&p, 2, &r0, 1.0, 3.1).halo(&part).sizes(),
+        vec![30, 30]
+    );
 }
 
 #[test]
@@ -125,23 +135,23 @@ fn a_coarse_particle_reaches_across_the_cut_by_its_own_radius() {
             },
         ],
     };
-    let h = halo(&cut_at_11, &p, 2, &r0, 1.0, 2.1);
+    let h = HaloSearch::new(&p, 2, &r0, 1.0, 2.1).halo(&cut_at_11);
     assert_eq!(h.sizes(), vec![1, 1]);
     // the same particles in two equal slabs (cut at 5): the fine rows within 2.1 of
     // the cut on either side; the coarse one, 9.0 from the left rank's nearest row,
     // is in no halo
     let part = Partition::new(&p, 2, 2, Method::Slabs, None);
     assert_eq!(part.counts(), vec![5, 6]);
-    assert_eq!(halo(&part, &p, 2, &r0, 1.0, 2.1).sizes(), vec![2, 2]);
+    assert_eq!(
+        HaloSearch::new(&p, 2, &r0, 1.0, 2.1).halo(&part).sizes(),
+        vec![2, 2]
+    );
 }
 
 #[test]
 fn the_traffic_counts_bytes_and_messages_of_each_exchange() {
     use mpscast_pipeline::stage::{HaloExchange, Times};
-    let p = lattice(20, 10, 1.0);
-    let r0 = vec![1.0; 200];
-    let part = Partition::new(&p, 2, 2, Method::Slabs, None);
-    let h = halo(&part, &p, 2, &r0, 1.0, 2.1);
+    let (_, part, h) = two_slabs();
     let x = HaloExchange::of_values("search direction", 1, 2, Times::Total(30.0));
     use traffic::Rate;
     let rates = [
@@ -165,8 +175,7 @@ fn the_traffic_counts_bytes_and_messages_of_each_exchange() {
 
 #[test]
 fn leavers_are_the_rows_moved_out_of_their_box() {
-    let mut p = lattice(20, 10, 1.0);
-    let part = Partition::new(&p, 2, 2, Method::Slabs, None);
+    let (mut p, part, _) = two_slabs();
     assert!(part.leavers(&p, 2).is_empty());
     // row 9 (x = 9.5) moves across the cut at 10; row 0 moves within its box
     p[2 * 9] = 10.2;
@@ -192,6 +201,6 @@ fn a_weighted_split_balances_the_weight() {
         let part = Partition::new(&p, 2, 2, m, Some(&w));
         assert_eq!(part.regions[0].hi[0], 10.0, "{m:?}");
         assert_eq!(part.counts(), vec![200, 600]);
-        assert_eq!(imbalance(&part.sums_of(&w)), 0.0);
+        assert_eq!(imbalance(&part.sums_of(|i| w[i])), 0.0);
     }
 }

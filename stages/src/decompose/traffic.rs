@@ -96,8 +96,8 @@ pub fn traffic(
         ranks: part.ranks(),
         method: part.method.name(),
         imbalance: part.imbalance(),
-        liquid_imbalance: super::imbalance(&super::as_f64(&part.counts_of(liquid))),
-        work_imbalance: super::imbalance(&part.sums_of(work)),
+        liquid_imbalance: super::imbalance(&part.sums_of(|i| f64::from(u8::from(liquid[i])))),
+        work_imbalance: super::imbalance(&part.sums_of(|i| work[i])),
         halo_fraction: if n > 0 { total as f64 / n as f64 } else { 0.0 },
         halo_fraction_max: sizes
             .iter()

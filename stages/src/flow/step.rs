@@ -369,7 +369,7 @@ impl FlowStep {
         let local = self.p.preconditioner_blocks.filter(|&n| n > 1).map(|n| {
             let at: Vec<f64> = rows
                 .iter()
-                .flat_map(|&i| pos[i * d..(i + 1) * d].to_vec())
+                .flat_map(|&i| pos[i * d..(i + 1) * d].iter().copied())
                 .collect();
             let part = Partition::new(&at, d, n, Method::Bisection, None);
             sc.csr.within_blocks(&part.rank)
