@@ -66,13 +66,17 @@ domain: {min: [-0.04, -0.022], max: [0.04, 0.046]}
 time:
   end: 600
   until_solid: true
-  dt_max: 0.02
+  # 0.04 s: the creeping melt's volume follows the creep predictor's step, not Δt
+  # (creep_displacement, below; docs/notes.md, 2026-12-24 (afternoon))
+  dt_max: 0.04
 stages:
   # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term.
-  # The neighbour-distribution surface test keeps the top layer's classification from
-  # flipping with the predictor's step (Δt² κ g = 0.05 r0): with the density test alone
-  # the melt falls into a period-2 pressure oscillation from t = 3.9 s (README).
-  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8,
+  # creep_displacement: κ follows Δt so that the predictor moves the melt 0.0015 r0 a
+  # step, as in the 3-D case. The neighbour-distribution surface test keeps the top
+  # layer's classification from flipping with the predictor's step: with the density
+  # test alone the melt fell into a period-2 pressure oscillation from t = 3.9 s
+  # (κ 0.025 at Δt 0.02 s, 0.05 r0 a step; README).
+  - flow_step: {creep: true, creep_displacement: 0.0015, collision_distance: 0.8,
       surface_test: neighbour_distribution}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, 0.0], max: [0.0175, 0.045]}}
   - thermal_step: {held: [air]}

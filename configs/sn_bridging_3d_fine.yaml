@@ -68,28 +68,26 @@ domain: {min: [-0.04, -0.04, -0.022], max: [0.04, 0.04, 0.046]}
 time:
   end: 600
   until_solid: true
-  # 0.005 s, not the 2-D section's 0.02: each creep predictor moves the melt
-  # Δt² κ g, 0.05 r0 at 0.02 s, which in 3-D breaks the cubic lattice into a denser
-  # disordered packing at the same number density (interior +10 % within 5 s, the top
-  # 0.67 mm down, voids +93 % of the deficit); at 0.01 s: +28 %; at 0.005 s: +18 %;
-  # at 0.005 s with κ = 0.0125 (below), 0.0015 r0 a step: +5.7 % (docs/notes.md)
-  dt_max: 0.005
+  # 0.04 s, as configs/sn_bridging_3d.yaml: the creeping melt's volume follows the
+  # creep predictor's step (creep_displacement, below), not Δt. The heat takes
+  # explicit sub-steps within its limit of about 5 ms at 1 mm.
+  dt_max: 0.04
 stages:
   # creep flow for the slowly moving melt (Hirata & Anzai 2011): no inertia term.
   # The 2-D section uses the neighbour-distribution surface test against a period-2
   # pressure oscillation; here that test left a thin gap along the mold, 34.7 mm deep,
   # and voids +35 % of the deficit (−3.2 % without it), so this case keeps the
   # density test (README).
-  # κ = 0.0125, half the 2-D section's: the predictor's step Δt² κ g halves at the
-  # same Δt (halving Δt instead would double the steps). The creep velocity Δt κ g is
-  # still 0.6 mm/s, far above the ≈ 0.02 mm/s at which the top sinks as it freezes.
+  # creep_displacement: κ follows Δt so that the predictor moves the melt 0.0015 r0 a
+  # step (κ = 9.6e-5 at 0.04 s; the creep velocity Δt κ g is then 0.038 mm/s, above
+  # the ≈ 0.02 mm/s at which the top sinks as it freezes).
   # neighbour_skin: the melt moves a fraction of a per cent of r0 a step, so the
   # neighbour candidates within reach + 0.3 r0 serve many steps (the same pairs as a
   # fresh search; docs/notes.md, 2026-12-22).
   # preconditioner: the multigrid reaches the same relative residual 1e-8 in about 9
   # iterations against IC(0)'s 35 on this case's 33 000 metal rows, in half the time
   # (docs/notes.md, 2026-12-24).
-  - flow_step: {creep: true, gravity_scale: 0.0125, collision_distance: 0.8, neighbour_skin: 0.3,
+  - flow_step: {creep: true, creep_displacement: 0.0015, collision_distance: 0.8, neighbour_skin: 0.3,
       preconditioner: multigrid}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, -0.0175, 0.0], max: [0.0175, 0.0175, 0.045]}}
   # neighbour_skin: the same for the heat's pairs (built again when air moves a site)

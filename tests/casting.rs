@@ -762,6 +762,24 @@ fn sn_bridging_2d_pipe_and_balance() {
     );
 }
 
+/// Issue 20, item 2, on the Sn section: with the creep predictor's step held
+/// (`creep_displacement`), the voids stay within 10 % of the deficit at half and twice
+/// the case's Δt (0.02 and 0.08 s; the case itself is `sn_bridging_2d_pipe_and_balance`).
+/// With κ held instead, Δt 0.04 s left the domain at 427 s (docs/notes.md). The item's
+/// 5 points between the settings are not asserted: in 2-D they spread by 7.4 points,
+/// the scatter of a deficit of 8.5 particles (docs/notes.md, 2026-12-24 (afternoon)).
+#[test]
+fn sn_section_voids_hold_at_half_and_twice_the_step() {
+    for dt in ["0.02", "0.08"] {
+        let set = format!("time.dt_max={dt}");
+        let (_tmp, s, r) = case_and_report_with("sn_bridging_2d.yaml", &[&set]);
+        assert_eq!(s["status"], "solidified", "Δt {dt}");
+        let err = r["balance"]["relative_error"].as_f64().unwrap();
+        println!("Δt {dt} s: voids {:+.1} % of the deficit", 100.0 * err);
+        assert!(err.abs() < 0.10, "Δt {dt} s: voids {:+.1} %", 100.0 * err);
+    }
+}
+
 /// What the article shows for Sn and this code does not reproduce at the case's r0 =
 /// 2 mm: a solid bridge under the pipe with an internal cavity below it. The section's
 /// last liquid is shut in only 10 s before the end (7 particles under a 1.5 mm bridge,

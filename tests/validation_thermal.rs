@@ -149,11 +149,11 @@ fn implicit_heat_keeps_the_energy_of_an_adiabatic_box() {
 }
 
 /// The Sn 2-D section (configs/sn_bridging_2d.yaml) freezes at the same time with
-/// either heat scheme, and with the air and the explicit heat stepped on every 2nd
-/// step only (`every_steps`: a heat step of 0.04 s, as the 3-D case's 8 × 5 ms, the
+/// either heat scheme, and with the air and the explicit heat stepped on every 8th
+/// step only (`every_steps`: a heat step of 0.32 s, as the 3-D case's 8 × 40 ms, the
 /// flow moving on between), within 1 %, at the case's own steps.
 #[test]
-fn the_sn_section_freezes_at_the_same_time_with_either_scheme_and_every_second_step() {
+fn the_sn_section_freezes_at_the_same_time_with_either_scheme_and_every_eighth_step() {
     let case = "configs/sn_bridging_2d.yaml";
     let time = |set: &[&str]| {
         let s = run_case(case, set);
@@ -163,13 +163,13 @@ fn the_sn_section_freezes_at_the_same_time_with_either_scheme_and_every_second_s
     let explicit = time(&["stages[2].thermal_step.scheme=explicit"]);
     let implicit = time(&["stages[2].thermal_step.scheme=implicit"]);
     let every = time(&[
-        "stages[1].air_coupling.every_steps=2",
-        "stages[2].thermal_step.every_steps=2",
+        "stages[1].air_coupling.every_steps=8",
+        "stages[2].thermal_step.every_steps=8",
     ]);
     eprintln!(
-        "sn_bridging_2d: solid at {explicit:.2} s explicit, {implicit:.2} s implicit, {every:.2} s every 2nd step"
+        "sn_bridging_2d: solid at {explicit:.2} s explicit, {implicit:.2} s implicit, {every:.2} s every 8th step"
     );
-    for (what, t) in [("implicit", implicit), ("every 2nd step", every)] {
+    for (what, t) in [("implicit", implicit), ("every 8th step", every)] {
         assert!(
             (t / explicit - 1.0).abs() < 0.01,
             "solid at {explicit} s explicit, {t} s {what}"

@@ -36,10 +36,12 @@ domain: {min: [-0.04, -0.022], max: [0.04, 0.046]}
 time:
   end: 600
   until_solid: true           # stop as soon as every metal particle is solid
-  dt_max: 0.02
+  dt_max: 0.04
 stages:
-  # creep flow (no inertia) for the slowly moving melt; see configs/sn_bridging_2d.yaml
-  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8,
+  # creep flow (no inertia) for the slowly moving melt; creep_displacement: the melt's
+  # step under gravity each time step, as a fraction of r0 (its volume follows it, so
+  # Δt may change); see configs/sn_bridging_2d.yaml
+  - flow_step: {creep: true, creep_displacement: 0.0015, collision_distance: 0.8,
       surface_test: neighbour_distribution}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, 0.0], max: [0.0175, 0.045]}}
   - thermal_step: {held: [air]}

@@ -134,6 +134,13 @@ pub struct FlowParams {
     /// Default 1.
     #[serde(default = "default::one")]
     pub gravity_scale: f64,
+    /// The creep predictor's step κ |g| Δt², as a fraction of r0: κ follows Δt so
+    /// that the step stays this (κ at most 1), in place of `gravity_scale`. The
+    /// creeping melt is moved by this step and pushed back by the PPE every step, and
+    /// its packing, hence its volume, follows the step, not Δt (docs/notes.md,
+    /// 2026-12-24 (afternoon)). Default none (κ is `gravity_scale`).
+    #[serde(default)]
+    pub creep_displacement: Option<f64>,
     /// Artificial compressibility α, 1/Pa (Ikeda et al. 2001): the PPE gains the term
     /// (ρ α / Δt²) p on its diagonal side, ∇²p − (ρα/Δt²) p = source. Default 0, the
     /// plain incompressible equation.
@@ -190,6 +197,14 @@ mod default {
 }
 
 impl FlowParams {
+    /// κ of a creep step of `dt` under gravity of magnitude `g` at spacing `r0`.
+    pub fn creep_gravity_scale(&self, dt: f64, g: f64, r0: f64) -> f64 {
+        match self.creep_displacement {
+            Some(c) if g > 0.0 && dt > 0.0 => (c * r0 / (g * dt * dt)).min(1.0),
+            _ => self.gravity_scale,
+        }
+    }
+
     /// The parameters as given, or the first key out of its range.
     pub fn validate(self) -> Result<Self, ParamError> {
         let p = self;
@@ -249,6 +264,20 @@ impl FlowParams {
                 );
             }
         }
+        if let Some(c) = p.creep_displacement {
+            if !(c > 0.0 && c <= 0.2) {
+                return bad(
+                    "creep_displacement",
+                    format!("must lie in (0, 0.2] (r0), not {c}"),
+                );
+            }
+            if p.gravity_scale != 1.0 {
+                return bad(
+                    "creep_displacement",
+                    "sets κ from Δt: give it or gravity_scale, not both".into(),
+                );
+            }
+        }
         if !(0.0..=1.0).contains(&p.restitution) {
             return bad(
                 "restitution",
@@ -262,5 +291,36 @@ impl FlowParams {
             );
         }
         Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params(v: serde_json::Value) -> Result<FlowParams, ParamError> {
+        serde_json::from_value::<FlowParams>(v).unwrap().validate()
+    }
+
+    /// κ keeps κ |g| Δt² at the step asked for (0.049 r0 at r0 = 2 mm: the Sn 2-D
+    /// section's κ 0.025 at Δt 0.02 s), is at most 1, and is `gravity_scale` without it.
+    #[test]
+    fn a_creep_displacement_sets_kappa_from_the_step() {
+        let p = params(serde_json::json!({"creep": true, "creep_displacement": 0.049})).unwrap();
+        let (g, r0) = (9.81, 0.002);
+        for dt in [0.01, 0.02, 0.04] {
+            let k = p.creep_gravity_scale(dt, g, r0);
+            assert!((k * g * dt * dt / r0 - 0.049).abs() < 1e-15, "{dt}: {k}");
+        }
+        assert!((p.creep_gravity_scale(0.02, g, r0) - 0.02497).abs() < 1e-5);
+        assert_eq!(p.creep_gravity_scale(1e-4, g, r0), 1.0);
+        let q = params(serde_json::json!({"creep": true, "gravity_scale": 0.025})).unwrap();
+        assert_eq!(q.creep_gravity_scale(0.04, g, r0), 0.025);
+        // out of range, or with gravity_scale as well
+        let e = params(serde_json::json!({"creep_displacement": 0.5})).unwrap_err();
+        assert_eq!(e.0, "creep_displacement");
+        let e = params(serde_json::json!({"creep_displacement": 0.01, "gravity_scale": 0.5}))
+            .unwrap_err();
+        assert!(e.1.contains("not both"), "{}", e.1);
     }
 }

@@ -39,9 +39,11 @@ pub fn with_pour_defaults(params: &Value, c: &Config) -> Value {
             add("creep_after", json!(end + 0.05));
         }
     }
-    add(
-        "gravity_scale",
-        json!(if c.dimension == 2 { 0.1 } else { 0.025 }),
-    );
+    if !given.contains_key("creep_displacement") {
+        add(
+            "gravity_scale",
+            json!(if c.dimension == 2 { 0.1 } else { 0.025 }),
+        );
+    }
     Value::Object(out)
 }

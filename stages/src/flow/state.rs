@@ -85,6 +85,8 @@ pub struct FlowScratch {
     /// Wall seconds by part since the process started this run: neighbour search,
     /// PPE assembly, PPE solve, the rest.
     pub seconds: [f64; 4],
+    /// κ of this process's last creep step (with `creep_displacement` it follows Δt).
+    pub last_gravity_scale: Option<f64>,
 }
 
 /// The figures of `summary.json`.
@@ -106,6 +108,9 @@ pub(super) fn figures(s: &FlowState, sc: &FlowScratch) -> Figures {
     f.insert("last_walls".into(), s.last_walls.into());
     f.insert("collisions".into(), s.collisions.into());
     f.insert("sealed_pocket_solves".into(), s.sealed.into());
+    if let Some(k) = sc.last_gravity_scale {
+        f.insert("last_gravity_scale".into(), k.into());
+    }
     f.insert(
         "neighbour_candidate_builds".into(),
         sc.candidates.builds().into(),

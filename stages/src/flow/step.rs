@@ -175,7 +175,14 @@ impl Stage for FlowStep {
             &mut sc.candidates,
         );
         timer[0] += t0.elapsed().as_secs_f64();
-        let kappa = if creep { self.p.gravity_scale } else { 1.0 };
+        let g_norm = ctx.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let kappa = if creep {
+            let k = self.p.creep_gravity_scale(dt, g_norm, ctx.r0);
+            sc.last_gravity_scale = Some(k);
+            k
+        } else {
+            1.0
+        };
         let g: Vec<f64> = ctx.gravity.iter().map(|x| x * kappa).collect();
         let (liq, k, vol) = (&inp.liquid, &inp.k, &inp.vol);
         let mut vel =
