@@ -765,9 +765,9 @@ fn sn_bridging_2d_pipe_and_balance() {
 /// Issue 20, item 2, on the Sn section: with the creep predictor's step held
 /// (`creep_displacement`), the voids stay within 10 % of the deficit at half and twice
 /// the case's Δt (0.02 and 0.08 s; the case itself is `sn_bridging_2d_pipe_and_balance`).
-/// With κ held instead, Δt 0.04 s left the domain at 427 s (docs/notes.md). The item's
-/// 5 points between the settings are not asserted: in 2-D they spread by 7.4 points,
-/// the scatter of a deficit of 8.5 particles (docs/notes.md, 2026-12-24 (afternoon)).
+/// With κ held instead, a longer Δt made the melt leave the domain. The item's 5
+/// points between the settings are not asserted: in 2-D they spread by more, the
+/// scatter of a deficit of a few particles (docs/notes.md, 2026-12-24 (afternoon)).
 #[test]
 fn sn_section_voids_hold_at_half_and_twice_the_step() {
     for dt in ["0.02", "0.08"] {

@@ -197,8 +197,9 @@ mod default {
 }
 
 impl FlowParams {
-    /// κ of a creep step of `dt` under gravity of magnitude `g` at spacing `r0`.
-    pub fn creep_gravity_scale(&self, dt: f64, g: f64, r0: f64) -> f64 {
+    /// κ of a creep step of `dt` under `gravity` at spacing `r0`.
+    pub fn creep_gravity_scale(&self, dt: f64, gravity: &[f64], r0: f64) -> f64 {
+        let g = gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
         match self.creep_displacement {
             Some(c) if g > 0.0 && dt > 0.0 => (c * r0 / (g * dt * dt)).min(1.0),
             _ => self.gravity_scale,
@@ -307,15 +308,15 @@ mod tests {
     #[test]
     fn a_creep_displacement_sets_kappa_from_the_step() {
         let p = params(serde_json::json!({"creep": true, "creep_displacement": 0.049})).unwrap();
-        let (g, r0) = (9.81, 0.002);
+        let (gravity, g, r0) = ([0.0, -9.81], 9.81, 0.002);
         for dt in [0.01, 0.02, 0.04] {
-            let k = p.creep_gravity_scale(dt, g, r0);
+            let k = p.creep_gravity_scale(dt, &gravity, r0);
             assert!((k * g * dt * dt / r0 - 0.049).abs() < 1e-15, "{dt}: {k}");
         }
-        assert!((p.creep_gravity_scale(0.02, g, r0) - 0.02497).abs() < 1e-5);
-        assert_eq!(p.creep_gravity_scale(1e-4, g, r0), 1.0);
+        assert!((p.creep_gravity_scale(0.02, &gravity, r0) - 0.02497).abs() < 1e-5);
+        assert_eq!(p.creep_gravity_scale(1e-4, &gravity, r0), 1.0);
         let q = params(serde_json::json!({"creep": true, "gravity_scale": 0.025})).unwrap();
-        assert_eq!(q.creep_gravity_scale(0.04, g, r0), 0.025);
+        assert_eq!(q.creep_gravity_scale(0.04, &gravity, r0), 0.025);
         // out of range, or with gravity_scale as well
         let e = params(serde_json::json!({"creep_displacement": 0.5})).unwrap_err();
         assert_eq!(e.0, "creep_displacement");

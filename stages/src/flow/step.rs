@@ -175,9 +175,8 @@ impl Stage for FlowStep {
             &mut sc.candidates,
         );
         timer[0] += t0.elapsed().as_secs_f64();
-        let g_norm = ctx.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
         let kappa = if creep {
-            let k = self.p.creep_gravity_scale(dt, g_norm, ctx.r0);
+            let k = self.p.creep_gravity_scale(dt, ctx.gravity, ctx.r0);
             sc.last_gravity_scale = Some(k);
             k
         } else {
