@@ -75,9 +75,11 @@ stages:
   # step, as in the 3-D case. The neighbour-distribution surface test keeps the top
   # layer's classification from flipping with the predictor's step: with the density
   # test alone the melt fell into a period-2 pressure oscillation from t = 3.9 s
-  # (κ 0.025 at Δt 0.02 s, 0.05 r0 a step; README).
+  # (κ 0.025 at Δt 0.02 s, 0.05 r0 a step; README). shifting: without it the voids
+  # spread over 8 points of the deficit between half and twice the step and Δt, with
+  # it over 2 (the 3-D case holds without it; docs/notes.md, 2026-12-24 (evening)).
   - flow_step: {creep: true, creep_displacement: 0.0015, collision_distance: 0.8,
-      surface_test: neighbour_distribution}
+      surface_test: neighbour_distribution, shifting: {coefficient: 0.01}}
   - air_coupling: {material: air, temperature: 298.15, region: {min: [-0.0175, 0.0], max: [0.0175, 0.045]}}
   - thermal_step: {held: [air]}
   - shrinkage_update: {}

@@ -762,21 +762,84 @@ fn sn_bridging_2d_pipe_and_balance() {
     );
 }
 
-/// Issue 20, item 2, on the Sn section: with the creep predictor's step held
-/// (`creep_displacement`), the voids stay within 10 % of the deficit at half and twice
-/// the case's Δt (0.02 and 0.08 s; the case itself is `sn_bridging_2d_pipe_and_balance`).
-/// With κ held instead, a longer Δt made the melt leave the domain. The item's 5
-/// points between the settings are not asserted: in 2-D they spread by more, the
-/// scatter of a deficit of a few particles (docs/notes.md, 2026-12-24 (afternoon)).
+/// The five settings of issue 20's item 2 on the Sn section: the case itself, half and
+/// twice its Δt (0.04 s), half and twice its creep step (`creep_displacement` 0.0015).
+const SECTION_SETTINGS: [&str; 5] = [
+    "time.dt_max=0.04",
+    "time.dt_max=0.02",
+    "time.dt_max=0.08",
+    "stages[0].flow_step.creep_displacement=0.00075",
+    "stages[0].flow_step.creep_displacement=0.003",
+];
+
+/// Issue 20, item 2, on the Sn section: at the case's Δt and creep step, at half and
+/// twice each, the voids stay within 10 % of the deficit and within 5 points of each
+/// other. The section holds its creep step (`creep_displacement`) and shifts its
+/// liquid (`shifting`): with κ held instead a longer Δt made the melt leave the
+/// domain, and without the shifting the five spread over 8 points (docs/notes.md,
+/// 2026-12-24 (evening)).
 #[test]
-fn sn_section_voids_hold_at_half_and_twice_the_step() {
-    for dt in ["0.02", "0.08"] {
-        let set = format!("time.dt_max={dt}");
-        let (_tmp, s, r) = case_and_report_with("sn_bridging_2d.yaml", &[&set]);
-        assert_eq!(s["status"], "solidified", "Δt {dt}");
+fn sn_section_voids_hold_at_half_and_twice_the_step_and_dt() {
+    let mut errs = Vec::new();
+    for set in SECTION_SETTINGS {
+        let (_tmp, s, r) = case_and_report_with("sn_bridging_2d.yaml", &[set]);
+        assert_eq!(s["status"], "solidified", "{set}");
         let err = r["balance"]["relative_error"].as_f64().unwrap();
-        println!("Δt {dt} s: voids {:+.1} % of the deficit", 100.0 * err);
-        assert!(err.abs() < 0.10, "Δt {dt} s: voids {:+.1} %", 100.0 * err);
+        println!("{set}: voids {:+.1} % of the deficit", 100.0 * err);
+        assert!(err.abs() < 0.10, "{set}: voids {:+.1} %", 100.0 * err);
+        errs.push(err);
+    }
+    let spread = errs.iter().cloned().fold(f64::MIN, f64::max)
+        - errs.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(
+        spread <= 0.05,
+        "the voids spread over {:.1} points",
+        100.0 * spread
+    );
+}
+
+/// Issue 20, item 2's still melt: the Sn section's melt, without heat or shrinkage,
+/// 100 s of the case's flow and air at each of the five settings. A melt whose
+/// particle arrangement compacted or dilated would show voids under its fill level
+/// (with the creep step at 0.05 r0 it showed 1.4 % of Σ m/ρ); the report's voids stay
+/// within 0.5 % of the melt's Σ m/ρ.
+#[test]
+fn the_sn_section_still_melt_keeps_its_volume_for_100_s() {
+    let stages = "stages=[{flow_step: {creep: true, creep_displacement: 0.0015, collision_distance: 0.8, \
+        surface_test: neighbour_distribution, shifting: {coefficient: 0.01}}}, {air_coupling: {material: air, \
+        temperature: 298.15, region: {min: [-0.0175, 0.0], max: [0.0175, 0.045]}}}]";
+    let case = std::fs::read_to_string(common::repo().join("configs/sn_bridging_2d.yaml")).unwrap();
+    assert!(
+        case.contains("creep_displacement: 0.0015")
+            && case.contains("shifting: {coefficient: 0.01}"),
+        "the still melt's flow is the case's: keep the two in step"
+    );
+    for set in SECTION_SETTINGS {
+        let (_tmp, s, r) = case_and_report_with(
+            "sn_bridging_2d.yaml",
+            &[
+                stages,
+                set,
+                "time.end=100",
+                "time.until_solid=false",
+                "output.every=10",
+            ],
+        );
+        assert_eq!(s["status"], "finished", "{set}");
+        let b = &r["balance"];
+        let voids = b["cavity_volume"].as_f64().unwrap() + b["dispersed_volume"].as_f64().unwrap();
+        let volume = b["metal_volume"].as_f64().unwrap();
+        println!(
+            "{set}: still melt at 100 s: voids {:.3} % of Σ m/ρ, top {:.3} mm, fill level {:.3} mm",
+            100.0 * voids / volume,
+            1e3 * r["top_height"].as_f64().unwrap(),
+            1e3 * r["fill_level"].as_f64().unwrap()
+        );
+        assert_eq!(r["liquid_particles"], r["metal_particles"], "{set}");
+        assert!(
+            voids <= 0.005 * volume,
+            "{set}: voids {voids:e} m² of {volume:e}"
+        );
     }
 }
 

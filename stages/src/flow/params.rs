@@ -197,6 +197,22 @@ mod default {
 }
 
 impl FlowParams {
+    /// Whether the step starting at `time` is a creep step (`creep`, or `creep_after`
+    /// passed).
+    pub fn creeps_at(&self, time: f64) -> bool {
+        self.creep || self.creep_after.is_some_and(|t| time >= t)
+    }
+
+    /// The share of gravity the step starting at `time` applies: κ in creep flow, 1
+    /// with inertia.
+    pub fn gravity_share(&self, time: f64, dt: f64, gravity: &[f64], r0: f64) -> f64 {
+        if self.creeps_at(time) {
+            self.creep_gravity_scale(dt, gravity, r0)
+        } else {
+            1.0
+        }
+    }
+
     /// κ of a creep step of `dt` under `gravity` at spacing `r0`.
     pub fn creep_gravity_scale(&self, dt: f64, gravity: &[f64], r0: f64) -> f64 {
         let g = gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -317,6 +333,14 @@ mod tests {
         assert_eq!(p.creep_gravity_scale(1e-4, &gravity, r0), 1.0);
         let q = params(serde_json::json!({"creep": true, "gravity_scale": 0.025})).unwrap();
         assert_eq!(q.creep_gravity_scale(0.04, &gravity, r0), 0.025);
+        // the share of gravity a step applies: κ once creep flow has begun, 1 before
+        let a = params(serde_json::json!({"creep_after": 2.0, "gravity_scale": 0.1})).unwrap();
+        assert_eq!(a.gravity_share(1.9, 0.01, &gravity, r0), 1.0);
+        assert_eq!(a.gravity_share(2.0, 0.01, &gravity, r0), 0.1);
+        assert_eq!(
+            p.gravity_share(0.0, 0.04, &gravity, r0),
+            p.creep_gravity_scale(0.04, &gravity, r0)
+        );
         // out of range, or with gravity_scale as well
         let e = params(serde_json::json!({"creep_displacement": 0.5})).unwrap_err();
         assert_eq!(e.0, "creep_displacement");

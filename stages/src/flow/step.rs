@@ -141,7 +141,7 @@ impl Stage for FlowStep {
             s.steps += 1;
             return Ok(());
         }
-        let creep = self.p.creep || self.p.creep_after.is_some_and(|t| ctx.time >= t);
+        let creep = self.p.creeps_at(ctx.time);
         let flow: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
         let k = kernels(ctx, d, &self.p);
         let max_r0 = reach_r0(t, &flow, &liquid, ctx.r0, k.reach_ratio());
@@ -175,13 +175,10 @@ impl Stage for FlowStep {
             &mut sc.candidates,
         );
         timer[0] += t0.elapsed().as_secs_f64();
-        let kappa = if creep {
-            let k = self.p.creep_gravity_scale(dt, ctx.gravity, ctx.r0);
-            sc.last_gravity_scale = Some(k);
-            k
-        } else {
-            1.0
-        };
+        let kappa = self.p.gravity_share(ctx.time, dt, ctx.gravity, ctx.r0);
+        if creep {
+            sc.last_gravity_scale = Some(kappa);
+        }
         let g: Vec<f64> = ctx.gravity.iter().map(|x| x * kappa).collect();
         let (liq, k, vol) = (&inp.liquid, &inp.k, &inp.vol);
         let mut vel =

@@ -1,7 +1,9 @@
 //! `probe_hydrostatic`: a still liquid column of initial height H on a floor at
 //! `floor`. Measures, over the time window `average`, the mean pressure of the liquid
 //! particles of the bottom layer (y < floor + r0) inside the `middle` x-range (the
-//! middle half of the tank), against ρ g (H − y) at their mean height; also the
+//! middle half of the tank), against ρ κ g (H − y) at their mean height (κ the share
+//! of gravity the chain's `flow_step` applies at each step: its creep flow's
+//! `gravity_scale` or `creep_displacement`, 1 with inertia); also the
 //! largest speed at the end of the run, how many particles left the column's box
 //! (`column`, plus r0 of slack on every side), and the farthest a liquid particle
 //! has moved within the window (after the column has settled), in its r0.
@@ -10,6 +12,9 @@ use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError};
 use mpscast_pipeline::{Field, Kind, ParticleTable, Probe, StageError, StepContext};
+
+use crate::flow::params::FlowParams;
+use crate::flow::pour_defaults::with_pour_defaults;
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -29,6 +34,8 @@ pub struct HydrostaticParams {
 
 pub struct ProbeHydrostatic {
     p: HydrostaticParams,
+    /// The chain's flow step, whose share of gravity the pressure stands in.
+    flow: Option<FlowParams>,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -57,7 +64,14 @@ impl ProbeHydrostatic {
                 format!("middle needs {} ranges and column {d}", d - 1),
             ));
         }
-        Ok(ProbeHydrostatic { p })
+        let flow = match ctx.config.stage_params("flow_step").next() {
+            Some(v) => Some(
+                serde_json::from_value::<FlowParams>(with_pour_defaults(v, ctx.config))
+                    .map_err(|e| ("flow_step".to_string(), e.to_string()))?,
+            ),
+            None => None,
+        };
+        Ok(ProbeHydrostatic { p, flow })
     }
 }
 
@@ -84,7 +98,10 @@ impl Probe for ProbeHydrostatic {
     ) -> Result<(), StageError> {
         let d = t.dim;
         let now = ctx.time + ctx.dt;
-        let g = ctx.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let share = self.flow.as_ref().map_or(1.0, |f| {
+            f.gravity_share(ctx.time, ctx.dt, ctx.gravity, ctx.r0)
+        });
+        let g = share * ctx.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
         let in_window = now > self.p.average[0] && ctx.time < self.p.average[1];
         if in_window && s.origin_ids.is_empty() {
             // where the liquid stands once the window starts
