@@ -174,7 +174,7 @@ fn a_tank_with_coarse_walls_holds_still_water_for_10_s_with_shifting() {
 
 /// Issue 19's still tank in 3-D, at the castings' creep flow (Δt 0.04 s, the creep
 /// step held at 0.0015 r0, as configs/sn_bridging_3d.yaml): water 0.2 m deep in a
-/// tank whose 16 cm walls are at 4 times the water's spacing, 10 s. The bottom
+/// tank whose 16 cm walls are at 2 and 4 times the water's spacing, 10 s. The bottom
 /// pressure is ρ κ g H within 1 % (κ the share of gravity the creep step applies), no
 /// particle moves 0.1 r0 from where it was at 1 s, and walls at the water's spacing
 /// give the same figures (1e-9). At Δt 1 ms and full gravity, 10 000 steps, the same
@@ -194,19 +194,22 @@ fn a_3d_tank_with_coarse_walls_holds_still_water_at_the_castings_creep_step() {
         ];
         run_case(case, &set)["stages"]["probe_hydrostatic"].clone()
     };
-    let (coarse, fine) = (run(0.04), run(0.01));
+    let fine = run(0.01);
     let f = |p: &serde_json::Value, k: &str| p[k].as_f64().unwrap();
-    eprintln!(
-        "3-D tank, walls at 0.04 m, 10 s at the castings' creep step: bottom pressure {:.3} % from ρκgH, farthest move {:.4} r0 (fine walls {:.4} r0)",
-        100.0 * f(&coarse, "error_relative"),
-        f(&coarse, "max_displacement_r0"),
-        f(&fine, "max_displacement_r0")
-    );
-    assert!(f(&coarse, "error_relative").abs() < 0.01, "{coarse}");
-    assert!(f(&coarse, "max_displacement_r0") < 0.1, "{coarse}");
-    assert_eq!(coarse["particles_left_column"], 0);
-    for k in ["bottom_pressure_mean", "max_displacement_r0"] {
-        let same = (f(&coarse, k) - f(&fine, k)).abs() <= 1e-9 * f(&fine, k).abs().max(1.0);
-        assert!(same, "{k}: {coarse} against {fine}");
+    for r0 in [0.02, 0.04] {
+        let coarse = run(r0);
+        eprintln!(
+            "3-D tank, walls at {r0} m, 10 s at the castings' creep step: bottom pressure {:.3} % from ρκgH, farthest move {:.4} r0 (fine walls {:.4} r0)",
+            100.0 * f(&coarse, "error_relative"),
+            f(&coarse, "max_displacement_r0"),
+            f(&fine, "max_displacement_r0")
+        );
+        assert!(f(&coarse, "error_relative").abs() < 0.01, "{coarse}");
+        assert!(f(&coarse, "max_displacement_r0") < 0.1, "{coarse}");
+        assert_eq!(coarse["particles_left_column"], 0);
+        for k in ["bottom_pressure_mean", "max_displacement_r0"] {
+            let same = (f(&coarse, k) - f(&fine, k)).abs() <= 1e-9 * f(&fine, k).abs().max(1.0);
+            assert!(same, "{k}: {coarse} against {fine}");
+        }
     }
 }
