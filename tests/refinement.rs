@@ -87,7 +87,9 @@ fn mixed_sizes_keep_the_energy_of_an_adiabatic_box() {
 
 /// Two materials with an interface resistance, the coarse one at 4 r0: at steady
 /// state the heat flow through them is within 2 % of the flow at one spacing
-/// (configs/validation/interface_jump.yaml, which gives the series conductance).
+/// (configs/validation/interface_jump.yaml). Both are about 5 % above the series
+/// conductance, which is printed: eq. (8)'s interface term, not the jump
+/// (docs/notes.md, 2026-12-24 (evening)).
 #[test]
 fn an_interface_resistance_across_a_jump_passes_the_flow_of_the_fine_lattice() {
     let case = "configs/validation/interface_jump.yaml";
@@ -107,39 +109,51 @@ fn an_interface_resistance_across_a_jump_passes_the_flow_of_the_fine_lattice() {
     assert!(off.abs() <= 0.02, "the jump changes the flow by {off}");
 }
 
-/// Still water in a tank whose walls are 16 cm thick, at 2 and 4 times the water's
-/// spacing: the wall layer next to the water keeps the water's spacing, and the
-/// bottom pressure is ρ g H within 1 % and the same as with fine walls (1e-9), as
-/// is the farthest a particle moves once the column has settled.
-#[test]
-fn a_tank_with_coarse_walls_holds_still_water_as_one_with_fine_walls() {
-    let case = "configs/validation/hydrostatic_2d.yaml";
-    let common = [
-        "regions[0].shape.box_shell.thickness=0.16".to_string(),
-        "time.end=1.5".into(),
-        "stages[1].probe_hydrostatic.average=[1.0,1.5]".into(),
-    ];
+/// Runs the tank `case` with 16 cm walls at the water's spacing (0.01 m) and at 2 and
+/// 4 times it, with `set` besides; for each coarse wall: the bottom pressure within 1 %
+/// of the probe's reference, no particle out of the column, and the bottom pressure and
+/// the farthest move the fine walls' to 1e-9. Returns the fine walls' probe figures.
+fn coarse_walls_match_fine_walls(case: &str, set: &[&str], what: &str) -> serde_json::Value {
     let run = |r0: f64| {
-        let mut set = common.to_vec();
-        set.push(format!("regions[0].r0={r0}"));
-        run_case(case, &set)["stages"]["probe_hydrostatic"].clone()
+        let mut s: Vec<String> = set.iter().map(|x| x.to_string()).collect();
+        s.push("regions[0].shape.box_shell.thickness=0.16".into());
+        s.push(format!("regions[0].r0={r0}"));
+        run_case(case, &s)["stages"]["probe_hydrostatic"].clone()
     };
     let fine = run(0.01);
     let f = |p: &serde_json::Value, k: &str| p[k].as_f64().unwrap();
     for r0 in [0.02, 0.04] {
         let p = run(r0);
         eprintln!(
-            "tank walls at {r0} m: bottom pressure {:.3} % from ρgH, farthest move {:.3} r0 (fine walls {:.3} r0)",
+            "{what}, walls at {r0} m: bottom pressure {:.3} % from the reference, farthest move {:.4} r0 (fine walls {:.4} r0)",
             100.0 * f(&p, "error_relative"),
             f(&p, "max_displacement_r0"),
             f(&fine, "max_displacement_r0")
         );
-        assert!(f(&p, "error_relative").abs() < 0.01);
-        let same = |k: &str| (f(&p, k) - f(&fine, k)).abs() <= 1e-9 * f(&fine, k).abs().max(1.0);
-        assert!(same("bottom_pressure_mean"), "{p} against {fine}");
-        assert!(same("max_displacement_r0"), "{p} against {fine}");
+        assert!(f(&p, "error_relative").abs() < 0.01, "{p}");
         assert_eq!(p["particles_left_column"], 0);
+        for k in ["bottom_pressure_mean", "max_displacement_r0"] {
+            let same = (f(&p, k) - f(&fine, k)).abs() <= 1e-9 * f(&fine, k).abs().max(1.0);
+            assert!(same, "{k}: {p} against {fine}");
+        }
     }
+    fine
+}
+
+/// Still water in a tank whose walls are 16 cm thick, at 2 and 4 times the water's
+/// spacing: the wall layer next to the water keeps the water's spacing, and the
+/// bottom pressure is ρ g H within 1 % and the same as with fine walls (1e-9), as
+/// is the farthest a particle moves once the column has settled.
+#[test]
+fn a_tank_with_coarse_walls_holds_still_water_as_one_with_fine_walls() {
+    coarse_walls_match_fine_walls(
+        "configs/validation/hydrostatic_2d.yaml",
+        &[
+            "time.end=1.5",
+            "stages[1].probe_hydrostatic.average=[1.0,1.5]",
+        ],
+        "2-D tank",
+    );
 }
 
 /// Issue 19's still tank: water 0.5 m deep in a tank whose 16 cm walls are at 4 times
@@ -181,35 +195,17 @@ fn a_tank_with_coarse_walls_holds_still_water_for_10_s_with_shifting() {
 /// tank is not still: its surface's edges move 0.66 r0 (docs/notes.md).
 #[test]
 fn a_3d_tank_with_coarse_walls_holds_still_water_at_the_castings_creep_step() {
-    let case = "configs/validation/hydrostatic_3d.yaml";
-    let run = |r0: f64| {
-        let set = [
-            "regions[0].shape.box_shell.thickness=0.16".to_string(),
-            format!("regions[0].r0={r0}"),
-            "time.end=10".into(),
-            "time.dt_max=0.04".into(),
-            "stages[0].flow_step.creep_displacement=0.0015".into(),
-            "stages[1].probe_hydrostatic.average=[1.0,10.0]".into(),
-            "output.every=5".into(),
-        ];
-        run_case(case, &set)["stages"]["probe_hydrostatic"].clone()
-    };
-    let fine = run(0.01);
-    let f = |p: &serde_json::Value, k: &str| p[k].as_f64().unwrap();
-    for r0 in [0.02, 0.04] {
-        let coarse = run(r0);
-        eprintln!(
-            "3-D tank, walls at {r0} m, 10 s at the castings' creep step: bottom pressure {:.3} % from ρκgH, farthest move {:.4} r0 (fine walls {:.4} r0)",
-            100.0 * f(&coarse, "error_relative"),
-            f(&coarse, "max_displacement_r0"),
-            f(&fine, "max_displacement_r0")
-        );
-        assert!(f(&coarse, "error_relative").abs() < 0.01, "{coarse}");
-        assert!(f(&coarse, "max_displacement_r0") < 0.1, "{coarse}");
-        assert_eq!(coarse["particles_left_column"], 0);
-        for k in ["bottom_pressure_mean", "max_displacement_r0"] {
-            let same = (f(&coarse, k) - f(&fine, k)).abs() <= 1e-9 * f(&fine, k).abs().max(1.0);
-            assert!(same, "{k}: {coarse} against {fine}");
-        }
-    }
+    let fine = coarse_walls_match_fine_walls(
+        "configs/validation/hydrostatic_3d.yaml",
+        &[
+            "time.end=10",
+            "time.dt_max=0.04",
+            "stages[0].flow_step.creep_displacement=0.0015",
+            "stages[1].probe_hydrostatic.average=[1.0,10.0]",
+            "output.every=5",
+        ],
+        "3-D tank, 10 s at the castings' creep step",
+    );
+    let moved = fine["max_displacement_r0"].as_f64().unwrap();
+    assert!(moved < 0.1, "{fine}");
 }

@@ -5,10 +5,12 @@
 # (x > 16 mm, at 2 mm). At steady state (b's time constant L²/α is 28 s; the run
 # goes to 150 s) the heat flow per unit area is the series conductance times ΔT:
 #   q = ΔT / (L_a/k_a + R + L_b/k_b),
-# L_a = 4.25 mm and L_b = 13 mm from the interface to the centres of the first held
-# layers (where the held temperature sits), so q = 100 / 1.735e-3 = 57.6 kW/m².
+# L_a = 4.25 mm and L_b = 12.25 mm from the interface to the centres of the first
+# held layers (where the held temperature sits), so q = 100 / 1.6975e-3 = 58.9 kW/m².
 # The held power of `cold` (summary.json) over the slab's height is q. The uniform
-# reference: --set regions[2].r0=0.0005 --set regions[3].r0=0.0005.
+# reference: --set regions[2].r0=0.0005. Both give about 5 % more than q: eq. (8)
+# divides R by the pair's length, not by its offset across the interface, so the
+# lattice sees 0.905 R (docs/notes.md, 2026-12-24 (evening)).
 name: interface resistance across a 1:4 spacing jump
 dimension: 2
 r0: 0.0005
