@@ -805,20 +805,22 @@ fn sn_section_voids_hold_at_half_and_twice_the_step_and_dt() {
 /// within 0.5 % of the melt's Σ m/ρ.
 #[test]
 fn the_sn_section_still_melt_keeps_its_volume_for_100_s() {
-    let stages = "stages=[{flow_step: {creep: true, creep_displacement: 0.0015, collision_distance: 0.8, \
-        surface_test: neighbour_distribution, shifting: {coefficient: 0.01}}}, {air_coupling: {material: air, \
-        temperature: 298.15, region: {min: [-0.0175, 0.0], max: [0.0175, 0.045]}}}]";
+    // the case's own chain without its heat and shrinkage
     let case = std::fs::read_to_string(common::repo().join("configs/sn_bridging_2d.yaml")).unwrap();
-    assert!(
-        case.contains("creep_displacement: 0.0015")
-            && case.contains("shifting: {coefficient: 0.01}"),
-        "the still melt's flow is the case's: keep the two in step"
-    );
+    let tree: serde_json::Value = serde_saphyr::from_str(&case).unwrap();
+    let kept: Vec<&serde_json::Value> = tree["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|st| st.get("flow_step").is_some() || st.get("air_coupling").is_some())
+        .collect();
+    assert_eq!(kept.len(), 2, "the section's chain has a flow step and air");
+    let stages = format!("stages={}", serde_json::to_string(&kept).unwrap());
     for set in SECTION_SETTINGS {
         let (_tmp, s, r) = case_and_report_with(
             "sn_bridging_2d.yaml",
             &[
-                stages,
+                &stages,
                 set,
                 "time.end=100",
                 "time.until_solid=false",
