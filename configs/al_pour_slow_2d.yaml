@@ -38,11 +38,12 @@ materials:
     conductivity: 0.0263
     specific_heat: 1007
 interfaces:
-  # metal–mold IHTC 1000 W/m²K (casting_facts.md §4.5, §5: permanent molds 1135 in
-  # SOLIDCast's suggestions, 500–2000 typical): with the mold at 25 °C it gives a
-  # 3-D freezing time of ≈ 17–19 s, so the 5 s pour fills before it freezes and the
-  # 20 s pour freezes while it fills, as in the article
-  - {between: [aluminium, iron], resistance: 1.0e-3}
+  # metal–mold IHTC 1135 W/m²K, SOLIDCast's suggestion for permanent molds
+  # (casting_facts.md §4.5, §5: 500–2000 typical): with the mold at 25 °C §4.5
+  # estimates 17–19 s to freeze (the 3-D fast pour takes 25 s), so the 5 s pour fills
+  # before it freezes and the 20 s pour freezes while it fills, as in the article. The fast section's bridge over its
+  # last liquid depends on it (docs/notes.md, 2026-12-24 (late))
+  - {between: [aluminium, iron], resistance: 8.81e-4}
   # free surface ≈ 20–40 W/m²K (casting_facts.md §5); air held at room temperature
   # (it stands for the convection that renews it): 25.5 W/m²K from the air's own
   # conduction over r0 = 2 mm (natural convection 18 + radiation 6.7 at ε = 0.1,
@@ -60,7 +61,11 @@ regions:
     kind: air
     temperature: 298.15
     shape: {box: {min: [-0.02, 0.0], max: [0.02, 0.088]}}
-domain: {min: [-0.045, -0.025], max: [0.045, 0.2]}
+# on_exit: remove: the stream's impact on the pool can throw a droplet over the
+# mold's rim (at an IHTC of 1000 W/m²K the slow pour throws one, 0.13 % of the metal,
+# at 9.0 s; docs/notes.md, 2026-12-24 (late)): it is removed and booked in the summary
+# instead of stopping the run
+domain: {min: [-0.045, -0.025], max: [0.045, 0.2], on_exit: remove}
 time:
   end: 200
   until_solid: true

@@ -39,11 +39,11 @@ interfaces:
   # metal–air: the free surface loses ≈ 15–20 W/m²K by natural convection and
   # radiation (casting_facts.md §5). The air is held at room temperature (it stands
   # for the convection that renews it); the air's own conduction over r0 = 0.5 mm
-  # gives about 210 W/m²K, and 0.052 m²K/W in series brings the top to 17.7 W/m²K
+  # gives about 210 W/m²K, and 0.0465 m²K/W in series brings the top to 17.7 W/m²K
   # (natural convection 16 + radiation 1.6 at ε = 0.1, §5, is 17.6). Measured by the
   # test `every_case_top_loses_its_free_surface_coefficient`.
-  - {between: [tin, air], resistance: 0.052}
-  - {between: [sand, air], resistance: 0.052}
+  - {between: [tin, air], resistance: 0.0465}
+  - {between: [sand, air], resistance: 0.0465}
 regions:
   - name: mold                    # 20 mm of sand: the heated depth 2√(α t) at 300 s is ≈ 18 mm
     material: sand

@@ -60,11 +60,15 @@ fn golden_checkpoints_resume_to_their_digests() {
 /// while the flow step's state still held its wall seconds, is migrated (the flow
 /// state's timings dropped, the other stages' states as they were), and one of format
 /// 2, written by 69def83 before the count of removed particles, is migrated (none
-/// removed): each resumes to the digest of the current checkpoint of the same step,
-/// since the versions computed the same bits.
+/// removed). Each reads to the table it was written with (`state_digest`, fixed with
+/// the file) and resumes to the digest `regenerate` recorded with today's physics;
+/// the two hold the same state, so they resume to the same bits. (While the physics
+/// was that of the versions that wrote them, they also reached the current file's
+/// digest; eq. (8)'s interface term changed that on 2026-12-24.)
 #[test]
 fn older_format_checkpoints_resume_through_their_migrations() {
     let g = golden();
+    let mut reached = std::collections::BTreeMap::new();
     for m in g["migrations"].as_array().unwrap() {
         let same = m["same_as"].as_str().unwrap();
         let e = g["golden"]
@@ -79,8 +83,20 @@ fn older_format_checkpoints_resume_through_their_migrations() {
         let snap = mpscast_pipeline::checkpoint::read(&path).unwrap();
         assert_eq!(snap.format_version as u64, m["format"].as_u64().unwrap());
         assert_eq!(snap.removed, Default::default());
+        let (_, state, _) = restore(&path, &[], &mpscast_stages::registry()).unwrap();
+        let read = format!("{:016x}", state.table.digest());
+        let want = m["state_digest"].as_str().unwrap();
+        assert_eq!(read, want, "{}: the table as read", m["file"]);
         let got = resumed(&path, e["resume_steps"].as_u64().unwrap());
-        assert_eq!(got, e["digest"].as_str().unwrap(), "{}", m["file"]);
+        assert_eq!(got, m["digest"].as_str().unwrap(), "{}", m["file"]);
+        let first = reached
+            .entry(want.to_string())
+            .or_insert_with(|| got.clone());
+        assert_eq!(
+            *first, got,
+            "{}: the same state resumes to another",
+            m["file"]
+        );
     }
 }
 

@@ -85,13 +85,15 @@ fn mixed_sizes_keep_the_energy_of_an_adiabatic_box() {
     }
 }
 
-/// Two materials with an interface resistance, the coarse one at 4 r0: at steady
-/// state the heat flow through them is within 2 % of the flow at one spacing
-/// (configs/validation/interface_jump.yaml). Both are about 5 % above the series
-/// conductance, which is printed: eq. (8)'s interface term, not the jump
-/// (docs/notes.md, 2026-12-24 (evening)).
+/// Two materials with an interface resistance, the coarse one at 4 r0
+/// (configs/validation/interface_jump.yaml): at steady state the heat flow through
+/// them is within 2 % of the series conductance q = ΔT / (L_a/k_a + R + L_b/k_b),
+/// at the case's R = 1e-3 m²K/W and at 1e-2, where R carries most of the drop, and
+/// within 2 % of the flow at one spacing. Before eq. (8) divided R by the pair's
+/// offset across the interface the lattice saw 0.905 R and the flow was 5.3 % and
+/// 9.7 % above q.
 #[test]
-fn an_interface_resistance_across_a_jump_passes_the_flow_of_the_fine_lattice() {
+fn an_interface_resistance_across_a_jump_passes_the_series_conductance() {
     let case = "configs/validation/interface_jump.yaml";
     let flow = |s: &serde_json::Value| {
         s["stages"]["thermal_step"]["held_power"]["cold"]
@@ -99,14 +101,25 @@ fn an_interface_resistance_across_a_jump_passes_the_flow_of_the_fine_lattice() {
             .unwrap()
             / 0.012
     };
-    let jump = flow(&run_case(case, &[] as &[&str]));
-    let uniform = flow(&run_case(case, &["regions[2].r0=0.0005"]));
-    let series = 100.0 / (4.25e-3 / 50.0 + 1e-3 + 12.25e-3 / 20.0);
-    eprintln!(
-        "interface: {jump:.1} W/m² across the jump, {uniform:.1} at one spacing, {series:.1} by the series conductance"
-    );
-    let off = jump / uniform - 1.0;
-    assert!(off.abs() <= 0.02, "the jump changes the flow by {off}");
+    for r in [1e-3, 1e-2] {
+        let contact = format!("interfaces=[{{between: [a, b], resistance: {r}}}]");
+        let jump = flow(&run_case(case, &[contact.as_str()]));
+        let uniform = flow(&run_case(case, &[contact.as_str(), "regions[2].r0=0.0005"]));
+        let series = 100.0 / (4.25e-3 / 50.0 + r + 12.25e-3 / 20.0);
+        eprintln!(
+            "R {r}: {jump:.1} W/m² across the jump, {uniform:.1} at one spacing, {series:.1} by the series conductance"
+        );
+        let off = jump / series - 1.0;
+        assert!(
+            off.abs() <= 0.02,
+            "R {r}: the flow is {off} off the series conductance"
+        );
+        let off = jump / uniform - 1.0;
+        assert!(
+            off.abs() <= 0.02,
+            "R {r}: the jump changes the flow by {off}"
+        );
+    }
 }
 
 /// Runs the tank `case` with 16 cm walls at the water's spacing (0.01 m) and at 2 and

@@ -2,7 +2,7 @@
 # then `mpscast run` it). A 2-D vertical section of a tin cylinder, 35 mm across and
 # 35 mm tall, freezing in a dry sand mold 20 mm thick, open at the top under air: the
 # melt creeps as it shrinks, the top sinks into a pipe. Runs until all metal is solid
-# (about 430 s simulated, a minute of wall time). SI throughout; the README lists
+# (about 440 s simulated, a minute of wall time). SI throughout; the README lists
 # every key.
 name: tin cylinder in sand (2-D section)
 dimension: 2
@@ -14,8 +14,8 @@ materials:
   air: {preset: air}
 interfaces:                   # thermal resistance at a material pair, m²K/W
   - {between: [tin, sand], resistance: 1.0e-3}   # in sand the mold's own resistance dominates
-  - {between: [tin, air], resistance: 0.02}      # the free surface: ≈ 17 W/m²K with the air's own
-  - {between: [sand, air], resistance: 0.02}
+  - {between: [tin, air], resistance: 0.0181}    # the free surface: ≈ 17.6 W/m²K with the air's own
+  - {between: [sand, air], resistance: 0.0181}
 regions:
   - name: mold
     material: sand

@@ -8,9 +8,8 @@
 # L_a = 4.25 mm and L_b = 12.25 mm from the interface to the centres of the first
 # held layers (where the held temperature sits), so q = 100 / 1.6975e-3 = 58.9 kW/m².
 # The held power of `cold` (summary.json) over the slab's height is q. The uniform
-# reference: --set regions[2].r0=0.0005. Both give about 5 % more than q: eq. (8)
-# divides R by the pair's length, not by its offset across the interface, so the
-# lattice sees 0.905 R (docs/notes.md, 2026-12-24 (evening)).
+# reference: --set regions[2].r0=0.0005. Measured by the test
+# `an_interface_resistance_across_a_jump_passes_the_series_conductance`.
 name: interface resistance across a 1:4 spacing jump
 dimension: 2
 r0: 0.0005

@@ -102,10 +102,17 @@ pub struct Migration {
     pub file: String,
     /// The checkpoint format it was written in.
     pub format: u32,
-    /// The golden entry whose state it holds (written by the version named in
-    /// `written_by`), so that it resumes to that entry's digest.
+    /// The golden entry whose case and step it holds (written by the version named in
+    /// `written_by`); it is resumed for that entry's `resume_steps`.
     pub same_as: String,
     pub written_by: String,
+    /// `ParticleTable::digest` (hex) of its table as this build reads it: the file
+    /// does not change, so neither may this.
+    pub state_digest: String,
+    /// The digest of its state after the `resume_steps`, recorded by `regenerate`
+    /// with the physics of the day. Files that hold the same state (the same
+    /// `state_digest`) must reach the same one.
+    pub digest: String,
 }
 
 /// Writes every golden checkpoint of `dir` anew from its case and records its digest.
@@ -145,6 +152,15 @@ pub fn regenerate(dir: &Path) -> Result<ExitCode> {
             std::fs::metadata(&to)?.len(),
             e.digest
         );
+    }
+    for m in &mut golden.migrations {
+        let e = golden
+            .golden
+            .iter()
+            .find(|e| e.name == m.same_as)
+            .with_context(|| format!("{}: no golden entry `{}`", m.file, m.same_as))?;
+        m.digest = resumed_digest(&dir.join(&m.file), e.resume_steps)?;
+        println!("{}: digest {}", m.file, m.digest);
     }
     let text = serde_json::to_string_pretty(&golden)? + "\n";
     std::fs::write(&list, text).with_context(|| format!("cannot write {}", list.display()))?;

@@ -22,7 +22,10 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::implicit::{self, ImplicitParams};
 use super::moment::Moments;
-use super::pair::{conduction_kernel, half_resistances, heat_flow, pair_geometry, series};
+use super::pair::{
+    conduction_kernel, half_resistances, heat_flow, interface_direction, interface_offset,
+    pair_geometry, series,
+};
 use super::surface::flat_face_coefficient;
 use crate::neighbour::{
     step_grid, CellList, ClassGrids, Grid, KeptCandidates, NeighbourList, PairSearch, Reach,
@@ -329,8 +332,10 @@ struct Pairs {
     nl: NeighbourList,
     /// (2d/n0) S_ij / r², per entry of `nl`.
     geom: Vec<f64>,
-    /// R_ij / r, per entry.
+    /// R_ij / |r_ij · n_ij|, per entry.
     resist: Vec<f64>,
+    /// Each row's interface direction (d values a row, [`interface_direction`]).
+    normal: Vec<f64>,
 }
 
 /// (neighbours, geometry, resistance) of one row.
@@ -473,7 +478,7 @@ fn pairs<'c>(
                 nl.index[nl.start[i]..nl.start[i + 1]].sort_unstable();
             }
         }
-        let mut all = geometry(t, ctx, &kernel, nl);
+        let mut all = geometry(t, ctx, &kernel, nl, None);
         // the correction depends on the mold alone: kept while the mold is the same
         let moment_digest = mold_digest(t, &mold, false);
         let moment = match cache.moment.take() {
@@ -548,7 +553,13 @@ fn pairs<'c>(
             *f &= !x;
         }
     }
-    let mut fresh = geometry(t, ctx, &kernel, nl);
+    let mut fresh = geometry(
+        t,
+        ctx,
+        &kernel,
+        nl,
+        Some((&from_cache, &cache.pairs.normal)),
+    );
     if let Some((_, Some(m))) = &cache.moment {
         // rows added since the correction was computed have none of their own
         correct(t, &mut fresh, m);
@@ -584,16 +595,52 @@ fn correct(t: &ParticleTable, pairs: &mut Pairs, m: &Moments) {
         });
 }
 
-/// The geometry and resistance of every pair in `nl`.
+/// The geometry and resistance of every pair in `nl`. A row without a list here
+/// (kept in the mold cache) has its interface direction from `kept_normals`.
 fn geometry(
     t: &ParticleTable,
     ctx: &StepContext,
     kernel: &MixedKernel,
     nl: NeighbourList,
+    kept_normals: Option<(&[bool], &[f64])>,
 ) -> Pairs {
     let d = t.dim;
+    let n = t.len();
     let c = 2.0 * d as f64 / kernel.lattice(ctx.r0).n0;
     let vol = t.volumes();
+    let mats = ctx.materials;
+    let resists = |i: usize, j: usize| mats.resistance(t.material[i], t.material[j]) != 0.0;
+    // Each row's interface direction (eq. (8)'s n_ij), from its resisting pairs only:
+    // zero away from interfaces, where nothing reads it.
+    let mut normal = vec![0.0; n * d];
+    normal
+        .par_chunks_mut(d * 256)
+        .enumerate()
+        .for_each(|(b, chunk)| {
+            for (k, n_i) in chunk.chunks_mut(d).enumerate() {
+                let i = b * 256 + k;
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    if resists(i, j) {
+                        let (r, r2) = separation(&t.position, d, i, j);
+                        let g = pair_geometry(
+                            kernel,
+                            c,
+                            r2.sqrt(),
+                            r2,
+                            (t.r0[i], t.r0[j]),
+                            (vol[i], vol[j]),
+                        );
+                        interface_direction(n_i, g, &r[..d]);
+                    }
+                }
+            }
+        });
+    if let Some((kept, cached)) = kept_normals {
+        for (i, _) in kept.iter().enumerate().filter(|(_, &k)| k) {
+            normal[i * d..(i + 1) * d].copy_from_slice(&cached[i * d..(i + 1) * d]);
+        }
+    }
     // Filled in place, block of rows by block of rows: no per-step collect of a
     // million tuples (allocation and page faults were a third of the stage's time).
     let total = nl.index.len();
@@ -604,20 +651,31 @@ fn geometry(
         .pair_blocks(&mut geom, BLOCK)
         .into_par_iter()
         .zip(nl.pair_blocks(&mut resist, BLOCK));
-    jobs.for_each(|((rows, g), (_, r))| {
+    jobs.for_each(|((rows, g), (_, res))| {
         let base = nl.start[rows.start];
         for i in rows {
             for e in nl.start[i]..nl.start[i + 1] {
                 let j = nl.index[e] as usize;
-                let r2 = separation(&t.position, d, i, j).1;
+                let (r, r2) = separation(&t.position, d, i, j);
                 let rr = r2.sqrt();
                 g[e - base] =
                     pair_geometry(kernel, c, rr, r2, (t.r0[i], t.r0[j]), (vol[i], vol[j]));
-                r[e - base] = ctx.materials.resistance(t.material[i], t.material[j]) / rr;
+                let big_r = mats.resistance(t.material[i], t.material[j]);
+                res[e - base] = if big_r == 0.0 {
+                    0.0
+                } else {
+                    let (ni, nj) = (&normal[i * d..(i + 1) * d], &normal[j * d..(j + 1) * d]);
+                    big_r / interface_offset(&r[..d], rr, ni, nj)
+                };
             }
         }
     });
-    Pairs { nl, geom, resist }
+    Pairs {
+        nl,
+        geom,
+        resist,
+        normal,
+    }
 }
 
 /// Sub-steps of the explicit conduction a step may take: beyond it the material

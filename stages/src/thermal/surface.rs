@@ -3,11 +3,11 @@
 //! face,
 //!
 //! ```text
-//! h = (1/r0^(d−1)) Σ_i Σ_j (2d/n0) k_ij S_ij / |r_ij|²,   k_ij = 1/(1/(2k_a) + 1/(2k_b) + R_ab/|r_ij|),
+//! h = (1/r0^(d−1)) Σ_i Σ_j (2d/n0) k_ij S_ij / |r_ij|²,   k_ij = 1/(1/(2k_a) + 1/(2k_b) + R_ab/|Δz_ij|),
 //! ```
 //!
-//! i running down one lattice column of material a, j over the half-space of b, S_ij
-//! the pair volume of eq. (14) at equal sizes: the stage's own pair geometry and
+//! i running down one lattice column of material a, j over the half-space of b, Δz_ij
+//! the pair's offset across the face, S_ij the pair volume of eq. (14) at equal sizes: the stage's own pair geometry and
 //! conductance ([`super::pair`]), on the lattice. Above a free surface, with held air
 //! standing for the convection and radiation, this is the surface's coefficient: it
 //! scales with k_air/r0 where R is small, so a case run at another r0 cools its top
@@ -49,7 +49,7 @@ pub fn flat_face_coefficient(
                 let r = r2.sqrt();
                 let g = pair_geometry(kernel, c, r, r2, (r0, r0), (v, v));
                 if g > 0.0 {
-                    sum += g * pair_conductance(ka, kb, resistance, r);
+                    sum += g * pair_conductance(ka, kb, resistance, dz);
                 }
             }
         }
