@@ -41,8 +41,9 @@ interfaces:
   # metal–mold IHTC 1135 W/m²K, SOLIDCast's suggestion for permanent molds
   # (casting_facts.md §4.5, §5: 500–2000 typical): with the mold at 25 °C §4.5
   # estimates 17–19 s to freeze (the 3-D fast pour takes 25 s), so the 5 s pour fills
-  # before it freezes and the 20 s pour freezes while it fills, as in the article. The fast section's bridge over its
-  # last liquid depends on it (docs/notes.md, 2026-12-24 (late))
+  # before it freezes and the 20 s pour freezes while it fills, as in the article.
+  # The fast section's bridge over its last liquid depends on it (docs/notes.md,
+  # 2026-12-24 (late))
   - {between: [aluminium, iron], resistance: 8.81e-4}
   # free surface ≈ 20–40 W/m²K (casting_facts.md §5); air held at room temperature
   # (it stands for the convection that renews it): 25.5 W/m²K from the air's own
@@ -61,11 +62,7 @@ regions:
     kind: air
     temperature: 298.15
     shape: {box: {min: [-0.02, 0.0], max: [0.02, 0.088]}}
-# on_exit: remove: the stream's impact on the pool can throw a droplet over the
-# mold's rim (at an IHTC of 1000 W/m²K the slow pour throws one, 0.13 % of the metal,
-# at 9.0 s; docs/notes.md, 2026-12-24 (late)): it is removed and booked in the summary
-# instead of stopping the run
-domain: {min: [-0.045, -0.025], max: [0.045, 0.2], on_exit: remove}
+domain: {min: [-0.045, -0.025], max: [0.045, 0.2]}
 time:
   end: 200
   until_solid: true

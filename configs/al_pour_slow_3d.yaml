@@ -36,8 +36,9 @@ interfaces:
   # metal–mold IHTC 1135 W/m²K, SOLIDCast's suggestion for permanent molds
   # (casting_facts.md §4.5, §5: 500–2000 typical): with the mold at 25 °C §4.5
   # estimates 17–19 s to freeze (the 3-D fast pour takes 25 s), so the 5 s pour fills
-  # before it freezes and the 20 s pour freezes while it fills, as in the article. The fast section's bridge over its
-  # last liquid depends on it (docs/notes.md, 2026-12-24 (late))
+  # before it freezes and the 20 s pour freezes while it fills, as in the article.
+  # The fast section's bridge over its last liquid depends on it (docs/notes.md,
+  # 2026-12-24 (late))
   - {between: [aluminium, iron], resistance: 8.81e-4}
   # free surface ≈ 20–40 W/m²K (casting_facts.md §5); air held at room temperature
   # (it stands for the convection that renews it): 25.0 W/m²K from the air's

@@ -62,9 +62,7 @@ fn golden_checkpoints_resume_to_their_digests() {
 /// 2, written by 69def83 before the count of removed particles, is migrated (none
 /// removed). Each reads to the table it was written with (`state_digest`, fixed with
 /// the file) and resumes to the digest `regenerate` recorded with today's physics;
-/// the two hold the same state, so they resume to the same bits. (While the physics
-/// was that of the versions that wrote them, they also reached the current file's
-/// digest; eq. (8)'s interface term changed that on 2026-12-24.)
+/// the two hold the same state, so they resume to the same bits.
 #[test]
 fn older_format_checkpoints_resume_through_their_migrations() {
     let g = golden();

@@ -89,9 +89,7 @@ fn mixed_sizes_keep_the_energy_of_an_adiabatic_box() {
 /// (configs/validation/interface_jump.yaml): at steady state the heat flow through
 /// them is within 2 % of the series conductance q = ΔT / (L_a/k_a + R + L_b/k_b),
 /// at the case's R = 1e-3 m²K/W and at 1e-2, where R carries most of the drop, and
-/// within 2 % of the flow at one spacing. Before eq. (8) divided R by the pair's
-/// offset across the interface the lattice saw 0.905 R and the flow was 5.3 % and
-/// 9.7 % above q.
+/// within 2 % of the flow at one spacing.
 #[test]
 fn an_interface_resistance_across_a_jump_passes_the_series_conductance() {
     let case = "configs/validation/interface_jump.yaml";
@@ -204,8 +202,8 @@ fn a_tank_with_coarse_walls_holds_still_water_for_10_s_with_shifting() {
 /// tank whose 16 cm walls are at 2 and 4 times the water's spacing, 10 s. The bottom
 /// pressure is ρ κ g H within 1 % (κ the share of gravity the creep step applies), no
 /// particle moves 0.1 r0 from where it was at 1 s, and walls at the water's spacing
-/// give the same figures (1e-9). At Δt 1 ms and full gravity, 10 000 steps, the same
-/// tank is not still: its surface's edges move 0.66 r0 (docs/notes.md).
+/// give the same figures (1e-9). At Δt 1 ms and full gravity the same tank is not
+/// still (docs/notes.md).
 #[test]
 fn a_3d_tank_with_coarse_walls_holds_still_water_at_the_castings_creep_step() {
     let fine = coarse_walls_match_fine_walls(

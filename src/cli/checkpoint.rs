@@ -107,7 +107,9 @@ pub struct Migration {
     pub same_as: String,
     pub written_by: String,
     /// `ParticleTable::digest` (hex) of its table as this build reads it: the file
-    /// does not change, so neither may this.
+    /// does not change, so neither may this. `regenerate` fills it in for a new
+    /// entry (empty) and leaves it alone after.
+    #[serde(default)]
     pub state_digest: String,
     /// The digest of its state after the `resume_steps`, recorded by `regenerate`
     /// with the physics of the day. Files that hold the same state (the same
@@ -159,7 +161,11 @@ pub fn regenerate(dir: &Path) -> Result<ExitCode> {
             .iter()
             .find(|e| e.name == m.same_as)
             .with_context(|| format!("{}: no golden entry `{}`", m.file, m.same_as))?;
-        m.digest = resumed_digest(&dir.join(&m.file), e.resume_steps)?;
+        let file = dir.join(&m.file);
+        if m.state_digest.is_empty() {
+            m.state_digest = resumed_digest(&file, 0)?;
+        }
+        m.digest = resumed_digest(&file, e.resume_steps)?;
         println!("{}: digest {}", m.file, m.digest);
     }
     let text = serde_json::to_string_pretty(&golden)? + "\n";

@@ -608,41 +608,9 @@ fn geometry(
     let n = t.len();
     let c = 2.0 * d as f64 / kernel.lattice(ctx.r0).n0;
     let vol = t.volumes();
-    let mats = ctx.materials;
-    let resists = |i: usize, j: usize| mats.resistance(t.material[i], t.material[j]) != 0.0;
-    // Each row's interface direction (eq. (8)'s n_ij), from its resisting pairs only:
-    // zero away from interfaces, where nothing reads it.
-    let mut normal = vec![0.0; n * d];
-    normal
-        .par_chunks_mut(d * 256)
-        .enumerate()
-        .for_each(|(b, chunk)| {
-            for (k, n_i) in chunk.chunks_mut(d).enumerate() {
-                let i = b * 256 + k;
-                for &j in nl.of(i) {
-                    let j = j as usize;
-                    if resists(i, j) {
-                        let (r, r2) = separation(&t.position, d, i, j);
-                        let g = pair_geometry(
-                            kernel,
-                            c,
-                            r2.sqrt(),
-                            r2,
-                            (t.r0[i], t.r0[j]),
-                            (vol[i], vol[j]),
-                        );
-                        interface_direction(n_i, g, &r[..d]);
-                    }
-                }
-            }
-        });
-    if let Some((kept, cached)) = kept_normals {
-        for (i, _) in kept.iter().enumerate().filter(|(_, &k)| k) {
-            normal[i * d..(i + 1) * d].copy_from_slice(&cached[i * d..(i + 1) * d]);
-        }
-    }
     // Filled in place, block of rows by block of rows: no per-step collect of a
     // million tuples (allocation and page faults were a third of the stage's time).
+    // `resist` holds R_ij until the interface rows divide it by the pair's offset.
     let total = nl.index.len();
     let mut geom = vec![0.0; total];
     let mut resist = vec![0.0; total];
@@ -656,20 +624,62 @@ fn geometry(
         for i in rows {
             for e in nl.start[i]..nl.start[i + 1] {
                 let j = nl.index[e] as usize;
-                let (r, r2) = separation(&t.position, d, i, j);
-                let rr = r2.sqrt();
-                g[e - base] =
-                    pair_geometry(kernel, c, rr, r2, (t.r0[i], t.r0[j]), (vol[i], vol[j]));
-                let big_r = mats.resistance(t.material[i], t.material[j]);
-                res[e - base] = if big_r == 0.0 {
-                    0.0
-                } else {
-                    let (ni, nj) = (&normal[i * d..(i + 1) * d], &normal[j * d..(j + 1) * d]);
-                    big_r / interface_offset(&r[..d], rr, ni, nj)
-                };
+                let r2 = separation(&t.position, d, i, j).1;
+                g[e - base] = pair_geometry(
+                    kernel,
+                    c,
+                    r2.sqrt(),
+                    r2,
+                    (t.r0[i], t.r0[j]),
+                    (vol[i], vol[j]),
+                );
+                res[e - base] = ctx.materials.resistance(t.material[i], t.material[j]);
             }
         }
     });
+    // Only the rows with a resisting pair have an interface direction and resistances
+    // to divide: a casting's interface layers, not its bulk.
+    let interface: Vec<bool> = (0..n)
+        .into_par_iter()
+        .with_min_len(MIN_LEN)
+        .map(|i| {
+            resist[nl.start[i]..nl.start[i + 1]]
+                .iter()
+                .any(|&x| x != 0.0)
+        })
+        .collect();
+    let mut normal = vec![0.0; n * d];
+    normal
+        .par_chunks_mut(d)
+        .with_min_len(MIN_LEN)
+        .enumerate()
+        .filter(|(i, _)| interface[*i])
+        .for_each(|(i, n_i)| {
+            for e in (nl.start[i]..nl.start[i + 1]).filter(|&e| resist[e] != 0.0) {
+                let r = separation(&t.position, d, i, nl.index[e] as usize).0;
+                interface_direction(n_i, geom[e], &r[..d]);
+            }
+        });
+    let normal_of = |j: usize| match kept_normals {
+        Some((kept, cached)) if kept[j] => &cached[j * d..(j + 1) * d],
+        _ => &normal[j * d..(j + 1) * d],
+    };
+    nl.pair_blocks(&mut resist, BLOCK)
+        .into_par_iter()
+        .for_each(|(rows, res)| {
+            let base = nl.start[rows.start];
+            for i in rows.filter(|&i| interface[i]) {
+                for e in nl.start[i]..nl.start[i + 1] {
+                    if res[e - base] == 0.0 {
+                        continue;
+                    }
+                    let j = nl.index[e] as usize;
+                    let (r, r2) = separation(&t.position, d, i, j);
+                    let offset = interface_offset(&r[..d], r2.sqrt(), normal_of(i), normal_of(j));
+                    res[e - base] /= offset;
+                }
+            }
+        });
     Pairs {
         nl,
         geom,

@@ -15,8 +15,7 @@
 //! pair's length: a pair carries heat as if the temperature changed along r_ij · n
 //! only, so across a face with a jump R q in it, T_j − T_i = q (|r·n|/k + R), and the
 //! pair sum passes exactly the series flux when each pair's resistance is R/|r·n|.
-//! Divided by |r_ij| instead, every oblique pair sees too little of R (0.89 R in sum
-//! on a lattice at c_k = 2.1).
+//! Divided by |r_ij| instead, every oblique pair would see too little of R.
 
 use rayon::prelude::*;
 
