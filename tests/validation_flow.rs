@@ -4,25 +4,40 @@ mod common;
 
 use common::*;
 
-/// Hydrostatic column with the creep-flow option, at r0 = 0.02 m (the case file runs
-/// 0.01 m). References: bottom-layer pressure averaged over t = 1–3 s within 2 % of
+/// Runs the hydrostatic column at r0 = 0.02 m (the case file runs 0.01 m) with `set`
+/// besides. References: bottom-layer pressure averaged over t = 1–3 s within 2 % of
 /// ρ g (H − y); no particle leaves the column; largest speed below 0.01 m/s at 3 s.
-#[test]
-fn hydrostatic_2d_column() {
-    let s = run_case(
-        "configs/validation/hydrostatic_2d.yaml",
-        &["r0=0.02", "regions[0].shape.box_shell.thickness=0.08"],
-    );
+fn hydrostatic_2d_column_with(set: &[&str], what: &str) {
+    let mut all = vec!["r0=0.02", "regions[0].shape.box_shell.thickness=0.08"];
+    all.extend_from_slice(set);
+    let s = run_case("configs/validation/hydrostatic_2d.yaml", &all);
     let p = &s["stages"]["probe_hydrostatic"];
     let e = p["error_relative"].as_f64().unwrap();
     let v = p["max_speed_final"].as_f64().unwrap();
     eprintln!(
-        "hydrostatic_2d: bottom pressure error {:.3} %, max speed {v:.2e} m/s",
+        "{what}: bottom pressure error {:.3} %, max speed {v:.2e} m/s",
         100.0 * e
     );
     assert!(e.abs() < 0.02, "bottom pressure error {e}");
     assert!(v < 0.01, "max speed {v} m/s at t = 3 s");
     assert_eq!(p["particles_left_column"], 0);
+}
+
+/// The hydrostatic column with the creep-flow option.
+#[test]
+fn hydrostatic_2d_column() {
+    hydrostatic_2d_column_with(&[], "hydrostatic_2d");
+}
+
+/// The same column with two pressure corrections a step: the step's pressure is the
+/// sum of the passes' (the second pass alone holds only what the first left, about a
+/// sixth of ρ g H on the 3-D tank).
+#[test]
+fn a_column_corrected_twice_a_step_keeps_its_hydrostatic_pressure() {
+    hydrostatic_2d_column_with(
+        &["stages[0].flow_step.corrections=2"],
+        "hydrostatic_2d, two corrections a step",
+    );
 }
 
 /// The case file's copy of Martin & Moyce's Table 2 is the data file kept beside it

@@ -2,8 +2,9 @@
 //! (eq. 9), [`surface`] (number density, walls, free surface), [`ppe`] (eq. 10) with
 //! [`pockets`] (sealed liquid held at its top), the PCG solve, [`corrector`]
 //! (eq. 11), and [`collision`]. `corrections` > 1 repeats the phases from the
-//! predictor's on from the corrected state (Hirata & Anzai 2017). Air is absent for
-//! the flow; p < 0 is clamped to 0.
+//! predictor's on from the corrected state (Hirata & Anzai 2017); the step's
+//! pressure is the sum of the passes'. Air is absent for the flow; p < 0 is clamped
+//! to 0.
 //!
 //! [`predictor`]: super::predictor
 //! [`surface`]: super::surface
@@ -185,11 +186,20 @@ impl Stage for FlowStep {
             predictor::predict_velocity(t, liq, &nl0, k, vol, ctx.materials, dt, creep, &g);
         let mut pos = predictor::predict_position(&t.position, &vel, liq, d, dt);
         let mut pressure = t.pressure.clone();
+        // each pass after the first solves for the pressure that removes what the
+        // passes before it left: the step's pressure is the sum of the passes'
+        let mut total = (self.p.corrections > 1).then(|| vec![0.0; t.len()]);
         let mut last_nl = nl0;
         let (mut whole, mut surface) = (None, vec![]);
-        for _pass in 0..self.p.corrections {
+        for pass in 0..self.p.corrections {
+            if pass > 0 {
+                pressure.iter_mut().for_each(|p| *p = 0.0);
+            }
             (last_nl, whole, surface) =
                 self.pass(&inp, s, sc, &mut timer, &mut pos, &mut vel, &mut pressure)?;
+            if let Some(sum) = total.as_mut() {
+                sum.iter_mut().zip(&pressure).for_each(|(a, p)| *a += p);
+            }
         }
         // 5b. shifting, over the whole lists (they reach its radius)
         if let (Some(sp), Some(sk)) = (self.p.shifting, k.shift) {
@@ -206,7 +216,8 @@ impl Stage for FlowStep {
             t.position[i * d..(i + 1) * d].copy_from_slice(&pos[i * d..(i + 1) * d]);
             t.velocity[i * d..(i + 1) * d].copy_from_slice(&vel[i * d..(i + 1) * d]);
         }
-        t.pressure.copy_from_slice(&pressure);
+        t.pressure
+            .copy_from_slice(total.as_deref().unwrap_or(&pressure));
         s.steps += 1;
         timer[3] = clock.elapsed().as_secs_f64() - timer[0] - timer[1] - timer[2];
         for (acc, x) in sc.seconds.iter_mut().zip(timer) {
