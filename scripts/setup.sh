@@ -2,7 +2,8 @@
 # Installs what building and testing mpscast needs beyond the Rust toolchain: the
 # NetCDF C library (libnetcdf-dev, linked by the netcdf crate) and HDF5 (libhdf5-dev),
 # ncdump (netcdf-bin, used by the tests), pkg-config, a C compiler when `cc` is
-# missing, and python3-venv when `python3 -m venv` is missing (the real-reader checks).
+# missing, kill (procps) when missing, and python3-venv when `python3 -m venv` is
+# missing (the real-reader checks).
 # Debian/Ubuntu; uses sudo when not root.
 set -euo pipefail
 need=()
@@ -15,6 +16,9 @@ command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 # the Rust toolchain links through the system C compiler (and netcdf-sys's build script
 # probes with it)
 command -v cc >/dev/null 2>&1 || need+=(gcc libc6-dev)
+# the signal tests (tests/restart.rs, tests/hostile.rs) run the kill program, not the
+# shell's builtin; Debian's procps has it, and a slim image may not
+type -P kill >/dev/null 2>&1 || need+=(procps)
 # tests/readers/run.sh makes a throw-away virtual environment for the Python readers.
 # Debian's python3 has the venv module but not ensurepip, without which creating one
 # fails, so the test is ensurepip (python3-venv brings it, and python3 if missing)

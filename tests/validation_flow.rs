@@ -30,8 +30,7 @@ fn hydrostatic_2d_column() {
 }
 
 /// The same column with two pressure corrections a step: the step's pressure is the
-/// sum of the passes' (the second pass alone holds only what the first left, about a
-/// sixth of ρ g H on the 3-D tank).
+/// sum of the passes' (the second pass alone holds only what the first left).
 #[test]
 fn a_column_corrected_twice_a_step_keeps_its_hydrostatic_pressure() {
     hydrostatic_2d_column_with(

@@ -8,10 +8,11 @@
 //!
 //! i running down one lattice column of material a, j over the half-space of b, Δz_ij
 //! the pair's offset across the face, S_ij the pair volume of eq. (14) at equal sizes:
-//! the stage's own pair geometry and conductance ([`super::pair`]), on the lattice. Above a free surface, with held air
-//! standing for the convection and radiation, this is the surface's coefficient: it
-//! scales with k_air/r0 where R is small, so a case run at another r0 cools its top
-//! differently unless R (or the air's effective conductivity) follows.
+//! the stage's own pair geometry and conductance ([`super::pair`]), on the lattice.
+//! Above a free surface, with held air standing for the convection and radiation,
+//! this is the surface's coefficient: it scales with k_air/r0 where R is small, so a
+//! case run at another r0 cools its top differently unless R (or the air's effective
+//! conductivity) follows.
 
 use super::pair::{pair_conductance, pair_geometry};
 use crate::operators::MixedKernel;
