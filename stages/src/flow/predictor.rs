@@ -15,17 +15,16 @@ use mpscast_pipeline::material::Materials;
 use mpscast_pipeline::ParticleTable;
 
 use super::surface::Kernels;
-use crate::neighbour::NeighbourList;
-use crate::operators::separation;
+use crate::neighbour::RowPairs;
 
-/// u* of every row (unchanged for the rows that are not liquid), from the lists `nl`
-/// of the liquid rows at the current positions; `g` is the gravity the step applies
-/// (κ g in creep flow).
+/// u* of every row (unchanged for the rows that are not liquid), from the pairs `nl`
+/// of the liquid rows at the current positions (their lists, or the kept candidates
+/// tested as the lists are); `g` is the gravity the step applies (κ g in creep flow).
 #[allow(clippy::too_many_arguments)]
 pub fn predict_velocity(
     t: &ParticleTable,
     liquid: &[bool],
-    nl: &NeighbourList,
+    nl: &impl RowPairs,
     k: &Kernels,
     vol: &[f64],
     mats: &Materials,
@@ -48,9 +47,8 @@ pub fn predict_velocity(
             let nu = mats.get(t.material[i]).kinematic_viscosity;
             let mut lapu = [0.0; 3];
             if nu > 0.0 {
-                for &j in nl.of(i) {
-                    let j = j as usize;
-                    let r = separation(pos, d, i, j).1.sqrt();
+                nl.for_each_pair(i, pos, &t.r0, |j, r2| {
+                    let r = r2.sqrt();
                     let w = k.lap.weight(r, t.r0[i], t.r0[j], vol[i], vol[j]);
                     if w > 0.0 {
                         for a in 0..d {
@@ -62,7 +60,7 @@ pub fn predict_velocity(
                             lapu[a] += (uj - t.velocity[i * d + a]) * w;
                         }
                     }
-                }
+                });
             }
             for a in 0..d {
                 let base = if creep { 0.0 } else { ui[a] };

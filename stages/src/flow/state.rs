@@ -115,6 +115,10 @@ pub(super) fn figures(s: &FlowState, sc: &FlowScratch) -> Figures {
         "neighbour_candidate_builds".into(),
         sc.candidates.builds().into(),
     );
+    f.insert(
+        "neighbour_candidate_patches".into(),
+        sc.candidates.patches().into(),
+    );
     let t = &sc.seconds;
     f.insert(
         "seconds".into(),

@@ -21,7 +21,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::params::{FlowParams, PpeSource, SurfaceTest};
 use super::state::{figures, FlowScratch, FlowState};
-use super::surface::{free_surface, number_density, pair_volumes, search, Kernels};
+use super::surface::{free_surface, liquid_pairs, number_density, pair_volumes, search, Kernels};
 use super::{collision, corrector, pockets, ppe, predictor, shifting};
 use crate::decompose::{Method, Partition};
 use crate::neighbour::NeighbourList;
@@ -164,14 +164,13 @@ impl Stage for FlowStep {
         // 1. explicit viscosity and gravity at the current positions (the viscous
         // term needs the liquid rows' lists only)
         let t0 = Instant::now();
-        let (nl0, _) = search(
+        let nl0 = liquid_pairs(
             t,
             &t.position,
             &inp.flow,
             &inp.liquid,
             &inp.k,
             max_r0,
-            false,
             self.p.neighbour_skin * ctx.r0,
             &mut sc.candidates,
         );
@@ -184,12 +183,13 @@ impl Stage for FlowStep {
         let (liq, k, vol) = (&inp.liquid, &inp.k, &inp.vol);
         let mut vel =
             predictor::predict_velocity(t, liq, &nl0, k, vol, ctx.materials, dt, creep, &g);
+        drop(nl0);
         let mut pos = predictor::predict_position(&t.position, &vel, liq, d, dt);
         let mut pressure = t.pressure.clone();
         // each pass after the first solves for the pressure that removes what the
         // passes before it left: the step's pressure is the sum of the passes'
         let mut total = (self.p.corrections > 1).then(|| vec![0.0; t.len()]);
-        let mut last_nl = nl0;
+        let mut last_nl = NeighbourList::default();
         let (mut whole, mut surface) = (None, vec![]);
         for pass in 0..self.p.corrections {
             if pass > 0 {

@@ -11,7 +11,8 @@ use mpscast_pipeline::ParticleTable;
 use super::params::{FlowParams, SurfaceTest};
 use super::shifting::ShiftKernel;
 use crate::neighbour::{
-    CellList, ClassGrids, KeptCandidates, NeighbourList, PairSearch, Reach, Verlet,
+    CellList, ClassGrids, Kept, KeptCandidates, KeptPairs, ListPairs, NeighbourList, PairSearch,
+    Reach, RowPairs,
 };
 use crate::operators::{separation, MixedKernel};
 
@@ -70,6 +71,114 @@ pub fn search(
     kept: &mut KeptCandidates,
 ) -> (NeighbourList, Vec<bool>) {
     let d = t.dim;
+    let found = find(t, pos, flow, liquid, k, max_r0, skin, kept);
+    let lists = |query: &[bool]| match &found {
+        Search::Fresh(s) => s.neighbours(pos, &t.r0, Some(query)),
+        Search::Kept(v, reach) => v.neighbours(pos, &t.r0, *reach, query),
+    };
+    let nl = lists(liquid);
+    // debug builds (the tests): the kept candidates give the fresh search's pairs
+    #[cfg(debug_assertions)]
+    if skin > 0.0 {
+        let fresh = &mut KeptCandidates::default();
+        let (f, _) = search(t, pos, flow, liquid, k, max_r0, false, 0.0, fresh);
+        crate::neighbour::assert_same_pairs(&f, &nl);
+    }
+    let mut wall = vec![false; t.len()];
+    if !walls {
+        return (nl, wall);
+    }
+    for i in 0..t.len() {
+        if !liquid[i] {
+            continue;
+        }
+        for &j in nl.of(i) {
+            let j = j as usize;
+            if t.kind[j].is_fixed() && !wall[j] {
+                let r = separation(pos, d, i, j).1.sqrt();
+                if r < k.pnd.search_radius(0.5 * (t.r0[i] + t.r0[j])) {
+                    wall[j] = true;
+                }
+            }
+        }
+    }
+    let nw = lists(&wall);
+    (nl.merge(&nw), wall)
+}
+
+/// The liquid rows' pairs at `pos`, for an operator that reads each once: the
+/// candidates `kept` holds when a `skin` > 0 keeps them (tested pair by pair as the
+/// operator reads them), else the lists of [`search`] without walls.
+#[allow(clippy::too_many_arguments)]
+pub fn liquid_pairs<'a>(
+    t: &ParticleTable,
+    pos: &[f64],
+    flow: &[bool],
+    liquid: &[bool],
+    k: &Kernels,
+    max_r0: f64,
+    skin: f64,
+    kept: &'a mut KeptCandidates,
+) -> LiquidPairs<'a> {
+    if skin <= 0.0 {
+        return LiquidPairs::Lists(
+            search(t, pos, flow, liquid, k, max_r0, false, 0.0, kept).0,
+            t.dim,
+        );
+    }
+    let Search::Kept(v, reach) = find(t, pos, flow, liquid, k, max_r0, skin, kept) else {
+        unreachable!("a skin keeps candidates")
+    };
+    let pairs = KeptPairs(v, reach);
+    // debug builds (the tests): the pairs are a fresh search's, with its r²
+    #[cfg(debug_assertions)]
+    {
+        let fresh = &mut KeptCandidates::default();
+        let (f, _) = search(t, pos, flow, liquid, k, max_r0, false, 0.0, fresh);
+        for i in (0..t.len()).filter(|&i| liquid[i]) {
+            let mut row = vec![];
+            pairs.for_each_pair(i, pos, &t.r0, |j, r2| {
+                assert_eq!(r2, separation(pos, t.dim, i, j).1, "row {i}, pair {j}");
+                row.push(j as u32)
+            });
+            let mut want = f.of(i).to_vec();
+            want.sort_unstable();
+            assert_eq!(row, want, "row {i}");
+        }
+    }
+    LiquidPairs::Kept(pairs)
+}
+
+/// A step's liquid pairs for an operator that reads each once.
+pub enum LiquidPairs<'a> {
+    Lists(NeighbourList, usize),
+    Kept(KeptPairs<'a>),
+}
+
+impl RowPairs for LiquidPairs<'_> {
+    #[inline]
+    fn for_each_pair(&self, i: usize, pos: &[f64], r0: &[f64], f: impl FnMut(usize, f64)) {
+        match self {
+            LiquidPairs::Lists(nl, d) => ListPairs(nl, *d).for_each_pair(i, pos, r0, f),
+            LiquidPairs::Kept(v) => v.for_each_pair(i, pos, r0, f),
+        }
+    }
+}
+
+/// The grid of [`search`] or its kept candidates, over the rows within reach of the
+/// liquid.
+#[allow(clippy::too_many_arguments)]
+fn find<'a>(
+    t: &ParticleTable,
+    pos: &[f64],
+    flow: &[bool],
+    liquid: &[bool],
+    k: &Kernels,
+    max_r0: f64,
+    skin: f64,
+    kept: &'a mut KeptCandidates,
+) -> Search<'a> {
+    let d = t.dim;
     let h = k.reach_ratio() * max_r0;
     // Only particles within reach of the liquid can be its neighbours or walls:
     // binning the rest (most of a thick mold) would cost without use. The box is
@@ -107,7 +216,7 @@ pub fn search(
             Reach::Radius(h)
         }
     };
-    let found = if skin > 0.0 {
+    if skin > 0.0 {
         // the candidates hold the binned rows within two reaches and two skins of
         // the liquid's box: the liquid moves less than a skin before they are built
         // again, and the walls' neighbours are within two reaches of it
@@ -126,45 +235,13 @@ pub fn search(
                 PairSearch::Grid(Box::new(CellList::build(pos, d, h, Some(&near))), h)
             }
         })
-    };
-    let lists = |query: &[bool]| match &found {
-        Search::Fresh(s) => s.neighbours(pos, &t.r0, Some(query)),
-        Search::Kept(v, reach) => v.neighbours(pos, &t.r0, *reach, query),
-    };
-    let nl = lists(liquid);
-    // debug builds (the tests): the kept candidates give the fresh search's pairs
-    #[cfg(debug_assertions)]
-    if skin > 0.0 {
-        let fresh = &mut KeptCandidates::default();
-        let (f, _) = search(t, pos, flow, liquid, k, max_r0, false, 0.0, fresh);
-        crate::neighbour::assert_same_pairs(&f, &nl);
     }
-    let mut wall = vec![false; t.len()];
-    if !walls {
-        return (nl, wall);
-    }
-    for i in 0..t.len() {
-        if !liquid[i] {
-            continue;
-        }
-        for &j in nl.of(i) {
-            let j = j as usize;
-            if t.kind[j].is_fixed() && !wall[j] {
-                let r = separation(pos, d, i, j).1.sqrt();
-                if r < k.pnd.search_radius(0.5 * (t.r0[i] + t.r0[j])) {
-                    wall[j] = true;
-                }
-            }
-        }
-    }
-    let nw = lists(&wall);
-    (nl.merge(&nw), wall)
 }
 
 /// A step's search: a grid of its own, or the candidates kept from an earlier one.
 enum Search<'a> {
     Fresh(PairSearch<Box<CellList>>),
-    Kept(&'a Verlet, Reach),
+    Kept(Kept<'a>, Reach),
 }
 
 /// S_ij = r0_i^d w_ij (eq. (14)) of a pass's pairs, for the PND and gradient kernel

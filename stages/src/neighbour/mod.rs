@@ -17,4 +17,6 @@ pub use cell_list::{row_blocks, CellList, Grid, NeighbourList};
 pub use classes::{ClassGrids, PairSearch};
 pub use components::components;
 pub use step_grid::{step_grid, StepGrid};
-pub use verlet::{assert_same_pairs, KeptCandidates, Reach, Verlet};
+pub use verlet::{
+    assert_same_pairs, Kept, KeptCandidates, KeptPairs, ListPairs, Reach, RowPairs, Verlet,
+};

@@ -11,6 +11,14 @@
 //! A slow melt moves a fraction of a per cent of r0 a step: one build serves
 //! hundreds of steps, and a step's search costs one pass over lists about half as
 //! long as the candidates of the cells around each row.
+//!
+//! A splashing flow has a few particles that move far while the rest stay within the
+//! skin. A pair of two particles that have each moved less than (δ − growth)/2 is
+//! still among the candidates, so only the pairs of the others (the movers) are in
+//! doubt: while the movers are few, their pairs are searched afresh at the step's
+//! positions and merged into the filtered lists (a patch), instead of building every
+//! candidate again. The lists are the same pairs in the same ascending order either
+//! way.
 
 use super::cell_list::lists_by_blocks;
 use super::classes::pair_reach2;
@@ -23,18 +31,27 @@ pub enum Reach {
     Classes { case_r0: f64, ratio: f64 },
 }
 
-/// What a stage keeps in its scratch: the candidates of its last build, and how
-/// many times it built them since the process started the run.
+/// The share of the binned rows above which movers are not patched: the candidates
+/// are built again. A patch costs a grid of the step's positions and a search per
+/// mover; a build, a search per row and a sort of every list.
+const PATCH_SHARE: f64 = 0.25;
+
+/// What a stage keeps in its scratch: the candidates of its last build, the patch of
+/// the last step that had movers, and how many times it built and patched since the
+/// process started the run.
 #[derive(Default)]
 pub struct KeptCandidates {
     verlet: Option<Verlet>,
+    patch: Option<Patch>,
     builds: u64,
+    patches: u64,
 }
 
 impl KeptCandidates {
-    /// The kept candidates if they hold every pair among the rows with `check` at
-    /// `position` ([`Verlet::holds`]), else candidates built now over the rows
-    /// `member()` gives (which must include those with `check`).
+    /// The kept candidates, patched for the rows that moved too far, if they cover every
+    /// pair among the rows with `check` at `position` ([`Verlet::movers`]), else
+    /// candidates built now over the rows `member()` gives (which must include those
+    /// with `check`). The lists of the view are those at `position`.
     #[allow(clippy::too_many_arguments)]
     pub fn current(
         &mut self,
@@ -46,22 +63,201 @@ impl KeptCandidates {
         member: impl FnOnce() -> Vec<bool>,
         reach: Reach,
         skin: f64,
-    ) -> &Verlet {
-        let holds = self
+    ) -> Kept<'_> {
+        let movers = self
             .verlet
             .as_ref()
-            .is_some_and(|v| v.holds(ids, position, r0, check, reach));
-        if !holds {
-            let member = member();
-            self.verlet = Some(Verlet::build(ids, position, dim, r0, &member, reach, skin));
-            self.builds += 1;
+            .and_then(|v| v.movers(ids, position, r0, check, reach));
+        self.patch = None;
+        match movers {
+            Some(m) if m.is_empty() => {}
+            Some(m) => {
+                let v = self.verlet.as_ref().expect("movers of kept candidates");
+                self.patch = Some(v.patch(position, &m, reach));
+                self.patches += 1;
+            }
+            None => {
+                let member = member();
+                self.verlet = Some(Verlet::build(ids, position, dim, r0, &member, reach, skin));
+                self.builds += 1;
+            }
         }
-        self.verlet.as_ref().expect("built above")
+        Kept {
+            verlet: self.verlet.as_ref().expect("built above"),
+            patch: self.patch.as_ref(),
+        }
     }
 
     pub fn builds(&self) -> u64 {
         self.builds
     }
+
+    pub fn patches(&self) -> u64 {
+        self.patches
+    }
+}
+
+/// Kept candidates at one step's positions: their lists are [`Verlet::neighbours`],
+/// with the movers' pairs from the patch when there is one.
+#[derive(Clone, Copy)]
+pub struct Kept<'a> {
+    verlet: &'a Verlet,
+    patch: Option<&'a Patch>,
+}
+
+impl Kept<'_> {
+    /// The lists of the rows with `query` at `position`, which must be the positions
+    /// the view was made at: every binned row j with |r_j − r_i| < reach, ascending.
+    pub fn neighbours(
+        &self,
+        position: &[f64],
+        r0: &[f64],
+        reach: Reach,
+        query: &[bool],
+    ) -> NeighbourList {
+        let n = self.verlet.member.len();
+        // a row's pairs are among its candidates and the movers that reach it
+        let room = |i: usize| match self.patch {
+            _ if !query[i] => 0,
+            Some(p) if p.mover[i] => p.own.of(i).len(),
+            Some(p) => self.verlet.candidates.of(i).len() + p.extra.of(i).len(),
+            None => self.verlet.candidates.of(i).len(),
+        };
+        let pairs = KeptPairs(*self, reach);
+        lists_by_blocks(n, Some(query), room, |i, idx| {
+            pairs.for_each_pair(i, position, r0, |j, _| idx.push(j as u32))
+        })
+    }
+}
+
+/// Each row's pairs at one step's positions with their squared distances, in
+/// ascending order: the pairs of its list and the same r², without the list. An
+/// operator that reads a row's pairs once gets them from the kept candidates in the
+/// pass that tests them, instead of a filtering pass and a pass over the list.
+pub trait RowPairs: Sync {
+    /// `f(j, r²)` for every pair (i, j) of row i's list at `position`, r² = Σ_a
+    /// (x_j − x_i)² in axis order.
+    fn for_each_pair(&self, i: usize, position: &[f64], r0: &[f64], f: impl FnMut(usize, f64));
+}
+
+#[inline]
+fn r2_of(position: &[f64], d: usize, i: usize, j: usize) -> f64 {
+    let mut r2 = 0.0;
+    for a in 0..d {
+        let x = position[j * d + a] - position[i * d + a];
+        r2 += x * x;
+    }
+    r2
+}
+
+/// A list's own pairs, with the dimension of its positions.
+pub struct ListPairs<'a>(pub &'a NeighbourList, pub usize);
+
+impl RowPairs for ListPairs<'_> {
+    #[inline]
+    fn for_each_pair(&self, i: usize, position: &[f64], _: &[f64], mut f: impl FnMut(usize, f64)) {
+        for &j in self.0.of(i) {
+            let j = j as usize;
+            f(j, r2_of(position, self.1, i, j));
+        }
+    }
+}
+
+/// Kept candidates with the reach their lists are filtered at.
+#[derive(Clone, Copy)]
+pub struct KeptPairs<'a>(pub Kept<'a>, pub Reach);
+
+impl RowPairs for KeptPairs<'_> {
+    #[inline]
+    fn for_each_pair(&self, i: usize, position: &[f64], r0: &[f64], f: impl FnMut(usize, f64)) {
+        match self.0.verlet.dim {
+            1 => self.pairs_d::<1>(i, position, r0, f),
+            2 => self.pairs_d::<2>(i, position, r0, f),
+            3 => self.pairs_d::<3>(i, position, r0, f),
+            d => panic!("dimension {d}"),
+        }
+    }
+}
+
+impl KeptPairs<'_> {
+    /// The test of the searches of one grid and of a grid per class, candidate by
+    /// candidate, in the same arithmetic: a mover's own pairs; another row's
+    /// candidates within reach that are not movers, merged with the movers that reach
+    /// it.
+    #[inline]
+    fn pairs_d<const D: usize>(
+        &self,
+        i: usize,
+        position: &[f64],
+        r0: &[f64],
+        mut f: impl FnMut(usize, f64),
+    ) {
+        let (v, reach) = (self.0.verlet, self.1);
+        let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
+        let r2_to = |j: usize| {
+            let mut r2 = 0.0;
+            for a in 0..D {
+                let x = position[j * D + a] - pi[a];
+                r2 += x * x;
+            }
+            r2
+        };
+        let r2max = match reach {
+            Reach::Radius(h) => h * h,
+            Reach::Classes { .. } => 0.0,
+        };
+        let within = |j: usize, r2: f64| match reach {
+            Reach::Radius(_) => r2 < r2max,
+            Reach::Classes { ratio, .. } => r2 < pair_reach2(ratio, r0[i], r0[j], 0.0),
+        };
+        let all = v.candidates.of(i);
+        let Some(p) = self.0.patch else {
+            for &j in all {
+                let j = j as usize;
+                let r2 = r2_to(j);
+                if within(j, r2) {
+                    f(j, r2);
+                }
+            }
+            return;
+        };
+        if p.mover[i] {
+            for &j in p.own.of(i) {
+                f(j as usize, r2_to(j as usize));
+            }
+            return;
+        }
+        let mut extra = p.extra.of(i).iter().peekable();
+        for &j in all {
+            let ju = j as usize;
+            if p.mover[ju] {
+                continue;
+            }
+            let r2 = r2_to(ju);
+            if within(ju, r2) {
+                while let Some(&&m) = extra.peek() {
+                    if m > j {
+                        break;
+                    }
+                    f(m as usize, r2_to(m as usize));
+                    extra.next();
+                }
+                f(ju, r2);
+            }
+        }
+        for &m in extra {
+            f(m as usize, r2_to(m as usize));
+        }
+    }
+}
+
+/// The pairs of the movers at one step's positions.
+struct Patch {
+    mover: Vec<bool>,
+    /// Each mover's pairs, ascending (the other rows' are empty).
+    own: NeighbourList,
+    /// Each other row's movers within reach, ascending.
+    extra: NeighbourList,
 }
 
 /// The candidates of the binned rows and what they were built from.
@@ -130,8 +326,25 @@ impl Verlet {
         member: &[bool],
         reach: Reach,
     ) -> bool {
+        self.movers(ids, position, r0, member, reach)
+            .is_some_and(|m| m.is_empty())
+    }
+
+    /// The rows with `member` that have moved (δ − growth)/2 or more since the build,
+    /// ascending: every pair within `reach` at `position` of two other rows is among
+    /// the candidates. None when the candidates cannot serve: another table, a row
+    /// not binned at the build, a reach grown by the skin, movers over mixed sizes, or
+    /// more movers than a patch is worth ([`PATCH_SHARE`]).
+    pub fn movers(
+        &self,
+        ids: &[u32],
+        position: &[f64],
+        r0: &[f64],
+        member: &[bool],
+        reach: Reach,
+    ) -> Option<Vec<usize>> {
         if ids != self.ids.as_slice() {
-            return false;
+            return None;
         }
         let growth = match (reach, self.reach) {
             (Reach::Radius(now), Reach::Radius(then)) => now - then,
@@ -149,25 +362,85 @@ impl Verlet {
                         .filter(|(_, &m)| m)
                         .fold(0.0f64, |g, ((a, b), _)| g.max(a - b))
             }
-            _ => return false,
+            _ => return None,
         };
+        // a pair of rows that each moved less than this is among the candidates
+        let within = 0.5 * (self.skin - growth.max(0.0));
+        if within <= 0.0 {
+            return None;
+        }
         let d = self.dim;
-        let mut moved2 = 0.0f64;
+        let binned = self.member.iter().filter(|&&m| m).count();
+        let most = (PATCH_SHARE * binned as f64) as usize;
+        let mut movers = vec![];
         for i in 0..member.len() {
             if !member[i] {
                 continue;
             }
             if !self.member[i] {
-                return false;
+                return None;
             }
             let mut r2 = 0.0;
             for a in 0..d {
                 let x = position[i * d + a] - self.position[i * d + a];
                 r2 += x * x;
             }
-            moved2 = moved2.max(r2);
+            if !(r2.sqrt() < within) {
+                movers.push(i);
+                if movers.len() > most || matches!(reach, Reach::Classes { .. }) {
+                    return None;
+                }
+            }
         }
-        2.0 * moved2.sqrt() + growth.max(0.0) < self.skin
+        Some(movers)
+    }
+
+    /// The pairs of `movers` at `position`: each mover's searched afresh among the
+    /// binned rows, and given to the rows it reaches (the distance test is symmetric to
+    /// the bit: (x_j − x_i)² = (x_i − x_j)²).
+    fn patch(&self, position: &[f64], movers: &[usize], reach: Reach) -> Patch {
+        let Reach::Radius(h) = reach else {
+            unreachable!("movers are patched on one spacing only")
+        };
+        let n = self.member.len();
+        let mut mover = vec![false; n];
+        movers.iter().for_each(|&i| mover[i] = true);
+        let mut own = CellList::build(position, self.dim, h, Some(&self.member)).neighbours(
+            position,
+            h,
+            Some(&mover),
+        );
+        for &i in movers {
+            own.index[own.start[i]..own.start[i + 1]].sort_unstable();
+        }
+        // movers in ascending order: each row's extra movers come ascending
+        let mut count = vec![0usize; n + 1];
+        for &m in movers {
+            for &j in own.of(m) {
+                if !mover[j as usize] {
+                    count[j as usize + 1] += 1;
+                }
+            }
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let mut fill = count.clone();
+        let mut index = vec![0u32; count[n]];
+        for &m in movers {
+            for &j in own.of(m) {
+                let j = j as usize;
+                if !mover[j] {
+                    index[fill[j]] = m as u32;
+                    fill[j] += 1;
+                }
+            }
+        }
+        let extra = NeighbourList {
+            start: count,
+            index,
+        };
+        Patch { mover, own, extra }
     }
 
     /// The lists of the rows with `query` (binned rows): every candidate j with
@@ -180,54 +453,11 @@ impl Verlet {
         reach: Reach,
         query: &[bool],
     ) -> NeighbourList {
-        match self.dim {
-            1 => self.neighbours_d::<1>(position, r0, reach, query),
-            2 => self.neighbours_d::<2>(position, r0, reach, query),
-            3 => self.neighbours_d::<3>(position, r0, reach, query),
-            d => panic!("dimension {d}"),
-        }
-    }
-
-    fn neighbours_d<const D: usize>(
-        &self,
-        position: &[f64],
-        r0: &[f64],
-        reach: Reach,
-        query: &[bool],
-    ) -> NeighbourList {
-        let n = position.len() / D;
-        // the same tests, in the same arithmetic, as the searches of one grid and of
-        // a grid per class
-        let r2max = match reach {
-            Reach::Radius(h) => h * h,
-            Reach::Classes { .. } => 0.0,
+        let kept = Kept {
+            verlet: self,
+            patch: None,
         };
-        // a row's pairs are among its candidates
-        let room = |i: usize| {
-            if query[i] {
-                self.candidates.of(i).len()
-            } else {
-                0
-            }
-        };
-        lists_by_blocks(n, Some(query), room, |i, idx| {
-            let pi: [f64; D] = position[i * D..(i + 1) * D].try_into().unwrap();
-            for &j in self.candidates.of(i) {
-                let ju = j as usize;
-                let mut r2 = 0.0;
-                for a in 0..D {
-                    let x = position[ju * D + a] - pi[a];
-                    r2 += x * x;
-                }
-                let lim = match reach {
-                    Reach::Radius(_) => r2max,
-                    Reach::Classes { ratio, .. } => pair_reach2(ratio, r0[i], r0[ju], 0.0),
-                };
-                if r2 < lim {
-                    idx.push(j);
-                }
-            }
-        })
+        kept.neighbours(position, r0, reach, query)
     }
 }
 
@@ -300,8 +530,9 @@ mod tests {
         assert!(!v.holds(&other, &moved, &r0, &all, Reach::Radius(h)));
     }
 
-    /// The holder builds once, serves the candidates while they hold, and builds
-    /// again after a move of more than half the skin.
+    /// The holder builds once, serves the candidates while they hold, patches them
+    /// after one particle's move of more than half the skin, and builds again when the
+    /// reach grows by the skin (not when it shrinks).
     #[test]
     fn kept_candidates_are_built_again_only_when_they_no_longer_hold() {
         let (n, h, skin) = (300, 0.05, 0.01);
@@ -310,18 +541,89 @@ mod tests {
         let (all, r0) = (vec![true; n], vec![0.0; n]);
         let mut kept = KeptCandidates::default();
         let reach = Reach::Radius(h);
-        for (moved, builds) in [(0.0, 1), (0.4 * skin, 1), (0.7 * skin, 2)] {
+        for (moved, builds, patches) in [(0.0, 1, 0), (0.4 * skin, 1, 0), (0.7 * skin, 1, 1)] {
             let mut p = pos.clone();
             p[0] += moved;
             kept.current(&ids, &p, 3, &r0, &all, || all.clone(), reach, skin);
-            assert_eq!(kept.builds(), builds, "after a move of {moved}");
+            assert_eq!(
+                (kept.builds(), kept.patches()),
+                (builds, patches),
+                "after a move of {moved}"
+            );
         }
+        kept.current(
+            &ids,
+            &pos,
+            3,
+            &r0,
+            &all,
+            || all.clone(),
+            Reach::Radius(h + skin),
+            skin,
+        );
+        assert_eq!(kept.builds(), 2, "after the reach grew by the skin");
+        kept.current(&ids, &pos, 3, &r0, &all, || all.clone(), reach, skin);
+        assert_eq!(
+            kept.builds(),
+            2,
+            "a reach smaller than the build's is covered"
+        );
         pos[0] += 0.7 * skin;
         let v = kept.current(&ids, &pos, 3, &r0, &all, || all.clone(), reach, skin);
         let fresh = CellList::build(&pos, 3, h, None).neighbours(&pos, h, None);
         let got = v.neighbours(&pos, &r0, reach, &all);
         for i in 0..n {
             assert_eq!(got.of(i), sorted(&fresh, i).as_slice(), "row {i}");
+        }
+    }
+
+    /// A tenth of the particles moved by up to four skins, the rest by less than half
+    /// a skin: the candidates are patched, not built again, and the lists are the
+    /// fresh search's pairs in ascending order; with a third moved, they are built.
+    #[test]
+    fn a_few_far_movers_are_patched_into_the_kept_candidates() {
+        let (n, h, skin) = (800, 0.06, 0.015);
+        let pos = cloud(n, 5);
+        let ids: Vec<u32> = (0..n as u32).collect();
+        let (all, r0) = (vec![true; n], vec![0.0; n]);
+        let reach = Reach::Radius(h);
+        let mut kept = KeptCandidates::default();
+        kept.current(&ids, &pos, 3, &r0, &all, || all.clone(), reach, skin);
+        let jitter = cloud(n, 9);
+        for (every, builds, patches) in [(10, 1, 1), (3, 2, 2)] {
+            let moved: Vec<f64> = pos
+                .iter()
+                .zip(&jitter)
+                .enumerate()
+                .map(|(k, (p, j))| {
+                    let far = (k / 3) % every == 0;
+                    let size = if far {
+                        4.0 * skin
+                    } else {
+                        0.45 * skin / 3f64.sqrt()
+                    };
+                    p + (j / 0.3 - 0.5) * 2.0 * size
+                })
+                .collect();
+            let v = kept.current(&ids, &moved, 3, &r0, &all, || all.clone(), reach, skin);
+            let got = v.neighbours(&moved, &r0, reach, &all);
+            let fresh = CellList::build(&moved, 3, h, None).neighbours(&moved, h, None);
+            let mut pairs = 0;
+            for i in 0..n {
+                assert_eq!(got.of(i), sorted(&fresh, i).as_slice(), "row {i}");
+                pairs += got.of(i).len();
+            }
+            assert!(pairs > 10 * n, "{pairs} pairs");
+            assert_eq!((kept.builds(), kept.patches()), (builds, patches));
+            // the rows of a query alone: the same lists
+            let some: Vec<bool> = (0..n).map(|i| i % 7 == 0).collect();
+            let v = kept.current(&ids, &moved, 3, &r0, &all, || all.clone(), reach, skin);
+            let part = v.neighbours(&moved, &r0, reach, &some);
+            for i in 0..n {
+                let want: &[u32] = if some[i] { got.of(i) } else { &[] };
+                assert_eq!(part.of(i), want, "row {i} of the query");
+            }
+            kept.current(&ids, &pos, 3, &r0, &all, || all.clone(), reach, skin);
         }
     }
 

@@ -959,6 +959,10 @@ impl Stage for ThermalStep {
                 "neighbour_candidate_builds".into(),
                 scratch.candidates.builds().into(),
             );
+            f.insert(
+                "neighbour_candidate_patches".into(),
+                scratch.candidates.patches().into(),
+            );
         }
         let scheme = match self.scheme {
             Scheme::Explicit => "explicit",
