@@ -37,8 +37,8 @@ pub enum Reach {
 const PATCH_SHARE: f64 = 0.25;
 
 /// What a stage keeps in its scratch: the candidates of its last build, the patch of
-/// the last step that had movers, and how many times it built and patched since the
-/// process started the run.
+/// its last call when that call had movers, and how many times it built and patched
+/// since the process started the run.
 #[derive(Default)]
 pub struct KeptCandidates {
     verlet: Option<Verlet>,
