@@ -234,7 +234,7 @@ impl Ppe<'_> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::flow::surface::{number_density, pair_volumes, search};
+    use crate::flow::surface::{number_density, pair_volumes, Reachable};
     use crate::operators::MixedKernel;
     use mpscast_pipeline::config::WeightKind;
     use mpscast_pipeline::{Kind, Particle};
@@ -303,17 +303,14 @@ pub(crate) mod tests {
                     shift: None,
                 };
                 let liquid = vec![true; n];
-                let (nl, wall) = search(
-                    &t,
-                    &t.position,
-                    &liquid,
-                    &liquid,
-                    &k,
-                    r0,
-                    true,
-                    0.0,
-                    &mut Default::default(),
-                );
+                let reachable = Reachable {
+                    t: &t,
+                    flow: &liquid,
+                    liquid: &liquid,
+                    k: &k,
+                    max_r0: r0,
+                };
+                let (nl, wall) = reachable.search(&t.position, true, 0.0, &mut Default::default());
                 let vol = t.volumes();
                 let pv = pair_volumes(&t, &t.position, &nl, &k, &vol);
                 let n_star =

@@ -21,7 +21,7 @@ use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContex
 
 use super::params::{FlowParams, PpeSource, SurfaceTest};
 use super::state::{figures, FlowScratch, FlowState};
-use super::surface::{free_surface, liquid_pairs, number_density, pair_volumes, search, Kernels};
+use super::surface::{free_surface, number_density, pair_volumes, Kernels, Reachable};
 use super::{collision, corrector, pockets, ppe, predictor, shifting};
 use crate::decompose::{Method, Partition};
 use crate::neighbour::NeighbourList;
@@ -54,6 +54,19 @@ struct StepInputs<'a> {
     vol: Vec<f64>,
     max_r0: f64,
     source: PpeSource,
+}
+
+impl StepInputs<'_> {
+    /// What the step's searches are over.
+    fn reachable(&self) -> Reachable<'_> {
+        Reachable {
+            t: self.t,
+            flow: &self.flow,
+            liquid: &self.liquid,
+            k: &self.k,
+            max_r0: self.max_r0,
+        }
+    }
 }
 
 impl Stage for FlowStep {
@@ -162,18 +175,12 @@ impl Stage for FlowStep {
             },
         };
         // 1. explicit viscosity and gravity at the current positions (the viscous
-        // term needs the liquid rows' lists only)
+        // term needs the liquid rows' pairs only)
         let t0 = Instant::now();
-        let nl0 = liquid_pairs(
-            t,
-            &t.position,
-            &inp.flow,
-            &inp.liquid,
-            &inp.k,
-            max_r0,
-            self.p.neighbour_skin * ctx.r0,
-            &mut sc.candidates,
-        );
+        let skin = self.p.neighbour_skin * ctx.r0;
+        let nl0 = inp
+            .reachable()
+            .liquid_pairs(&t.position, skin, &mut sc.candidates);
         timer[0] += t0.elapsed().as_secs_f64();
         let kappa = self.p.gravity_share(ctx.time, dt, ctx.gravity, ctx.r0);
         if creep {
@@ -183,6 +190,7 @@ impl Stage for FlowStep {
         let (liq, k, vol) = (&inp.liquid, &inp.k, &inp.vol);
         let mut vel =
             predictor::predict_velocity(t, liq, &nl0, k, vol, ctx.materials, dt, creep, &g);
+        // the pairs borrow the kept candidates, which the pass searches again
         drop(nl0);
         let mut pos = predictor::predict_position(&t.position, &vel, liq, d, dt);
         let mut pressure = t.pressure.clone();
@@ -309,17 +317,7 @@ impl FlowStep {
         // 2–3. number density, free surface, walls at the predicted positions
         let t0 = Instant::now();
         let skin = self.p.neighbour_skin * inp.ctx.r0;
-        let (nl, wall) = search(
-            t,
-            pos,
-            &inp.flow,
-            liquid,
-            k,
-            inp.max_r0,
-            true,
-            skin,
-            &mut sc.candidates,
-        );
+        let (nl, wall) = inp.reachable().search(pos, true, skin, &mut sc.candidates);
         timer[0] += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
         let row_of = |i: usize| liquid[i] || wall[i];

@@ -51,102 +51,172 @@ impl Kernels {
     }
 }
 
-/// Neighbours at `pos` within the Laplacian radius, of the liquid rows and, with
-/// `walls`, of the walls (fixed rows within the PND radius of a liquid row); returns
-/// the lists and the wall flags (all false without `walls`). A liquid row's list is
-/// the same either way.
-/// With a `skin` > 0 the lists are filtered from the candidates `kept` holds (built
-/// again when they no longer hold), in ascending row order; without, searched in
-/// the step's grid, in its cell order.
-#[allow(clippy::too_many_arguments)]
-pub fn search(
-    t: &ParticleTable,
-    pos: &[f64],
-    flow: &[bool],
-    liquid: &[bool],
-    k: &Kernels,
-    max_r0: f64,
-    walls: bool,
-    skin: f64,
-    kept: &mut KeptCandidates,
-) -> (NeighbourList, Vec<bool>) {
-    let d = t.dim;
-    let found = find(t, pos, flow, liquid, k, max_r0, skin, kept);
-    let lists = |query: &[bool]| match &found {
-        Search::Fresh(s) => s.neighbours(pos, &t.r0, Some(query)),
-        Search::Kept(v, reach) => v.neighbours(pos, &t.r0, *reach, query),
-    };
-    let nl = lists(liquid);
-    // debug builds (the tests): the kept candidates give the fresh search's pairs
-    #[cfg(debug_assertions)]
-    if skin > 0.0 {
-        let fresh = &mut KeptCandidates::default();
-        let (f, _) = search(t, pos, flow, liquid, k, max_r0, false, 0.0, fresh);
-        crate::neighbour::assert_same_pairs(&f, &nl);
-    }
-    let mut wall = vec![false; t.len()];
-    if !walls {
-        return (nl, wall);
-    }
-    for i in 0..t.len() {
-        if !liquid[i] {
-            continue;
+/// What the flow's searches are over: the table, its flow rows (not air) and liquid
+/// rows, the step's kernels, and the largest spacing within reach of the liquid.
+#[derive(Clone, Copy)]
+pub struct Reachable<'a> {
+    pub t: &'a ParticleTable,
+    pub flow: &'a [bool],
+    pub liquid: &'a [bool],
+    pub k: &'a Kernels,
+    pub max_r0: f64,
+}
+
+impl<'a> Reachable<'a> {
+    /// Neighbours at `pos` within the Laplacian radius, of the liquid rows and, with
+    /// `walls`, of the walls (fixed rows within the PND radius of a liquid row);
+    /// returns the lists and the wall flags (all false without `walls`). A liquid
+    /// row's list is the same either way.
+    /// With a `skin` > 0 the lists are filtered from the candidates `kept` holds
+    /// (built again when they no longer hold), in ascending row order; without,
+    /// searched in the step's grid, in its cell order.
+    pub fn search(
+        &self,
+        pos: &[f64],
+        walls: bool,
+        skin: f64,
+        kept: &mut KeptCandidates,
+    ) -> (NeighbourList, Vec<bool>) {
+        let (t, k, liquid) = (self.t, self.k, self.liquid);
+        let d = t.dim;
+        let found = self.find(pos, skin, kept);
+        let lists = |query: &[bool]| match &found {
+            Search::Fresh(s) => s.neighbours(pos, &t.r0, Some(query)),
+            Search::Kept(v, reach) => v.neighbours(pos, &t.r0, *reach, query),
+        };
+        let nl = lists(liquid);
+        // debug builds (the tests): the kept candidates give the fresh search's pairs
+        #[cfg(debug_assertions)]
+        if skin > 0.0 {
+            crate::neighbour::assert_same_pairs(&self.fresh(pos), &nl);
         }
-        for &j in nl.of(i) {
-            let j = j as usize;
-            if t.kind[j].is_fixed() && !wall[j] {
-                let r = separation(pos, d, i, j).1.sqrt();
-                if r < k.pnd.search_radius(0.5 * (t.r0[i] + t.r0[j])) {
-                    wall[j] = true;
+        let mut wall = vec![false; t.len()];
+        if !walls {
+            return (nl, wall);
+        }
+        for i in 0..t.len() {
+            if !liquid[i] {
+                continue;
+            }
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if t.kind[j].is_fixed() && !wall[j] {
+                    let r = separation(pos, d, i, j).1.sqrt();
+                    if r < k.pnd.search_radius(0.5 * (t.r0[i] + t.r0[j])) {
+                        wall[j] = true;
+                    }
                 }
             }
         }
+        let nw = lists(&wall);
+        (nl.merge(&nw), wall)
     }
-    let nw = lists(&wall);
-    (nl.merge(&nw), wall)
-}
 
-/// The liquid rows' pairs at `pos`, for an operator that reads each once: the
-/// candidates `kept` holds when a `skin` > 0 keeps them (tested pair by pair as the
-/// operator reads them), else the lists of [`search`] without walls.
-#[allow(clippy::too_many_arguments)]
-pub fn liquid_pairs<'a>(
-    t: &ParticleTable,
-    pos: &[f64],
-    flow: &[bool],
-    liquid: &[bool],
-    k: &Kernels,
-    max_r0: f64,
-    skin: f64,
-    kept: &'a mut KeptCandidates,
-) -> LiquidPairs<'a> {
-    if skin <= 0.0 {
-        return LiquidPairs::Lists(
-            search(t, pos, flow, liquid, k, max_r0, false, 0.0, kept).0,
-            t.dim,
-        );
+    /// The liquid rows' pairs at `pos`, for an operator that reads each once: the
+    /// candidates `kept` holds when a `skin` > 0 keeps them (tested pair by pair as the
+    /// operator reads them), else the lists of [`Reachable::search`] without walls.
+    pub fn liquid_pairs<'k>(
+        &self,
+        pos: &[f64],
+        skin: f64,
+        kept: &'k mut KeptCandidates,
+    ) -> LiquidPairs<'k> {
+        if skin <= 0.0 {
+            return LiquidPairs::Lists(self.search(pos, false, 0.0, kept).0, self.t.dim);
+        }
+        let Search::Kept(v, reach) = self.find(pos, skin, kept) else {
+            unreachable!("a skin keeps candidates")
+        };
+        let pairs = KeptPairs(v, reach);
+        // debug builds (the tests): the pairs are a fresh search's, with its r²
+        #[cfg(debug_assertions)]
+        {
+            let (t, f) = (self.t, self.fresh(pos));
+            for i in (0..t.len()).filter(|&i| self.liquid[i]) {
+                let mut row = vec![];
+                pairs.for_each_pair(i, pos, &t.r0, |j, r2| {
+                    assert_eq!(r2, separation(pos, t.dim, i, j).1, "row {i}, pair {j}");
+                    row.push(j as u32)
+                });
+                let mut want = f.of(i).to_vec();
+                want.sort_unstable();
+                assert_eq!(row, want, "row {i}");
+            }
+        }
+        LiquidPairs::Kept(pairs)
     }
-    let Search::Kept(v, reach) = find(t, pos, flow, liquid, k, max_r0, skin, kept) else {
-        unreachable!("a skin keeps candidates")
-    };
-    let pairs = KeptPairs(v, reach);
-    // debug builds (the tests): the pairs are a fresh search's, with its r²
+
+    /// The liquid rows' lists of a search of the step's own grid (the debug builds'
+    /// reference for the kept candidates).
     #[cfg(debug_assertions)]
-    {
-        let fresh = &mut KeptCandidates::default();
-        let (f, _) = search(t, pos, flow, liquid, k, max_r0, false, 0.0, fresh);
+    fn fresh(&self, pos: &[f64]) -> NeighbourList {
+        self.search(pos, false, 0.0, &mut KeptCandidates::default())
+            .0
+    }
+
+    /// The grid of [`Reachable::search`] or its kept candidates, over the rows within
+    /// reach of the liquid.
+    fn find<'k>(&self, pos: &[f64], skin: f64, kept: &'k mut KeptCandidates) -> Search<'k> {
+        let (t, flow, liquid, k, max_r0) = (self.t, self.flow, self.liquid, self.k, self.max_r0);
+        let d = t.dim;
+        let h = k.reach_ratio() * max_r0;
+        // Only particles within reach of the liquid can be its neighbours or walls:
+        // binning the rest (most of a thick mold) would cost without use. The box is
+        // widened by two search radii, one for the neighbours of the liquid and one for
+        // the walls' own neighbours.
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
         for i in (0..t.len()).filter(|&i| liquid[i]) {
-            let mut row = vec![];
-            pairs.for_each_pair(i, pos, &t.r0, |j, r2| {
-                assert_eq!(r2, separation(pos, t.dim, i, j).1, "row {i}, pair {j}");
-                row.push(j as u32)
-            });
-            let mut want = f.of(i).to_vec();
-            want.sort_unstable();
-            assert_eq!(row, want, "row {i}");
+            for a in 0..d {
+                lo[a] = lo[a].min(pos[i * d + a]);
+                hi[a] = hi[a].max(pos[i * d + a]);
+            }
+        }
+        let near = |margin: f64| -> Vec<bool> {
+            (0..t.len())
+                .map(|i| {
+                    flow[i]
+                        && (0..d).all(|a| {
+                            pos[i * d + a] >= lo[a] - margin && pos[i * d + a] <= hi[a] + margin
+                        })
+                })
+                .collect()
+        };
+        let ratio = k.reach_ratio();
+        let reach_of = |near: &[bool]| {
+            // With several spacings within reach, a grid per spacing class: one grid
+            // with cells of the coarse radius would give every liquid row the coarse
+            // candidates
+            if ClassGrids::classes_of(&t.r0, k.r0, Some(near)).len() > 1 {
+                Reach::Classes {
+                    case_r0: k.r0,
+                    ratio,
+                }
+            } else {
+                Reach::Radius(h)
+            }
+        };
+        if skin > 0.0 {
+            // the candidates hold the binned rows within two reaches and two skins of
+            // the liquid's box: the liquid moves less than a skin before they are built
+            // again, and the walls' neighbours are within two reaches of it
+            let inside = near(2.0 * h);
+            let reach = reach_of(&inside);
+            let wide = || near(2.0 * (h + skin));
+            let v = kept.current(&t.id, pos, d, &t.r0, &inside, wide, reach, skin);
+            Search::Kept(v, reach)
+        } else {
+            let near = near(2.0 * h);
+            Search::Fresh(match reach_of(&near) {
+                Reach::Classes { .. } => {
+                    PairSearch::Classes(ClassGrids::build(pos, d, &t.r0, k.r0, ratio, Some(&near)))
+                }
+                Reach::Radius(h) => {
+                    PairSearch::Grid(Box::new(CellList::build(pos, d, h, Some(&near))), h)
+                }
+            })
         }
     }
-    LiquidPairs::Kept(pairs)
 }
 
 /// A step's liquid pairs for an operator that reads each once.
@@ -162,79 +232,6 @@ impl RowPairs for LiquidPairs<'_> {
             LiquidPairs::Lists(nl, d) => ListPairs(nl, *d).for_each_pair(i, pos, r0, f),
             LiquidPairs::Kept(v) => v.for_each_pair(i, pos, r0, f),
         }
-    }
-}
-
-/// The grid of [`search`] or its kept candidates, over the rows within reach of the
-/// liquid.
-#[allow(clippy::too_many_arguments)]
-fn find<'a>(
-    t: &ParticleTable,
-    pos: &[f64],
-    flow: &[bool],
-    liquid: &[bool],
-    k: &Kernels,
-    max_r0: f64,
-    skin: f64,
-    kept: &'a mut KeptCandidates,
-) -> Search<'a> {
-    let d = t.dim;
-    let h = k.reach_ratio() * max_r0;
-    // Only particles within reach of the liquid can be its neighbours or walls:
-    // binning the rest (most of a thick mold) would cost without use. The box is
-    // widened by two search radii, one for the neighbours of the liquid and one for
-    // the walls' own neighbours.
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for i in (0..t.len()).filter(|&i| liquid[i]) {
-        for a in 0..d {
-            lo[a] = lo[a].min(pos[i * d + a]);
-            hi[a] = hi[a].max(pos[i * d + a]);
-        }
-    }
-    let near = |margin: f64| -> Vec<bool> {
-        (0..t.len())
-            .map(|i| {
-                flow[i]
-                    && (0..d).all(|a| {
-                        pos[i * d + a] >= lo[a] - margin && pos[i * d + a] <= hi[a] + margin
-                    })
-            })
-            .collect()
-    };
-    let ratio = k.reach_ratio();
-    let reach_of = |near: &[bool]| {
-        // With several spacings within reach, a grid per spacing class: one grid
-        // with cells of the coarse radius would give every liquid row the coarse
-        // candidates
-        if ClassGrids::classes_of(&t.r0, k.r0, Some(near)).len() > 1 {
-            Reach::Classes {
-                case_r0: k.r0,
-                ratio,
-            }
-        } else {
-            Reach::Radius(h)
-        }
-    };
-    if skin > 0.0 {
-        // the candidates hold the binned rows within two reaches and two skins of
-        // the liquid's box: the liquid moves less than a skin before they are built
-        // again, and the walls' neighbours are within two reaches of it
-        let inside = near(2.0 * h);
-        let reach = reach_of(&inside);
-        let wide = || near(2.0 * (h + skin));
-        let v = kept.current(&t.id, pos, d, &t.r0, &inside, wide, reach, skin);
-        Search::Kept(v, reach)
-    } else {
-        let near = near(2.0 * h);
-        Search::Fresh(match reach_of(&near) {
-            Reach::Classes { .. } => {
-                PairSearch::Classes(ClassGrids::build(pos, d, &t.r0, k.r0, ratio, Some(&near)))
-            }
-            Reach::Radius(h) => {
-                PairSearch::Grid(Box::new(CellList::build(pos, d, h, Some(&near))), h)
-            }
-        })
     }
 }
 

@@ -23,6 +23,7 @@
 use super::cell_list::lists_by_blocks;
 use super::classes::pair_reach2;
 use super::{CellList, ClassGrids, NeighbourList};
+use crate::operators::separation;
 
 /// A pair's reach: one radius for every pair (one spacing), or c_k max(r0_i, r0_j).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -97,8 +98,8 @@ impl KeptCandidates {
     }
 }
 
-/// Kept candidates at one step's positions: their lists are [`Verlet::neighbours`],
-/// with the movers' pairs from the patch when there is one.
+/// Kept candidates at one step's positions: their lists are the candidates within
+/// reach, with the movers' pairs from the patch when there is one.
 #[derive(Clone, Copy)]
 pub struct Kept<'a> {
     verlet: &'a Verlet,
@@ -140,16 +141,6 @@ pub trait RowPairs: Sync {
     fn for_each_pair(&self, i: usize, position: &[f64], r0: &[f64], f: impl FnMut(usize, f64));
 }
 
-#[inline]
-fn r2_of(position: &[f64], d: usize, i: usize, j: usize) -> f64 {
-    let mut r2 = 0.0;
-    for a in 0..d {
-        let x = position[j * d + a] - position[i * d + a];
-        r2 += x * x;
-    }
-    r2
-}
-
 /// A list's own pairs, with the dimension of its positions.
 pub struct ListPairs<'a>(pub &'a NeighbourList, pub usize);
 
@@ -158,7 +149,7 @@ impl RowPairs for ListPairs<'_> {
     fn for_each_pair(&self, i: usize, position: &[f64], _: &[f64], mut f: impl FnMut(usize, f64)) {
         for &j in self.0.of(i) {
             let j = j as usize;
-            f(j, r2_of(position, self.1, i, j));
+            f(j, separation(position, self.1, i, j).1);
         }
     }
 }
@@ -315,21 +306,6 @@ impl Verlet {
         }
     }
 
-    /// Whether the candidates still hold every pair within `reach` at `position` among
-    /// the rows with `member` (which must be among the rows binned at the build), the
-    /// table being the one of the build (`ids`).
-    pub fn holds(
-        &self,
-        ids: &[u32],
-        position: &[f64],
-        r0: &[f64],
-        member: &[bool],
-        reach: Reach,
-    ) -> bool {
-        self.movers(ids, position, r0, member, reach)
-            .is_some_and(|m| m.is_empty())
-    }
-
     /// The rows with `member` that have moved (δ − growth)/2 or more since the build,
     /// ascending: every pair within `reach` at `position` of two other rows is among
     /// the candidates. None when the candidates cannot serve: another table, a row
@@ -442,23 +418,6 @@ impl Verlet {
         };
         Patch { mover, own, extra }
     }
-
-    /// The lists of the rows with `query` (binned rows): every candidate j with
-    /// |r_j − r_i| < reach at `position`, in ascending order. `reach` and `r0` are the
-    /// step's, for which [`Verlet::holds`] is true.
-    pub fn neighbours(
-        &self,
-        position: &[f64],
-        r0: &[f64],
-        reach: Reach,
-        query: &[bool],
-    ) -> NeighbourList {
-        let kept = Kept {
-            verlet: self,
-            patch: None,
-        };
-        kept.neighbours(position, r0, reach, query)
-    }
 }
 
 /// Panics unless `kept` (lists from kept candidates) holds the pairs of `fresh` (a
@@ -492,6 +451,27 @@ mod tests {
             .collect()
     }
 
+    /// Whether the candidates hold every pair at `position` with no mover to patch.
+    fn holds(
+        v: &Verlet,
+        ids: &[u32],
+        position: &[f64],
+        r0: &[f64],
+        member: &[bool],
+        reach: Reach,
+    ) -> bool {
+        v.movers(ids, position, r0, member, reach)
+            .is_some_and(|m| m.is_empty())
+    }
+
+    /// The candidates as they are, with no movers patched.
+    fn unpatched(verlet: &Verlet) -> Kept<'_> {
+        Kept {
+            verlet,
+            patch: None,
+        }
+    }
+
     fn sorted(nl: &NeighbourList, i: usize) -> Vec<u32> {
         let mut v = nl.of(i).to_vec();
         v.sort_unstable();
@@ -515,19 +495,19 @@ mod tests {
             .map(|(p, j)| p + (j / 0.3 - 0.5) * 0.9 * skin / 3f64.sqrt())
             .collect();
         let r0 = vec![0.0; n];
-        assert!(v.holds(&ids, &moved, &r0, &all, Reach::Radius(h)));
-        let got = v.neighbours(&moved, &r0, Reach::Radius(h), &all);
+        assert!(holds(&v, &ids, &moved, &r0, &all, Reach::Radius(h)));
+        let got = unpatched(&v).neighbours(&moved, &r0, Reach::Radius(h), &all);
         let fresh = CellList::build(&moved, 3, h, None).neighbours(&moved, h, None);
         for i in 0..n {
             assert_eq!(got.of(i), sorted(&fresh, i).as_slice(), "row {i}");
         }
         let mut far = moved.clone();
         far[0] += 0.6 * skin;
-        assert!(!v.holds(&ids, &far, &r0, &all, Reach::Radius(h)));
-        assert!(!v.holds(&ids, &moved, &r0, &all, Reach::Radius(h + skin)));
+        assert!(!holds(&v, &ids, &far, &r0, &all, Reach::Radius(h)));
+        assert!(!holds(&v, &ids, &moved, &r0, &all, Reach::Radius(h + skin)));
         let mut other = ids.clone();
         other.swap(3, 4);
-        assert!(!v.holds(&other, &moved, &r0, &all, Reach::Radius(h)));
+        assert!(!holds(&v, &other, &moved, &r0, &all, Reach::Radius(h)));
     }
 
     /// The holder builds once, serves the candidates while they hold, patches them
@@ -645,8 +625,8 @@ mod tests {
             .enumerate()
             .map(|(k, p)| p + if k % 2 == 0 { 0.2 } else { -0.2 } * skin / 3f64.sqrt())
             .collect();
-        assert!(v.holds(&ids, &moved, &size, &all, reach));
-        let got = v.neighbours(&moved, &size, reach, &all);
+        assert!(holds(&v, &ids, &moved, &size, &all, reach));
+        let got = unpatched(&v).neighbours(&moved, &size, reach, &all);
         let fresh =
             ClassGrids::build(&moved, 3, &size, r0c, ratio, None).neighbours(&moved, &size, None);
         for i in 0..n {
@@ -655,6 +635,6 @@ mod tests {
         // a size grown by more than the skin leaves: the candidates no longer hold
         let mut grown = size.clone();
         grown[5] += skin / ratio;
-        assert!(!v.holds(&ids, &moved, &grown, &all, reach));
+        assert!(!holds(&v, &ids, &moved, &grown, &all, reach));
     }
 }
