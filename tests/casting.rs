@@ -401,7 +401,7 @@ output: {every: 1}
 /// extent, not as gaps between the particles (what it gives now, and why: docs/notes.md,
 /// 2026-12-24).
 #[test]
-#[ignore = "not met: most of a sealed pocket's shrinkage ends as gaps between particles, not as a cavity (the cavity issue)"]
+#[ignore = "not met: the sealed pocket stops at 11.6 s (a particle leaves the domain), and where it runs most of its shrinkage ends as gaps between particles, not as a cavity (the cavity issue)"]
 fn a_sealed_core_leaves_its_shrinkage_in_a_cavity() {
     let tmp = tempfile::tempdir().unwrap();
     let out = run_case(tmp.path(), "core.yaml", SEALED_CORE);
