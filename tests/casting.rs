@@ -399,7 +399,7 @@ output: {every: 1}
 /// pocket from the first frame, with the shrinkage (1 − 6957/7157) × 900 mm²
 /// (to 1e-9), and at least 80 % of it must end as internal cavities in its former
 /// extent, not as gaps between the particles (what it gives now, and why: docs/notes.md,
-/// 2026-12-24).
+/// 2026-12-24 and 2026-12-25).
 #[test]
 #[ignore = "not met: the sealed pocket stops at 11.6 s (a particle leaves the domain), and where it runs most of its shrinkage ends as gaps between particles, not as a cavity (the cavity issue)"]
 fn a_sealed_core_leaves_its_shrinkage_in_a_cavity() {

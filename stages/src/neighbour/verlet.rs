@@ -346,8 +346,14 @@ impl Verlet {
             return None;
         }
         let d = self.dim;
-        let binned = self.member.iter().filter(|&&m| m).count();
-        let most = (PATCH_SHARE * binned as f64) as usize;
+        // the patch searches on one spacing: over mixed sizes any mover builds again
+        let most = match reach {
+            Reach::Radius(_) => {
+                let binned = self.member.iter().filter(|&&m| m).count();
+                (PATCH_SHARE * binned as f64) as usize
+            }
+            Reach::Classes { .. } => 0,
+        };
         let mut movers = vec![];
         for i in 0..member.len() {
             if !member[i] {
@@ -363,7 +369,7 @@ impl Verlet {
             }
             if !(r2.sqrt() < within) {
                 movers.push(i);
-                if movers.len() > most || matches!(reach, Reach::Classes { .. }) {
+                if movers.len() > most {
                     return None;
                 }
             }
