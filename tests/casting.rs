@@ -922,6 +922,82 @@ fn a_skin_threshold_freezes_the_half_solid_particles_next_to_air_only() {
     assert_eq!(frozen("{}").0, 0);
 }
 
+/// Two blocks of solid tin (the sealed core's, TIN), 6 × 4 particles at 400 K under
+/// 6 × 4 at 500 K, with an empty row between them (r0 = 1 mm); nothing held, no air.
+const GAP: &str = r#"
+name: two blocks of tin across an empty row
+dimension: 2
+r0: 0.001
+kernel: {weight: mps, re_pnd: 2.1, re_laplacian: 2.1}
+materials:
+TIN
+regions:
+  - {material: tin, kind: solid, temperature: 400, shape: {box: {min: [0, 0], max: [0.006, 0.004]}}}
+  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0, 0.005], max: [0.006, 0.009]}}}
+time: {end: 1, dt_max: 0.01}
+output: {every: 1}
+stages:
+  - thermal_step: {insulating_gaps: GAPS}
+"#;
+
+/// `thermal_step.insulating_gaps` over 100 steps of `GAP`: the kernel (2.1 r0) reaches
+/// across the empty row, so without it heat flows from the upper block to the lower
+/// one; with it, no pair across the row conducts (their midpoints lie in the empty
+/// row, √2 r0 from the nearest other particle), and the lower block's enthalpy stays
+/// the same to the bit. Σ m h is conserved to 1e-12 either way (the pairs are cut from
+/// both ends).
+#[test]
+fn an_open_gap_in_the_metal_does_not_conduct_when_gaps_insulate() {
+    let tin = SEALED_CORE
+        .lines()
+        .find(|l| l.trim_start().starts_with("tin:"))
+        .unwrap();
+    let gap = GAP.replace("TIN", tin);
+    let run = |gaps: bool| {
+        let text = gap.replace("GAPS", &gaps.to_string());
+        let case = load_str(&text, "gap.yaml", &[]).unwrap();
+        let (setup, table) = RunSetup::prepare(case, &mpscast_stages::registry()).unwrap();
+        let energy = |t: &mpscast_pipeline::ParticleTable, lower: bool| -> f64 {
+            (0..t.len())
+                .filter(|&i| !lower || t.position[2 * i + 1] < 0.004)
+                .map(|i| t.mass[i] * t.enthalpy[i])
+                .sum()
+        };
+        let (e0, low0) = (energy(&table, false), energy(&table, true));
+        let mut s = setup.initial_state(table);
+        let mut next = setup.initial_state(mpscast_pipeline::ParticleTable::new(2));
+        let mut ws = setup.workspace();
+        for _ in 0..100 {
+            setup.step(&s, &mut next, &mut ws).unwrap();
+            std::mem::swap(&mut s, &mut next);
+        }
+        let t = &s.table;
+        ((energy(t, false) - e0) / e0, energy(t, true), low0)
+    };
+    let (balance, low, low0) = run(true);
+    println!("gaps insulate: energy balance {balance:.2e}, lower block {low} J/m from {low0}");
+    assert!(balance.abs() < 1e-12, "energy balance {balance}");
+    assert_eq!(low, low0, "heat crossed the empty row");
+    let (balance, low, low0) = run(false);
+    println!("gaps conduct: energy balance {balance:.2e}, lower block {low} J/m from {low0}");
+    assert!(balance.abs() < 1e-12, "energy balance {balance}");
+    assert!(
+        low > low0 * (1.0 + 1e-6),
+        "no heat crossed the empty row without the rule"
+    );
+    // a pair of a longer kernel can have metal at its midpoint and cross the gap
+    let text = gap.replace("GAPS", "true");
+    let longer = mpscast_pipeline::config::parse_override("kernel.re_laplacian=3.1").unwrap();
+    let err = load_str(&text, "gap.yaml", &[longer])
+        .and_then(|c| RunSetup::prepare(c, &mpscast_stages::registry()).map(|_| ()))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("insulating_gaps") && err.contains("re_laplacian"),
+        "{err}"
+    );
+}
+
 /// The first step of a pour keeps the Courant condition on the inlet speed, though
 /// no poured particle is in the table yet to show it: with dt_max = 0.05 s,
 /// C = 0.2, r0 = 4 mm and v = 0.2 m/s, the run takes dt_max steps to the pour's

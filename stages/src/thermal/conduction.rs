@@ -76,6 +76,11 @@ pub struct ThermalParams {
     /// limit still holds (the explicit scheme sub-cycles under it). Default 1.
     #[serde(default)]
     pub every_steps: Option<u64>,
+    /// No conduction between two metal particles across an open gap: over 1.2 r̄ apart
+    /// with no other metal within the lattice's covering radius of their midpoint
+    /// ([`super::gaps`]). Default false.
+    #[serde(default)]
+    pub insulating_gaps: bool,
 }
 
 const DEFAULT_SAFETY: f64 = 0.9;
@@ -90,6 +95,8 @@ pub struct ThermalStep {
     skin: f64,
     /// `every_steps`.
     every: u64,
+    /// `insulating_gaps`.
+    gaps: bool,
     /// (material index, name) of each held material, in the order given.
     held_materials: Vec<(u8, String)>,
     /// h of a flat face of every other material (liquid where it melts) to each held
@@ -242,6 +249,16 @@ impl ThermalStep {
             ));
         }
         let every = mpscast_pipeline::stage::every_steps(p.every_steps)?;
+        let c = ctx.config.kernel.re_laplacian;
+        if p.insulating_gaps && c > super::gaps::MAX_RATIO {
+            return Err((
+                "insulating_gaps".into(),
+                format!(
+                    "needs the conduction's kernel (kernel.re_laplacian) within {} r0, not {c}: a longer pair can have metal at its midpoint and still cross a gap",
+                    super::gaps::MAX_RATIO
+                ),
+            ));
+        }
         let implicit = p.solver.clone().unwrap_or_default();
         implicit
             .check()
@@ -285,6 +302,7 @@ impl ThermalStep {
             held,
             skin: p.neighbour_skin,
             every,
+            gaps: p.insulating_gaps,
             held_materials: p
                 .held
                 .iter()
@@ -432,11 +450,13 @@ impl RowPairs<'_> {
 
 /// This step's pairs, from the mold cache where it holds them; refills the cache when
 /// the grid or the mold rows changed.
+#[allow(clippy::too_many_arguments)]
 fn pairs<'c>(
     t: &ParticleTable,
     ctx: &StepContext,
     cache: &'c mut MoldPairs,
     skin: f64,
+    gaps: bool,
     kept: &mut KeptCandidates,
     row_rate: impl Fn(usize, Row<'_>) -> f64 + Sync,
 ) -> RowPairs<'c> {
@@ -478,7 +498,7 @@ fn pairs<'c>(
                 nl.index[nl.start[i]..nl.start[i + 1]].sort_unstable();
             }
         }
-        let mut all = geometry(t, ctx, &kernel, nl, None);
+        let mut all = geometry(t, ctx, &kernel, nl, None, gaps);
         // the correction depends on the mold alone: kept while the mold is the same
         let moment_digest = mold_digest(t, &mold, false);
         let moment = match cache.moment.take() {
@@ -559,6 +579,7 @@ fn pairs<'c>(
         &kernel,
         nl,
         Some((&from_cache, &cache.pairs.normal)),
+        gaps,
     );
     if let Some((_, Some(m))) = &cache.moment {
         // rows added since the correction was computed have none of their own
@@ -603,6 +624,7 @@ fn geometry(
     kernel: &MixedKernel,
     nl: NeighbourList,
     kept_normals: Option<(&[bool], &[f64])>,
+    gaps: bool,
 ) -> Pairs {
     let d = t.dim;
     let n = t.len();
@@ -637,6 +659,9 @@ fn geometry(
             }
         }
     });
+    if gaps {
+        super::gaps::insulate_open_gaps(t, &nl, &mut geom, BLOCK);
+    }
     // Only the rows with a resisting pair have an interface direction and resistances
     // to divide: a casting's interface layers, not its bulk.
     let interface: Vec<bool> = (0..n)
@@ -820,7 +845,7 @@ impl Stage for ThermalStep {
             sum / (t.mass[i] * mats.get(t.material[i]).min_specific_heat())
         };
         let (skin, kept) = (self.skin * ctx.r0, &mut scratch.candidates);
-        let p = pairs(t, ctx, &mut scratch.mold, skin, kept, row_rate);
+        let p = pairs(t, ctx, &mut scratch.mold, skin, self.gaps, kept, row_rate);
         let rate_max = (0..n)
             .into_par_iter()
             .filter(|&i| !held[i])

@@ -461,7 +461,6 @@ mod tests {
     use crate::neighbour::ClassGrids;
     use crate::thermal::pair::pair_geometry;
     use mpscast_pipeline::config::WeightKind;
-    use mpscast_pipeline::Particle;
 
     /// Mold on the lattice of spacing `s` filling [x0, x1) × [0, w)^(d−1).
     fn fill(t: &mut ParticleTable, d: usize, s: f64, x0: f64, x1: f64, w: f64) {
@@ -471,18 +470,13 @@ mod tests {
             let idx = [c % nx, (c / nx) % nw, c / (nx * nw)];
             let mut x: Vec<f64> = (0..d).map(|a| (idx[a] as f64 + 0.5) * s).collect();
             x[0] += x0;
-            t.push(Particle {
-                kind: Kind::Mold,
-                material: 0,
-                position: x,
-                velocity: vec![0.0; d],
-                mass: 1600.0 * s.powi(d as i32),
-                enthalpy: 0.0,
-                temperature: 300.0,
-                solid_fraction: 1.0,
-                density: 1600.0,
-                r0: s,
-            });
+            t.push(crate::thermal::lattice_particle(
+                Kind::Mold,
+                x,
+                s,
+                1600.0,
+                300.0,
+            ));
         }
     }
 
