@@ -985,17 +985,22 @@ fn an_open_gap_in_the_metal_does_not_conduct_when_gaps_insulate() {
         low > low0 * (1.0 + 1e-6),
         "no heat crossed the empty row without the rule"
     );
-    // a pair of a longer kernel can have metal at its midpoint and cross the gap
+    // a pair of a longer kernel can have metal at its midpoint and cross the gap; a
+    // shorter kernel's lists miss what fills a midpoint (the test would not be
+    // symmetric)
     let text = gap.replace("GAPS", "true");
-    let longer = mpscast_pipeline::config::parse_override("kernel.re_laplacian=3.1").unwrap();
-    let err = load_str(&text, "gap.yaml", &[longer])
-        .and_then(|c| RunSetup::prepare(c, &mpscast_stages::registry()).map(|_| ()))
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("insulating_gaps") && err.contains("re_laplacian"),
-        "{err}"
-    );
+    for c in ["3.1", "1.2"] {
+        let other = format!("kernel.re_laplacian={c}");
+        let other = mpscast_pipeline::config::parse_override(&other).unwrap();
+        let err = load_str(&text, "gap.yaml", &[other])
+            .and_then(|c| RunSetup::prepare(c, &mpscast_stages::registry()).map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("insulating_gaps") && err.contains("re_laplacian"),
+            "{c}: {err}"
+        );
+    }
 }
 
 /// The first step of a pour keeps the Courant condition on the inlet speed, though

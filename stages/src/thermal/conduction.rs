@@ -249,13 +249,13 @@ impl ThermalStep {
             ));
         }
         let every = mpscast_pipeline::stage::every_steps(p.every_steps)?;
-        let c = ctx.config.kernel.re_laplacian;
-        if p.insulating_gaps && c > super::gaps::MAX_RATIO {
+        let (c, d) = (ctx.config.kernel.re_laplacian, ctx.config.dimension);
+        let (lo, hi) = (super::gaps::min_ratio(d), super::gaps::MAX_RATIO);
+        if p.insulating_gaps && !(lo..=hi).contains(&c) {
             return Err((
                 "insulating_gaps".into(),
                 format!(
-                    "needs the conduction's kernel (kernel.re_laplacian) within {} r0, not {c}: a longer pair can have metal at its midpoint and still cross a gap",
-                    super::gaps::MAX_RATIO
+                    "needs the conduction's kernel (kernel.re_laplacian) within {lo:.2}–{hi} r0 in {d}-D, not {c}: a longer pair can have metal at its midpoint and still cross a gap, and a shorter one's lists miss what fills it"
                 ),
             ));
         }

@@ -43,10 +43,18 @@ fn filled_radius(d: usize, rbar: f64) -> f64 {
     0.5 * (d as f64).sqrt() * (1.0 + MARGIN) * rbar
 }
 
+/// The shortest conduction kernel (re_laplacian / r0) the test is symmetric for in
+/// `d` dimensions: a particle that fills a pair's midpoint lies within r_ij/2 + ρ_d r̄
+/// of either end, so both ends' lists hold it while that is under the kernel's
+/// reach, 2 ρ_d r̄ for the longest pairs, with 5 % for the sizes shrinkage changes.
+pub fn min_ratio(d: usize) -> f64 {
+    2.0 * filled_radius(d, 1.0) * 1.05
+}
+
 /// Sets to 0 the geometry `geom` (one value per entry of `nl`) of each metal pair
 /// across an open gap. Every third particle that can fill a pair's midpoint is in
-/// the row's own list: it lies within r_ij/2 + ρ_d r̄ of i, at most 1.25 + 0.875 r̄
-/// under [`MAX_RATIO`], inside the kernel's reach.
+/// the row's own list: it lies within r_ij/2 + ρ_d r̄ of i, inside the kernel's reach
+/// for kernels from [`min_ratio`] to [`MAX_RATIO`].
 pub fn insulate_open_gaps(t: &ParticleTable, nl: &NeighbourList, geom: &mut [f64], block: usize) {
     let d = t.dim;
     let x = &t.position;
