@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use mpscast_pipeline::ParticleTable;
 
 use crate::neighbour::NeighbourList;
+use crate::operators::separation;
 
 /// Pairs closer than this (in r̄) touch: they always conduct.
 pub const APART: f64 = 1.2;
@@ -70,8 +71,7 @@ pub fn insulate_open_gaps(t: &ParticleTable, nl: &NeighbourList, geom: &mut [f64
                         continue;
                     }
                     let rbar = 0.5 * (t.r0[i] + t.r0[j]);
-                    let r2: f64 = (0..d).map(|a| (x[j * d + a] - x[i * d + a]).powi(2)).sum();
-                    if r2 <= (APART * rbar).powi(2) {
+                    if separation(x, d, i, j).1 <= (APART * rbar).powi(2) {
                         continue;
                     }
                     // 0.5 (x_i + x_j): the same bits from either end
