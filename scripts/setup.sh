@@ -3,7 +3,7 @@
 # NetCDF C library (libnetcdf-dev, linked by the netcdf crate) and HDF5 (libhdf5-dev),
 # ncdump (netcdf-bin, used by the tests), pkg-config, a C compiler when `cc` is
 # missing, kill (procps) when missing, and python3-venv when `python3 -m venv` is
-# missing (the real-reader checks).
+# missing (the real-reader checks); with MPSCAST_MPI=1, OpenMPI and libclang too.
 # Debian/Ubuntu; uses sudo when not root.
 set -euo pipefail
 need=()
@@ -23,6 +23,13 @@ type -P kill >/dev/null 2>&1 || need+=(procps)
 # Debian's python3 has the venv module but not ensurepip, without which creating one
 # fails, so the test is ensurepip (python3-venv brings it, and python3 if missing)
 python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || need+=(python3-venv)
+# with MPSCAST_MPI=1 (tests/mpi/run.sh, the `mpi` build): OpenMPI's mpirun and its
+# library, and libclang, which the mpi crate's bindings are generated with
+if [ "${MPSCAST_MPI:-0}" = 1 ]; then
+  command -v mpirun >/dev/null 2>&1 || need+=(openmpi-bin)
+  dpkg -s libopenmpi-dev >/dev/null 2>&1 || need+=(libopenmpi-dev)
+  dpkg -s libclang-dev >/dev/null 2>&1 || need+=(libclang-dev)
+fi
 if [ ${#need[@]} -gt 0 ]; then
   sudo=""
   [ "$(id -u)" -eq 0 ] || sudo="sudo"

@@ -359,6 +359,7 @@ impl RunSetup {
             materials: &self.materials,
             domain: &self.domain,
             shared: None,
+            ranks: None,
         }
     }
 
@@ -394,6 +395,34 @@ impl RunSetup {
     /// Δt for the next step from the Courant condition, dt_max, the stages' limits
     /// and the end time (design eq. 12). Below `time.dt_min` is an error.
     pub fn next_dt(&self, s: &RunState) -> Result<f64, StepError> {
+        let (dt, limiter, umax) = self.dt_limit(s);
+        if !(dt >= self.case.config.time.dt_min) {
+            return Err(self.dt_too_small(s, dt, &limiter, fastest(&s.table, umax)));
+        }
+        Ok(dt)
+    }
+
+    /// The error of a Δt under `time.dt_min`.
+    pub fn dt_too_small(
+        &self,
+        s: &RunState,
+        dt: f64,
+        limiter: &str,
+        particles: Vec<u32>,
+    ) -> StepError {
+        StepError::Unstable {
+            step: s.step + 1,
+            time: s.time,
+            message: format!(
+                "Δt = {dt:.3e} s fell below time.dt_min = {:.3e} s, limited by {limiter}",
+                self.case.config.time.dt_min
+            ),
+            particles,
+        }
+    }
+
+    /// The largest Δt the state allows, what sets it, and the largest speed.
+    pub fn dt_limit(&self, s: &RunState) -> (f64, String, f64) {
         let t = &self.case.config.time;
         let r0 = self.case.config.r0;
         let umax = max_speed(&s.table);
@@ -412,18 +441,7 @@ impl RunSetup {
                 }
             }
         }
-        if !(dt >= t.dt_min) {
-            return Err(StepError::Unstable {
-                step: s.step + 1,
-                time: s.time,
-                message: format!(
-                    "Δt = {dt:.3e} s fell below time.dt_min = {:.3e} s, limited by {limiter}",
-                    t.dt_min
-                ),
-                particles: fastest(&s.table, umax),
-            });
-        }
-        Ok(dt)
+        (dt, limiter, umax)
     }
 
     /// The step from `time` with Δt at most `dt`: it ends exactly on the next output
@@ -460,50 +478,82 @@ impl RunSetup {
             to.stage_states.push(st.clone_state(ss));
         }
         let ctx = self.context(from.step + 1, from.time, dt);
+        // what the last step derived from its positions is stale
+        ws.shared.clear();
+        self.apply_stages(
+            &mut to.table,
+            &mut to.stage_states,
+            ws,
+            &ctx,
+            |_| true,
+            |_, _| {},
+        )?;
+        to.step = from.step + 1;
+        to.time = end;
+        self.check_state(to)?;
+        Ok(dt)
+    }
+
+    /// Applies the stages `k` for which `which(k)` holds, in chain order, to `table`
+    /// and their states, calling `before(k, table)` ahead of each (a split run's
+    /// ghost refresh).
+    pub fn apply_stages(
+        &self,
+        table: &mut ParticleTable,
+        states: &mut [StageState],
+        ws: &mut Workspace,
+        ctx: &StepContext,
+        which: impl Fn(usize) -> bool,
+        mut before: impl FnMut(usize, &mut ParticleTable),
+    ) -> Result<(), StepError> {
         let failed = |st: &dyn DynStage, message: String, particles: Vec<u32>| StepError::Stage {
             step: ctx.step,
-            time: from.time,
+            time: ctx.time,
             stage: st.name().to_string(),
             message,
             particles,
         };
-        // what the last step derived from its positions is stale
-        ws.shared.clear();
         for (k, ((st, ss), sc)) in self
             .stages
             .iter()
-            .zip(to.stage_states.iter_mut())
+            .zip(states.iter_mut())
             .zip(ws.scratch.iter_mut())
             .enumerate()
         {
+            if !which(k) {
+                continue;
+            }
+            before(k, table);
             let clock = std::time::Instant::now();
-            let rows = to.table.len();
+            let rows = table.len();
             let ctx = StepContext {
                 shared: ws.share.then_some(&ws.shared),
-                ..ctx
+                ..*ctx
             };
             #[cfg(debug_assertions)]
             let audited = crate::audit::audited(ctx.step);
             #[cfg(debug_assertions)]
             if audited {
-                ws.before.take(st.as_ref(), &to.table, ss, &ctx);
+                ws.before.take(st.as_ref(), table, ss, &ctx);
             }
-            st.apply(&mut to.table, ss, sc, &ctx)
+            st.apply(table, ss, sc, &ctx)
                 .map_err(|e| failed(st.as_ref(), e.message, e.particles))?;
             ws.seconds[k] += clock.elapsed().as_secs_f64();
             #[cfg(debug_assertions)]
             if audited {
-                crate::audit::stage(st.as_ref(), &ws.before, (&to.table, ss), &ctx)
+                crate::audit::stage(st.as_ref(), &ws.before, (table, ss), &ctx)
                     .map_err(|m| failed(st.as_ref(), m, vec![]))?;
             }
-            if st.writes().contains(&Field::Position) || to.table.len() != rows {
+            if st.writes().contains(&Field::Position) || table.len() != rows {
                 ws.shared.clear();
             }
         }
-        to.step = from.step + 1;
-        to.time = end;
-        self.check_state(to)?;
-        Ok(dt)
+        Ok(())
+    }
+
+    /// Empties what the stages of the last step derived from the positions.
+    pub fn forget_shared(&self, ws: &mut Workspace) {
+        ws.shared.clear();
     }
 
     /// `steps` steps from `s`, in memory, with a fresh workspace (a resumed
@@ -560,7 +610,7 @@ impl RunSetup {
 
     /// Non-finite values stop the run; particles outside the domain stop it too, or
     /// with `domain.on_exit: remove` are deleted.
-    fn check_state(&self, s: &mut RunState) -> Result<(), StepError> {
+    pub fn check_state(&self, s: &mut RunState) -> Result<(), StepError> {
         let t = &s.table;
         let bad: Vec<u32> = (0..t.len())
             .into_par_iter()

@@ -120,8 +120,28 @@ pub struct DtStats {
     pub last: f64,
 }
 
+/// What takes a run's steps when one process does not hold all of it: the first
+/// rank's runner hands each step to it, and it leaves the whole state of the step's
+/// end in `to` (a run split over ranks gathers it there).
+pub trait Engine: Send {
+    fn step(
+        &mut self,
+        setup: &RunSetup,
+        from: &RunState,
+        to: &mut RunState,
+        ws: &mut Workspace,
+    ) -> Result<f64, StepError>;
+    /// A checkpoint of the state was written to `path` (a run over ranks keeps
+    /// its split beside it, so that a run resumed from it takes the same steps).
+    fn checkpointed(&mut self, _path: &Path) {}
+    /// The run takes no more steps.
+    fn finish(&mut self) {}
+}
+
 /// A run in an output folder: machinery, state, and where it writes.
 pub struct Runner {
+    /// Takes the steps instead of [`RunSetup::step`] (a run over ranks).
+    engine: Option<Box<dyn Engine>>,
     pub setup: RunSetup,
     pub state: RunState,
     /// The stages' scratch (not checkpointed).
@@ -288,6 +308,7 @@ impl Runner {
         )?;
         let vtu = vtu_sink(&setup, dir)?;
         let mut r = Runner {
+            engine: None,
             next_checkpoint_time: setup
                 .case
                 .config
@@ -369,6 +390,7 @@ impl Runner {
             None => f64::INFINITY,
         };
         Ok(Runner {
+            engine: None,
             workspace: setup.workspace(),
             setup,
             state,
@@ -386,6 +408,12 @@ impl Runner {
             last_checkpoint: Some(path.to_path_buf()),
             _lock: lock,
         })
+    }
+
+    /// Steps with `engine` from now on.
+    pub fn with_engine(mut self, engine: Box<dyn Engine>) -> Runner {
+        self.engine = Some(engine);
+        self
     }
 
     pub fn dir(&self) -> &Path {
@@ -471,6 +499,9 @@ impl Runner {
             KEEP_CHECKPOINTS,
         )?;
         self.last_checkpoint = Some(p.clone());
+        if let Some(e) = self.engine.as_mut() {
+            e.checkpointed(&p);
+        }
         Ok(p)
     }
 
@@ -508,7 +539,11 @@ impl Runner {
                 stage_states: vec![],
                 removed: Default::default(),
             });
-            match self.setup.step(&self.state, &mut next, &mut self.workspace) {
+            let stepped = match self.engine.as_mut() {
+                Some(e) => e.step(&self.setup, &self.state, &mut next, &mut self.workspace),
+                None => self.setup.step(&self.state, &mut next, &mut self.workspace),
+            };
+            match stepped {
                 Ok(dt) => {
                     let old = std::mem::replace(&mut self.state, next);
                     self.spare = Some(old);
@@ -560,6 +595,9 @@ impl Runner {
                     .then(|| crate::series::metal_solid_fraction(&self.state.table).unwrap_or(0.0)),
             });
         };
+        if let Some(e) = self.engine.as_mut() {
+            e.finish();
+        }
         // Whatever happened, the current state is a good one: save it and close the file.
         let status = match &outcome {
             Ok(s) => *s,

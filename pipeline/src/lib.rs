@@ -10,6 +10,7 @@ mod audit;
 pub mod budget;
 pub mod chain;
 pub mod checkpoint;
+pub mod comm;
 pub mod config;
 pub mod driver;
 pub mod fnv;

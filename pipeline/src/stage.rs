@@ -203,6 +203,39 @@ pub struct StepContext<'a> {
     /// What the stages of this step share (the neighbour grid), when the chain runs
     /// the stage; None outside a chain step (a stage then derives it itself).
     pub shared: Option<&'a Shared>,
+    /// The rank this step runs on, when the run is split over ranks (None: one
+    /// process holds every row).
+    pub ranks: Option<crate::comm::Ranks<'a>>,
+}
+
+impl StepContext<'_> {
+    /// The rows of a table of `n` rows that this rank owns: `0..owned`.
+    pub fn owned(&self, n: usize) -> usize {
+        self.ranks.map_or(n, |r| r.owned)
+    }
+
+    /// Σ of `x` over the ranks (x itself on one).
+    pub fn sum(&self, x: f64) -> f64 {
+        self.ranks.map_or(x, |r| r.sum(x))
+    }
+
+    /// Each entry's Σ over the ranks.
+    pub fn sums(&self, x: &mut [f64]) {
+        if let Some(r) = self.ranks {
+            x.copy_from_slice(&r.sums(x));
+        }
+    }
+
+    pub fn max(&self, x: f64) -> f64 {
+        self.ranks.map_or(x, |r| r.max(x))
+    }
+
+    /// Sends the owners' values of `fields` to the ghosts (nothing on one rank).
+    pub fn refresh(&self, t: &mut ParticleTable, fields: &[Field]) {
+        if let Some(r) = self.ranks {
+            r.refresh(t, fields);
+        }
+    }
 }
 
 /// A stage's failure. `particles` names the ids involved, when there are any.
@@ -311,6 +344,15 @@ pub trait Stage: Send + Sync + 'static {
     /// Whether a chain may hold this stage more than once (two inlets); a stage
     /// that models the whole run (the flow, the heat) may appear once.
     fn repeatable(&self) -> bool {
+        false
+    }
+
+    /// Whether the stage runs on a table split over ranks (`ctx.ranks`): it keeps
+    /// its owned rows' results only, reduces what decides the step for all rows
+    /// over the ranks and refreshes its ghosts between its phases (`comm`). A stage
+    /// that writes nothing (a probe) needs neither: it reads the whole gathered
+    /// table on the first rank.
+    fn over_ranks(&self) -> bool {
         false
     }
 
@@ -465,6 +507,7 @@ pub trait DynStage: Send + Sync {
     fn capacity(&self) -> usize;
     fn places(&self) -> Vec<(&'static str, Vec<f64>)>;
     fn repeatable(&self) -> bool;
+    fn over_ranks(&self) -> bool;
     fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState;
     fn max_dt(&self, table: &ParticleTable, state: &StageState, ctx: &StepContext) -> Option<f64>;
     fn new_scratch(&self) -> StageScratch;
@@ -527,6 +570,9 @@ impl<S: Stage> DynStage for S {
     }
     fn repeatable(&self) -> bool {
         Stage::repeatable(self)
+    }
+    fn over_ranks(&self) -> bool {
+        Stage::over_ranks(self)
     }
     fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState {
         StageState(Box::new(Stage::initial_state(self, table, ctx)))

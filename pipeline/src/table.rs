@@ -42,6 +42,11 @@ impl Kind {
         }
     }
 
+    /// The kind whose discriminant is `k` (a kind sent as a number).
+    pub fn from_u8(k: u8) -> Kind {
+        Kind::ALL[k as usize]
+    }
+
     /// Fixed particles never move (solid metal and mold).
     pub fn is_fixed(self) -> bool {
         matches!(self, Kind::Solid | Kind::Mold)
@@ -267,6 +272,163 @@ impl ParticleTable {
         filter(&mut self.freeze_gradient, keep, 1);
         filter(&mut self.freeze_cooling_rate, keep, 1);
         filter(&mut self.enthalpy_rate, keep, 1);
+    }
+
+    /// A table of the rows `rows` of this one, in that order (ids and `next_id`
+    /// kept): what one rank sends another.
+    pub fn select(&self, rows: &[usize]) -> ParticleTable {
+        let d = self.dim;
+        fn pick<T: Copy>(v: &[T], rows: &[usize], stride: usize) -> Vec<T> {
+            let mut out = Vec::with_capacity(rows.len() * stride);
+            for &i in rows {
+                out.extend_from_slice(&v[i * stride..(i + 1) * stride]);
+            }
+            out
+        }
+        ParticleTable {
+            dim: d,
+            id: pick(&self.id, rows, 1),
+            kind: pick(&self.kind, rows, 1),
+            material: pick(&self.material, rows, 1),
+            position: pick(&self.position, rows, d),
+            velocity: pick(&self.velocity, rows, d),
+            pressure: pick(&self.pressure, rows, 1),
+            mass: pick(&self.mass, rows, 1),
+            enthalpy: pick(&self.enthalpy, rows, 1),
+            temperature: pick(&self.temperature, rows, 1),
+            solid_fraction: pick(&self.solid_fraction, rows, 1),
+            density: pick(&self.density, rows, 1),
+            r0: pick(&self.r0, rows, 1),
+            freeze_time: pick(&self.freeze_time, rows, 1),
+            freeze_gradient: pick(&self.freeze_gradient, rows, 1),
+            freeze_cooling_rate: pick(&self.freeze_cooling_rate, rows, 1),
+            enthalpy_rate: pick(&self.enthalpy_rate, rows, 1),
+            next_id: self.next_id,
+        }
+    }
+
+    /// Appends the rows of `other` (the same dimension), ids as they are.
+    pub fn append(&mut self, other: &ParticleTable) {
+        assert_eq!(self.dim, other.dim);
+        self.id.extend_from_slice(&other.id);
+        self.kind.extend_from_slice(&other.kind);
+        self.material.extend_from_slice(&other.material);
+        self.position.extend_from_slice(&other.position);
+        self.velocity.extend_from_slice(&other.velocity);
+        self.pressure.extend_from_slice(&other.pressure);
+        self.mass.extend_from_slice(&other.mass);
+        self.enthalpy.extend_from_slice(&other.enthalpy);
+        self.temperature.extend_from_slice(&other.temperature);
+        self.solid_fraction.extend_from_slice(&other.solid_fraction);
+        self.density.extend_from_slice(&other.density);
+        self.r0.extend_from_slice(&other.r0);
+        self.freeze_time.extend_from_slice(&other.freeze_time);
+        self.freeze_gradient
+            .extend_from_slice(&other.freeze_gradient);
+        self.freeze_cooling_rate
+            .extend_from_slice(&other.freeze_cooling_rate);
+        self.enthalpy_rate.extend_from_slice(&other.enthalpy_rate);
+        self.next_id = self.next_id.max(other.next_id);
+    }
+
+    /// Keeps the first `n` rows.
+    pub fn truncate(&mut self, n: usize) {
+        let keep: Vec<bool> = (0..self.len()).map(|i| i < n).collect();
+        self.retain(&keep);
+    }
+
+    /// The rows in ascending id order (the order of a table that one process
+    /// built and stepped: rows are appended with rising ids and removed in place).
+    pub fn sorted_by_id(&self) -> ParticleTable {
+        let mut rows: Vec<usize> = (0..self.len()).collect();
+        rows.sort_unstable_by_key(|&i| self.id[i]);
+        self.select(&rows)
+    }
+
+    /// The values of `fields` (columns) of the rows `rows`, row after row, each as
+    /// f64 (kinds and materials are small integers, exact as f64).
+    pub fn pack(&self, rows: &[usize], fields: &[crate::stage::Field]) -> Vec<f64> {
+        use crate::stage::Field as F;
+        let d = self.dim;
+        let mut out = Vec::new();
+        for &i in rows {
+            for f in fields {
+                match f {
+                    F::Kind => out.push(self.kind[i] as u8 as f64),
+                    F::Material => out.push(self.material[i] as f64),
+                    F::Position => out.extend_from_slice(&self.position[i * d..(i + 1) * d]),
+                    F::Velocity => out.extend_from_slice(&self.velocity[i * d..(i + 1) * d]),
+                    F::FreezeRecord => out.extend_from_slice(&[
+                        self.freeze_time[i],
+                        self.freeze_gradient[i],
+                        self.freeze_cooling_rate[i],
+                    ]),
+                    F::AirSites => {}
+                    f => out.push(self.scalar(*f)[i]),
+                }
+            }
+        }
+        out
+    }
+
+    /// Writes values packed by [`ParticleTable::pack`] into the rows `rows`.
+    pub fn unpack(&mut self, rows: &[usize], fields: &[crate::stage::Field], values: &[f64]) {
+        use crate::stage::Field as F;
+        let d = self.dim;
+        let mut k = 0;
+        let mut take = |n: usize| {
+            k += n;
+            &values[k - n..k]
+        };
+        for &i in rows {
+            for f in fields {
+                match f {
+                    F::Kind => self.kind[i] = Kind::from_u8(take(1)[0] as u8),
+                    F::Material => self.material[i] = take(1)[0] as u8,
+                    F::Position => self.position[i * d..(i + 1) * d].copy_from_slice(take(d)),
+                    F::Velocity => self.velocity[i * d..(i + 1) * d].copy_from_slice(take(d)),
+                    F::FreezeRecord => {
+                        let v = take(3);
+                        self.freeze_time[i] = v[0];
+                        self.freeze_gradient[i] = v[1];
+                        self.freeze_cooling_rate[i] = v[2];
+                    }
+                    F::AirSites => {}
+                    f => self.scalar_mut(*f)[i] = take(1)[0],
+                }
+            }
+        }
+        debug_assert_eq!(k, values.len());
+    }
+
+    fn scalar(&self, f: crate::stage::Field) -> &[f64] {
+        use crate::stage::Field as F;
+        match f {
+            F::Pressure => &self.pressure,
+            F::Mass => &self.mass,
+            F::Enthalpy => &self.enthalpy,
+            F::Temperature => &self.temperature,
+            F::SolidFraction => &self.solid_fraction,
+            F::Density => &self.density,
+            F::R0 => &self.r0,
+            F::EnthalpyRate => &self.enthalpy_rate,
+            f => unreachable!("{} is not one f64 a row", f.name()),
+        }
+    }
+
+    fn scalar_mut(&mut self, f: crate::stage::Field) -> &mut [f64] {
+        use crate::stage::Field as F;
+        match f {
+            F::Pressure => &mut self.pressure,
+            F::Mass => &mut self.mass,
+            F::Enthalpy => &mut self.enthalpy,
+            F::Temperature => &mut self.temperature,
+            F::SolidFraction => &mut self.solid_fraction,
+            F::Density => &mut self.density,
+            F::R0 => &mut self.r0,
+            F::EnthalpyRate => &mut self.enthalpy_rate,
+            f => unreachable!("{} is not one f64 a row", f.name()),
+        }
     }
 
     /// Position of row `i` as a slice of length `dim`.

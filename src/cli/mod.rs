@@ -4,9 +4,12 @@
 mod bench;
 mod check;
 mod checkpoint;
+#[cfg(feature = "mpi")]
+mod mpi;
 mod new;
 mod partition;
 mod progress;
+mod ranks;
 mod render;
 mod report;
 mod run;
@@ -84,6 +87,10 @@ enum Command {
         /// Replace the result of another run in the output folder.
         #[arg(long)]
         force: bool,
+        /// Split the run over N ranks in this process (threads exchanging messages as
+        /// MPI ranks do): the decomposition checked without an MPI installation.
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        split: usize,
     },
     /// Continue a run from one of its checkpoints, into the same output folder.
     Resume {
@@ -91,6 +98,10 @@ enum Command {
         /// Change time.* or checkpoint.* (for example --set time.end=10).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Go on split over N ranks in this process (any N: the rows are split
+        /// again from the checkpoint's state).
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        split: usize,
     },
     /// Time a case for a number of steps (written to a scratch folder, then removed).
     Bench {
@@ -303,14 +314,27 @@ pub fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let world = ranks::world();
     let result = pool.install(|| match cli.command {
         Command::Run {
             config,
             out,
             set,
             force,
-        } => run::run(config, out, &set, force, &caps),
-        Command::Resume { checkpoint, set } => run::resume(&checkpoint, &set, &caps),
+            split,
+        } => run::run(
+            config,
+            out,
+            &set,
+            force,
+            ranks::spread(split, &world),
+            &caps,
+        ),
+        Command::Resume {
+            checkpoint,
+            set,
+            split,
+        } => run::resume(&checkpoint, &set, ranks::spread(split, &world), &caps),
         Command::Check { config, set } => check::check(&config, &set, &caps),
         Command::Sweep {
             action,

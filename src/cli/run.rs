@@ -7,8 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
+use mpscast_pipeline::comm::{Comm, ThreadComm};
 use mpscast_pipeline::config::{load_str, parse_override, Case, Override};
 use mpscast_pipeline::{RunError, RunSetup, Runner, Status};
+use mpscast_stages::decompose::split::{self, SplitRun};
 
 use super::progress::Reporter;
 use super::{Caps, DEFAULT_CASE, DEFAULT_CASE_NAME};
@@ -146,25 +148,108 @@ fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
     }
 }
 
+/// Over how many ranks a run goes.
+pub enum Spread {
+    /// One process holds every row.
+    One,
+    /// N ranks as threads of this process (`--split N`).
+    Threads(usize),
+    /// This process is one rank of a group launched by mpirun (the `mpi` build).
+    Comm(Arc<dyn Comm>),
+}
+
 pub fn run(
     config: Option<PathBuf>,
     out: Option<PathBuf>,
     set: &[String],
     force: bool,
+    spread: Spread,
     caps: &Caps,
 ) -> Result<ExitCode> {
     let case = load_case(config.as_deref(), set)?;
     let registry = mpscast_stages::registry();
     let dir = out.unwrap_or_else(|| default_dir(config.as_deref()));
-    let (setup, table) = RunSetup::prepare_within(case, &registry, &caps.limits(Some(&dir)))?;
-    if config.is_none() {
+    let limits = caps.limits(Some(&dir));
+    let (setup, table) = RunSetup::prepare_within(case.clone(), &registry, &limits)?;
+    let ranks = match &spread {
+        Spread::One => 1,
+        Spread::Threads(n) => *n,
+        Spread::Comm(c) => c.size(),
+    };
+    if ranks == 0 {
+        anyhow::bail!("--split: give 1 or more ranks");
+    }
+    if ranks > 1 {
+        split::check(&setup).context("a run over ranks")?;
+    }
+    let first = match &spread {
+        Spread::Comm(c) => c.rank() == 0,
+        _ => true,
+    };
+    if config.is_none() && first {
         eprintln!(
             "no case given: running the embedded default case ({DEFAULT_CASE_NAME}) into {}",
             dir.display()
         );
     }
-    let mut runner = Runner::start(setup, table, &dir, force)?;
-    finish(&mut runner, "finished")
+    match spread {
+        Spread::Comm(comm) if ranks > 1 => {
+            if comm.rank() == 0 {
+                let started = Runner::start(setup, table, &dir, force);
+                let runner = agree_started(&*comm, started)?;
+                let lead = SplitRun::new(comm, &runner.setup, &runner.state)?.lead();
+                finish(&mut runner.with_engine(lead), "finished")
+            } else {
+                agree_started(&*comm, Ok(()))?;
+                // a signal to every rank stops the run through the first rank, after its
+                // step (a second one stops this rank at once)
+                let _flag = interrupt_flag();
+                let state = setup.initial_state(table);
+                SplitRun::new(comm, &setup, &state)?.serve(&setup);
+                Ok(ExitCode::SUCCESS)
+            }
+        }
+        Spread::Threads(n) if n > 1 => {
+            let runner = Runner::start(setup, table, &dir, force)?;
+            // the other ranks build the same scene, each for itself, as MPI ranks do
+            let mut comms = ThreadComm::group(n).into_iter();
+            let first: Arc<dyn Comm> = Arc::new(comms.next().expect("a first rank"));
+            let others: Vec<_> = comms
+                .map(|comm| {
+                    let (case, limits) = (case.clone(), limits.clone());
+                    std::thread::spawn(move || -> Result<()> {
+                        let registry = mpscast_stages::registry();
+                        let (setup, table) = RunSetup::prepare_within(case, &registry, &limits)?;
+                        let state = setup.initial_state(table);
+                        SplitRun::new(Arc::new(comm), &setup, &state)?.serve(&setup);
+                        Ok(())
+                    })
+                })
+                .collect();
+            let lead = SplitRun::new(first, &runner.setup, &runner.state)?.lead();
+            let mut runner = runner.with_engine(lead);
+            let done = finish(&mut runner, "finished");
+            join(others)?;
+            done
+        }
+        _ => {
+            let mut runner = Runner::start(setup, table, &dir, force)?;
+            finish(&mut runner, "finished")
+        }
+    }
+}
+
+/// The first rank's start (its output folder, its first frame) told to every rank,
+/// so that none waits for a step that will not come.
+fn agree_started<T>(comm: &dyn Comm, started: Result<T, RunError>) -> Result<T> {
+    let failed = comm.any(started.is_err());
+    match started {
+        Err(e) => Err(e.into()),
+        Ok(_) if failed => Err(anyhow::anyhow!(
+            "the first rank could not start the run (its error is in its output)"
+        )),
+        Ok(v) => Ok(v),
+    }
 }
 
 /// `runs/<case file name>`, where `run` writes without `--out`.
@@ -176,15 +261,93 @@ pub fn default_dir(config: Option<&Path>) -> PathBuf {
     PathBuf::from("runs").join(stem)
 }
 
-pub fn resume(checkpoint: &Path, set: &[String], caps: &Caps) -> Result<ExitCode> {
+pub fn resume(checkpoint: &Path, set: &[String], spread: Spread, caps: &Caps) -> Result<ExitCode> {
     let ov = overrides(set)?;
     let registry = mpscast_stages::registry();
-    let mut runner = Runner::resume(checkpoint, &ov, &registry, &caps.limits(None))?;
+    let limits = caps.limits(None);
+    let comm = match &spread {
+        Spread::Comm(c) if c.size() > 1 => Some(c.clone()),
+        _ => None,
+    };
+    if let Some(comm) = comm.as_ref().filter(|c| c.rank() != 0) {
+        // every rank reads the checkpoint and takes its share of it
+        let (setup, state, _) =
+            mpscast_pipeline::driver::restore_within(checkpoint, &ov, &registry, &limits)?;
+        split::check(&setup).context("a run over ranks")?;
+        agree_started(&**comm, Ok(()))?;
+        let _flag = interrupt_flag();
+        SplitRun::with_regions(
+            comm.clone(),
+            &setup,
+            &state,
+            split::saved_regions(checkpoint),
+        )?
+        .serve(&setup);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let resumed = Runner::resume(checkpoint, &ov, &registry, &limits);
+    let mut others = vec![];
+    let mut runner = match (&comm, spread) {
+        (Some(comm), _) => {
+            let runner = agree_started(&**comm, resumed)?;
+            split::check(&runner.setup).context("a run over ranks")?;
+            let lead = SplitRun::with_regions(
+                comm.clone(),
+                &runner.setup,
+                &runner.state,
+                split::saved_regions(checkpoint),
+            )?
+            .lead();
+            runner.with_engine(lead)
+        }
+        (None, Spread::Threads(n)) if n > 1 => {
+            let runner = resumed?;
+            split::check(&runner.setup).context("--split")?;
+            let mut comms = ThreadComm::group(n).into_iter();
+            let first: Arc<dyn Comm> = Arc::new(comms.next().expect("a first rank"));
+            for comm in comms {
+                let (path, ov, limits) = (checkpoint.to_path_buf(), ov.clone(), limits.clone());
+                others.push(std::thread::spawn(move || -> Result<()> {
+                    let registry = mpscast_stages::registry();
+                    let (setup, state, _) =
+                        mpscast_pipeline::driver::restore_within(&path, &ov, &registry, &limits)?;
+                    SplitRun::with_regions(
+                        Arc::new(comm),
+                        &setup,
+                        &state,
+                        split::saved_regions(&path),
+                    )?
+                    .serve(&setup);
+                    Ok(())
+                }));
+            }
+            let lead = SplitRun::with_regions(
+                first,
+                &runner.setup,
+                &runner.state,
+                split::saved_regions(checkpoint),
+            )?
+            .lead();
+            runner.with_engine(lead)
+        }
+        _ => resumed?,
+    };
     eprintln!(
         "resuming at step {} (t = {:.6} s) into {}",
         runner.state.step,
         runner.state.time,
         runner.dir().display()
     );
-    finish(&mut runner, "finished")
+    let done = finish(&mut runner, "finished");
+    join(others)?;
+    done
+}
+
+/// Waits for the threads of the other ranks of a `--split` run.
+fn join(others: Vec<std::thread::JoinHandle<Result<()>>>) -> Result<()> {
+    for t in others {
+        t.join()
+            .map_err(|_| anyhow::anyhow!("a rank's thread panicked"))??;
+    }
+    Ok(())
 }

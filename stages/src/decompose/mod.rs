@@ -11,6 +11,7 @@
 mod bisection;
 mod halo;
 mod slabs;
+pub mod split;
 pub mod traffic;
 
 pub use halo::{Halo, HaloSearch};
@@ -35,7 +36,7 @@ impl Method {
 }
 
 /// An axis-aligned box of space, `lo[a] ≤ x[a] < hi[a]`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Region {
     pub lo: Vec<f64>,
     pub hi: Vec<f64>,
@@ -46,6 +47,15 @@ impl Region {
         x.iter()
             .zip(self.lo.iter().zip(&self.hi))
             .all(|(&x, (&lo, &hi))| x >= lo && x < hi)
+    }
+
+    /// The distance from x to the box (0 inside).
+    pub fn distance(&self, x: &[f64]) -> f64 {
+        x.iter()
+            .zip(self.lo.iter().zip(&self.hi))
+            .map(|(&x, (&lo, &hi))| (lo - x).max(x - hi).max(0.0).powi(2))
+            .sum::<f64>()
+            .sqrt()
     }
 
     /// The distance from x (inside) to the nearest side that another box shares:

@@ -35,6 +35,9 @@ impl Stage for BallisticMotion {
     fn spoils(&self) -> &'static [Field] {
         &[Field::AirSites]
     }
+    fn over_ranks(&self) -> bool {
+        true
+    }
 
     fn apply(
         &self,
@@ -45,6 +48,7 @@ impl Stage for BallisticMotion {
     ) -> Result<(), StageError> {
         let d = t.dim;
         let mut moved = 0;
+        let owned = ctx.owned(t.len());
         for i in 0..t.len() {
             if t.kind[i] != Kind::Liquid {
                 continue;
@@ -53,9 +57,11 @@ impl Stage for BallisticMotion {
                 t.velocity[i * d + a] += ctx.gravity[a] * ctx.dt;
                 t.position[i * d + a] += t.velocity[i * d + a] * ctx.dt;
             }
-            moved += 1;
+            if i < owned {
+                moved += 1;
+            }
         }
-        state.particle_steps += moved;
+        state.particle_steps += ctx.sum(moved as f64) as u64;
         Ok(())
     }
 

@@ -340,7 +340,14 @@ impl ThermalStep {
         s.steps += 1;
         s.substeps += nsub;
         s.max_substeps = s.max_substeps.max(nsub);
-        s.energy = t.total_energy();
+        let owned = ctx.owned(t.len());
+        s.energy = ctx.sum(
+            t.mass[..owned]
+                .iter()
+                .zip(&t.enthalpy[..owned])
+                .map(|(m, h)| m * h)
+                .sum(),
+        );
     }
 }
 
@@ -779,6 +786,10 @@ impl Stage for ThermalStep {
     fn every_steps(&self) -> u64 {
         self.every
     }
+    fn over_ranks(&self) -> bool {
+        // the implicit scheme's solve is not split yet
+        self.scheme == Scheme::Explicit
+    }
     fn writes(&self) -> &'static [Field] {
         &[
             Field::Enthalpy,
@@ -846,11 +857,15 @@ impl Stage for ThermalStep {
         };
         let (skin, kept) = (self.skin * ctx.r0, &mut scratch.candidates);
         let p = pairs(t, ctx, &mut scratch.mold, skin, self.gaps, kept, row_rate);
-        let rate_max = (0..n)
+        // over ranks, the owned rows decide (a ghost's list is not whole) and every
+        // rank takes the same sub-steps
+        let owned = ctx.owned(n);
+        let rate_max = (0..owned)
             .into_par_iter()
             .filter(|&i| !held[i])
             .map(|i| p.cached_rate(i).unwrap_or_else(|| row_rate(i, p.row(i))))
             .reduce(|| 0.0, f64::max);
+        let rate_max = ctx.max(rate_max);
         if rate_max > 0.0 {
             let limit = 1.0 / rate_max;
             s.explicit_limit = Some(s.explicit_limit.map_or(limit, |l: f64| l.min(limit)));
@@ -883,7 +898,7 @@ impl Stage for ThermalStep {
         let subs = (ctx.dt * rate_max / self.safety).ceil().max(1.0);
         if !(subs <= MAX_SUBSTEPS) {
             // the particle that sets the limit, for the diagnosis
-            let worst = (0..n)
+            let worst = (0..owned)
                 .filter(|&i| !held[i])
                 .max_by(|&a, &b| {
                     let r = |i| p.cached_rate(i).unwrap_or_else(|| row_rate(i, p.row(i)));
@@ -905,8 +920,15 @@ impl Stage for ThermalStep {
         let mut k = vec![0.0; n];
         let nmat = mats.list.len();
         let mut held_heat = vec![0.0; nmat];
-        let held_rows: Vec<usize> = (0..n).filter(|&i| held[i]).collect();
-        for _ in 0..nsub {
+        let held_rows: Vec<usize> = (0..owned).filter(|&i| held[i]).collect();
+        for sub in 0..nsub {
+            if sub > 0 {
+                // the ghosts' enthalpies of the sub-step before are their owners'
+                ctx.refresh(
+                    t,
+                    &[Field::Enthalpy, Field::Temperature, Field::SolidFraction],
+                );
+            }
             half_resistances(t, mats, &t.solid_fraction, &mut k);
             let temp = &t.temperature;
             q.par_iter_mut()
@@ -940,6 +962,7 @@ impl Stage for ThermalStep {
                     *fi = fnew;
                 });
         }
+        ctx.sums(&mut held_heat);
         self.book(t, s, &h_start, &held_heat, ctx, nsub);
         if nsub > 1 {
             tracing::debug!(step = ctx.step, nsub, "thermal_step sub-cycles");

@@ -1,0 +1,572 @@
+//! A run split over ranks (design §9). Each rank holds the rows that lie in its box
+//! of a bisection of the first state ([`super::Partition`]), in ascending id order.
+//! A step:
+//! 1. Δt: the smallest of every rank's limit (and what sets it);
+//! 2. ghosts: each rank lends its neighbours its rows within the halo width of their
+//!    boxes, two of the chain's reaches (a neighbour's own derived values, such as
+//!    its number density or moment matrix, are then computed from a whole
+//!    neighbourhood) and the way a particle can go in a step;
+//! 3. the chain's stages on the rank's rows and ghosts, the columns a stage reads
+//!    that an earlier stage of the step wrote refreshed before it;
+//! 4. the state check over every rank (any rank's failure fails all of them, with
+//!    its diagnosis), then the rows that left their box to their new owner.
+//!
+//! The first rank then gathers every row, in id order, as one process would hold
+//! them: the runner writes its frames and checkpoints from that, and the probes
+//! (stages that write nothing) read it there.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use mpscast_pipeline::chain::{RunSetup, RunState, StepError, Workspace};
+use mpscast_pipeline::comm::{from_bytes, to_bytes, Comm, Ghosts, Ranks};
+use mpscast_pipeline::driver::Engine;
+use mpscast_pipeline::stage::{Field, COLUMN_FIELDS};
+use mpscast_pipeline::table::ParticleTable;
+
+use super::{Method, Partition, Region};
+
+/// Why a chain cannot be split over ranks.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct SplitError(pub String);
+
+/// One rank's share of a run.
+pub struct SplitRun {
+    comm: Arc<dyn Comm>,
+    /// Each rank's box (they tile space).
+    regions: Vec<Region>,
+    /// This rank's rows and the chain's states.
+    local: RunState,
+    /// How far from its box a rank's ghosts reach, m.
+    width: f64,
+    /// Stages that write (run on every rank's rows) and those that only read (run
+    /// on the gathered table of the first rank).
+    writer: Vec<bool>,
+}
+
+/// Refuses a chain whose stages cannot run split: a stage that writes and is not
+/// made for it, one that creates particles, or a probe ahead of a stage that writes
+/// (it would read the step's end instead of the middle).
+pub fn check(setup: &RunSetup) -> Result<(), SplitError> {
+    let mut last_writer = None;
+    for (k, st) in setup.stages.iter().enumerate() {
+        if st.writes().is_empty() {
+            continue;
+        }
+        last_writer = Some(k);
+        if !st.over_ranks() {
+            return Err(SplitError(format!(
+                "stage `{}` (stages[{k}]) does not run over ranks yet; run this case on one rank",
+                st.name()
+            )));
+        }
+        if st.capacity() > 0 {
+            return Err(SplitError(format!(
+                "stage `{}` (stages[{k}]) creates particles, which a run over ranks does not do yet; run this case on one rank",
+                st.name()
+            )));
+        }
+    }
+    for (k, st) in setup.stages.iter().enumerate() {
+        if st.writes().is_empty() && last_writer.is_some_and(|w| k < w) {
+            return Err(SplitError(format!(
+                "probe `{}` (stages[{k}]) comes before a stage that writes; over ranks a probe reads the step's end, so it must come after the last stage that writes",
+                st.name()
+            )));
+        }
+    }
+    Ok(())
+}
+
+const STOP: u8 = 0;
+const STEP: u8 = 1;
+
+/// A split is made again when the most rows a rank holds pass the mean by this.
+pub const REBALANCE: f64 = 0.10;
+
+impl SplitRun {
+    /// This rank's share of `state`, which every rank holds whole (each built the
+    /// same scene, or read the same checkpoint).
+    pub fn new(
+        comm: Arc<dyn Comm>,
+        setup: &RunSetup,
+        state: &RunState,
+    ) -> Result<Self, SplitError> {
+        Self::with_regions(comm, setup, state, None)
+    }
+
+    /// The same with the boxes `regions` if given (a checkpoint's split, for as many
+    /// ranks), else by bisection.
+    pub fn with_regions(
+        comm: Arc<dyn Comm>,
+        setup: &RunSetup,
+        state: &RunState,
+        regions: Option<Vec<Region>>,
+    ) -> Result<Self, SplitError> {
+        check(setup)?;
+        let t = &state.table;
+        let (part, mine) = match regions.filter(|r| r.len() == comm.size()) {
+            Some(regions) => {
+                let d = t.dim;
+                let me = comm.rank();
+                let owner = |x: &[f64]| regions.iter().position(|r| r.contains(x)).unwrap_or(0);
+                let mine = (0..t.len())
+                    .filter(|&i| owner(&t.position[i * d..(i + 1) * d]) == me)
+                    .collect();
+                (
+                    Partition {
+                        method: Method::Bisection,
+                        rank: vec![],
+                        regions,
+                    },
+                    mine,
+                )
+            }
+            None => share(&*comm, t),
+        };
+        let reach = setup
+            .stages
+            .iter()
+            .filter(|s| !s.writes().is_empty())
+            .map(|s| s.reach(&setup.case.config.kernel))
+            .fold(0.0, f64::max);
+        let r0max = t.r0.iter().cloned().fold(setup.case.config.r0, f64::max);
+        let local = RunState {
+            step: state.step,
+            time: state.time,
+            table: t.select(&mine),
+            stage_states: setup
+                .stages
+                .iter()
+                .zip(&state.stage_states)
+                .map(|(st, ss)| st.clone_state(ss))
+                .collect(),
+            removed: state.removed,
+        };
+        tracing::info!(
+            rank = comm.rank(),
+            ranks = comm.size(),
+            rows = local.table.len(),
+            "run split over ranks by bisection"
+        );
+        Ok(SplitRun {
+            writer: setup
+                .stages
+                .iter()
+                .map(|s| !s.writes().is_empty())
+                .collect(),
+            comm,
+            regions: part.regions,
+            local,
+            width: (2.0 * reach + 2.0) * r0max,
+        })
+    }
+
+    /// This rank's rows.
+    pub fn local(&self) -> &RunState {
+        &self.local
+    }
+
+    /// Splits the rows again by bisection of where they are now.
+    fn resplit(&mut self) {
+        let all = self.comm.all_gather(encode(&self.local.table));
+        let mut t = ParticleTable::new(self.local.table.dim);
+        for bytes in &all {
+            t.append(&decode::<ParticleTable>(bytes));
+        }
+        let next_id = self.local.table.next_id;
+        let mut t = t.sorted_by_id();
+        t.next_id = next_id;
+        let (part, mine) = share(&*self.comm, &t);
+        self.local.table = t.select(&mine);
+        self.regions = part.regions;
+    }
+
+    fn owner(&self, x: &[f64]) -> usize {
+        self.regions.iter().position(|r| r.contains(x)).unwrap_or(0)
+    }
+
+    /// This rank's rows followed by its ghosts, rank by rank, and the plan of their
+    /// refresh.
+    fn with_ghosts(&self) -> (ParticleTable, Ghosts) {
+        let (t, me, n) = (&self.local.table, self.comm.rank(), self.comm.size());
+        let d = t.dim;
+        let send: Vec<Vec<usize>> = (0..n)
+            .map(|b| {
+                if b == me {
+                    return vec![];
+                }
+                (0..t.len())
+                    .filter(|&i| {
+                        self.regions[b].distance(&t.position[i * d..(i + 1) * d]) < self.width
+                    })
+                    .collect()
+            })
+            .collect();
+        let to = send.iter().map(|rows| encode(&t.select(rows))).collect();
+        let got = self.comm.exchange(to);
+        let mut ext = t.clone();
+        let mut recv = vec![0..0; n];
+        for (a, bytes) in got.iter().enumerate() {
+            if a == me {
+                continue;
+            }
+            let start = ext.len();
+            ext.append(&decode::<ParticleTable>(bytes));
+            recv[a] = start..ext.len();
+        }
+        ext.next_id = t.next_id;
+        (ext, Ghosts { send, recv })
+    }
+
+    /// One step of this rank's rows; every rank calls it together. An error is every
+    /// rank's (the first failing rank's diagnosis).
+    pub fn step_local(&mut self, setup: &RunSetup, ws: &mut Workspace) -> Result<f64, StepError> {
+        let comm_arc = self.comm.clone();
+        let comm = &*comm_arc;
+        let (dt, limiter, _) = setup.dt_limit(&self.local);
+        let limits = comm.all_gather(encode(&(dt, limiter)));
+        let (dt, limiter) = limits.iter().map(|b| decode::<(f64, String)>(b)).fold(
+            (f64::INFINITY, String::new()),
+            |a, b| if b.0 < a.0 { b } else { a },
+        );
+        if !(dt >= setup.case.config.time.dt_min) {
+            return Err(setup.dt_too_small(&self.local, dt, &limiter, vec![]));
+        }
+        let (dt, end) = setup.landing(self.local.time, dt);
+        let (mut table, ghosts) = self.with_ghosts();
+        let owned = self.local.table.len();
+        let ranks = Ranks {
+            comm,
+            owned,
+            ghosts: &ghosts,
+        };
+        let ctx = mpscast_pipeline::stage::StepContext {
+            ranks: Some(ranks),
+            ..setup.context(self.local.step + 1, self.local.time, dt)
+        };
+        setup.forget_shared(ws);
+        let mut dirty: BTreeSet<Field> = BTreeSet::new();
+        let writer = &self.writer;
+        let applied = setup.apply_stages(
+            &mut table,
+            &mut self.local.stage_states,
+            ws,
+            &ctx,
+            |k| writer[k],
+            |k, t| {
+                let st = &setup.stages[k];
+                let stale: Vec<Field> = st
+                    .reads()
+                    .iter()
+                    .copied()
+                    .filter(|f| dirty.contains(f) && COLUMN_FIELDS.contains(f))
+                    .collect();
+                if !stale.is_empty() {
+                    ranks.refresh(t, &stale);
+                }
+                for f in &stale {
+                    dirty.remove(f);
+                }
+                dirty.extend(st.writes().iter().copied());
+            },
+        );
+        agree(comm, applied)?;
+        table.truncate(owned);
+        let before = self.local.removed;
+        self.local.table = table;
+        self.local.step += 1;
+        self.local.time = end;
+        let checked = setup.check_state(&mut self.local);
+        agree(comm, checked)?;
+        let gone = [
+            (self.local.removed.particles - before.particles) as f64,
+            self.local.removed.mass - before.mass,
+        ];
+        let gone = comm.sums(&gone);
+        self.local.removed.particles = before.particles + gone[0] as u64;
+        self.local.removed.mass = before.mass + gone[1];
+        self.migrate();
+        let counts = comm.all_gather(to_bytes(&[self.local.table.len() as f64]));
+        let counts: Vec<f64> = counts.iter().map(|b| from_bytes(b)[0]).collect();
+        if super::imbalance(&counts) > REBALANCE {
+            self.resplit();
+            tracing::info!(
+                step = self.local.step,
+                rows = self.local.table.len(),
+                "rows split over the ranks again (imbalance over {REBALANCE})"
+            );
+        }
+        Ok(dt)
+    }
+
+    /// Hands each row that left this rank's box to the rank whose box holds it.
+    fn migrate(&mut self) {
+        let (me, n) = (self.comm.rank(), self.comm.size());
+        let t = &self.local.table;
+        let d = t.dim;
+        let mut leave = vec![vec![]; n];
+        let mut keep = vec![true; t.len()];
+        for i in 0..t.len() {
+            let o = self.owner(&t.position[i * d..(i + 1) * d]);
+            if o != me {
+                leave[o].push(i);
+                keep[i] = false;
+            }
+        }
+        let to = leave.iter().map(|rows| encode(&t.select(rows))).collect();
+        let got = self.comm.exchange(to);
+        let next_id = t.next_id;
+        let t = &mut self.local.table;
+        t.retain(&keep);
+        let mut came = 0;
+        for (a, bytes) in got.iter().enumerate() {
+            if a != me {
+                let rows: ParticleTable = decode(bytes);
+                came += rows.len();
+                t.append(&rows);
+            }
+        }
+        if came > 0 {
+            *t = t.sorted_by_id();
+        }
+        t.next_id = next_id;
+    }
+
+    /// Every rank's rows, in id order, on the first rank (None on the others).
+    pub fn gather(&self) -> Option<ParticleTable> {
+        let (me, n) = (self.comm.rank(), self.comm.size());
+        let mut to = vec![vec![]; n];
+        if me != 0 {
+            to[0] = encode(&self.local.table);
+        }
+        let got = self.comm.exchange(to);
+        if me != 0 {
+            return None;
+        }
+        let mut all = self.local.table.clone();
+        for bytes in &got[1..] {
+            all.append(&decode::<ParticleTable>(bytes));
+        }
+        let next_id = self.local.table.next_id;
+        let mut all = all.sorted_by_id();
+        all.next_id = next_id;
+        Some(all)
+    }
+
+    fn command(&self, c: u8) -> u8 {
+        self.comm.all_gather(vec![c])[0][0]
+    }
+
+    /// The steps of a rank other than the first, as the first rank's runner asks
+    /// for them, until it stops.
+    pub fn serve(mut self, setup: &RunSetup) {
+        let mut ws = setup.workspace();
+        loop {
+            match self.command(STOP) {
+                STEP => {
+                    if let Err(e) = self.step_local(setup, &mut ws) {
+                        tracing::debug!(rank = self.comm.rank(), "step failed: {e}");
+                        continue;
+                    }
+                    self.gather();
+                }
+                _ => break,
+            }
+        }
+    }
+
+    /// The first rank's side, for its runner.
+    pub fn lead(self) -> Box<dyn Engine> {
+        assert_eq!(self.comm.rank(), 0, "the first rank leads");
+        Box::new(Leader(self))
+    }
+}
+
+/// The bisection of a whole table over the ranks, and this rank's rows of it.
+fn share(comm: &dyn Comm, t: &ParticleTable) -> (Partition, Vec<usize>) {
+    let part = Partition::new(&t.position, t.dim, comm.size(), Method::Bisection, None);
+    let me = comm.rank();
+    let mine = (0..t.len())
+        .filter(|&i| part.rank[i] as usize == me)
+        .collect();
+    (part, mine)
+}
+
+/// The first rank: asks the others for each step, takes its own share, and gathers
+/// the state.
+struct Leader(SplitRun);
+
+impl Engine for Leader {
+    fn step(
+        &mut self,
+        setup: &RunSetup,
+        _from: &RunState,
+        to: &mut RunState,
+        ws: &mut Workspace,
+    ) -> Result<f64, StepError> {
+        let run = &mut self.0;
+        run.command(STEP);
+        let start = run.local.time;
+        let dt = run.step_local(setup, ws)?;
+        to.table = run.gather().expect("the first rank gathers");
+        to.step = run.local.step;
+        to.time = run.local.time;
+        to.removed = run.local.removed;
+        to.stage_states = setup
+            .stages
+            .iter()
+            .zip(&run.local.stage_states)
+            .map(|(st, ss)| st.clone_state(ss))
+            .collect();
+        // the probes read the whole table
+        setup.forget_shared(ws);
+        let ctx = setup.context(run.local.step, start, dt);
+        let writer = &run.writer;
+        setup.apply_stages(
+            &mut to.table,
+            &mut to.stage_states,
+            ws,
+            &ctx,
+            |k| !writer[k],
+            |_, _| {},
+        )?;
+        for (k, st) in setup.stages.iter().enumerate() {
+            if !writer[k] {
+                run.local.stage_states[k] = st.clone_state(&to.stage_states[k]);
+            }
+        }
+        Ok(dt)
+    }
+
+    fn checkpointed(&mut self, path: &Path) {
+        if let Err(e) = save_regions(path, &self.0.regions) {
+            tracing::warn!(
+                "cannot keep the split beside {}: {e}; a run resumed from it splits anew",
+                path.display()
+            );
+        }
+    }
+
+    fn finish(&mut self) {
+        self.0.command(STOP);
+    }
+}
+
+/// A step's outcome on every rank: the first failing rank's error, or Ok.
+fn agree<T>(comm: &dyn Comm, r: Result<T, StepError>) -> Result<T, StepError> {
+    let mine = match &r {
+        Ok(_) => vec![],
+        Err(e) => encode(&Failure::of(e)),
+    };
+    let all = comm.all_gather(mine);
+    match (r, all.iter().find(|b| !b.is_empty())) {
+        (Err(e), _) => Err(e),
+        (Ok(_), Some(b)) => Err(decode::<Failure>(b).error()),
+        (Ok(v), None) => Ok(v),
+    }
+}
+
+/// A [`StepError`] as it travels between ranks.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Failure {
+    stage: Option<String>,
+    step: u64,
+    time: f64,
+    message: String,
+    particles: Vec<u32>,
+}
+
+impl Failure {
+    fn of(e: &StepError) -> Failure {
+        match e {
+            StepError::Stage {
+                step,
+                time,
+                stage,
+                message,
+                particles,
+            } => Failure {
+                stage: Some(stage.clone()),
+                step: *step,
+                time: *time,
+                message: message.clone(),
+                particles: particles.clone(),
+            },
+            StepError::Unstable {
+                step,
+                time,
+                message,
+                particles,
+            } => Failure {
+                stage: None,
+                step: *step,
+                time: *time,
+                message: message.clone(),
+                particles: particles.clone(),
+            },
+        }
+    }
+
+    fn error(self) -> StepError {
+        match self.stage {
+            Some(stage) => StepError::Stage {
+                step: self.step,
+                time: self.time,
+                stage,
+                message: self.message,
+                particles: self.particles,
+            },
+            None => StepError::Unstable {
+                step: self.step,
+                time: self.time,
+                message: self.message,
+                particles: self.particles,
+            },
+        }
+    }
+}
+
+/// Values as they travel between ranks: bincode, which keeps every f64's bits.
+fn encode<T: serde::Serialize>(v: &T) -> Vec<u8> {
+    bincode::serde::encode_to_vec(v, bincode::config::standard()).expect("encodes")
+}
+
+fn decode<T: serde::de::DeserializeOwned>(b: &[u8]) -> T {
+    bincode::serde::decode_from_slice(b, bincode::config::standard())
+        .expect("what another rank encoded decodes")
+        .0
+}
+
+/// Where the split of the run at checkpoint `path` is kept.
+pub fn regions_path(path: &Path) -> PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".ranks");
+    PathBuf::from(p)
+}
+
+/// Writes the split beside checkpoint `path` (atomically), and removes the splits
+/// of checkpoints no longer there.
+fn save_regions(path: &Path, regions: &[Region]) -> std::io::Result<()> {
+    mpscast_pipeline::checkpoint::write_atomic(&regions_path(path), &encode(&regions))?;
+    if let Some(dir) = path.parent() {
+        for e in std::fs::read_dir(dir)?.flatten() {
+            let p = e.path();
+            let ckpt = p.to_str().and_then(|s| s.strip_suffix(".ranks"));
+            if ckpt.is_some_and(|c| !Path::new(c).exists()) {
+                let _ = std::fs::remove_file(&p);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The split kept beside checkpoint `path`, if there is one that reads.
+pub fn saved_regions(path: &Path) -> Option<Vec<Region>> {
+    let bytes = std::fs::read(regions_path(path)).ok()?;
+    bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+        .ok()
+        .map(|(r, _)| r)
+}

@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# Runs over MPI ranks (the `mpi` build under mpirun, issue 24), on this machine's two
+# cores with --oversubscribe:
+# 1. the erfc transient and the Stefan problem on 2 and 3 ranks give the same bits
+#    as `run --split` on as many ranks (the same decomposition over threads, which
+#    tests/ranks.rs checks against one rank: temperatures within 1e-9 K);
+# 2. a run on 2 ranks interrupted by SIGINT and resumed on 2 ranks ends with the
+#    same bits as the run that went through;
+# 3. a particle that leaves the domain on one rank stops every rank with the
+#    diagnosis and a checkpoint of the last good step.
+# Installs OpenMPI and libclang (scripts/setup.sh with MPSCAST_MPI=1) when missing.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+MPSCAST_MPI=1 bash scripts/setup.sh
+# one binary: started without a launcher it is one process, and `--split` works
+cargo build --release -q --features mpi --target-dir target/mpi
+mpi=target/mpi/release/mpscast
+plain=$mpi
+as_root=()
+[ "$(id -u)" -eq 0 ] && as_root=(--allow-run-as-root)
+mpirun_n() { local n=$1; shift; timeout 300 mpirun "${as_root[@]}" --oversubscribe -np "$n" "$@"; }
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+export MPSCAST_LOG=warn
+failed=0
+fail() { echo "FAIL: $*" >&2; failed=1; }
+# the data of a result's variables, every digit of every double
+data() { ncdump -p 9,17 -v "$2" "$1" | sed -n '/^data:/,$p'; }
+vars=time,position,velocity,temperature,enthalpy,solid_fraction,kind
+
+for case in conduction_1d stefan_sn; do
+  for n in 2 3; do
+    "$plain" run "configs/validation/$case.yaml" --out "$work/$case.split$n" --split "$n" >/dev/null 2>&1 \
+      || fail "$case: --split $n did not run"
+    mpirun_n "$n" "$mpi" run "configs/validation/$case.yaml" --out "$work/$case.mpi$n" >/dev/null 2>"$work/err" \
+      || { cat "$work/err" >&2; fail "$case: mpirun -np $n did not run"; continue; }
+    if cmp -s <(data "$work/$case.split$n/result.nc" $vars) <(data "$work/$case.mpi$n/result.nc" $vars); then
+      echo "ok: $case on $n MPI ranks: the same bits as --split $n"
+    else
+      fail "$case on $n MPI ranks differs from --split $n"
+    fi
+  done
+done
+
+# 2. SIGINT and resume on 2 ranks
+case=configs/validation/stefan_sn.yaml
+mpirun_n 2 "$mpi" run "$case" --out "$work/whole" >/dev/null 2>&1 || fail "the whole run on 2 ranks"
+mpirun_n 2 "$mpi" run "$case" --out "$work/cut" >/dev/null 2>"$work/cut.err" &
+launcher=$!
+# interrupt once the run has stepped for a while: every rank gets SIGINT, as from a
+# scheduler's signal to a job's tasks
+for _ in $(seq 1 200); do
+  [ -f "$work/cut/result.nc" ] && break
+  sleep 0.05
+done
+sleep 1.5
+pkill -INT -f "^$mpi run $case --out $work/cut" || true
+wait "$launcher" && fail "the interrupted run exited 0" || true
+grep -q "interrupted" "$work/cut.err" || { cat "$work/cut.err" >&2; fail "no interruption reported"; }
+ck=$(ls "$work"/cut/checkpoints/*.ckpt | tail -1)
+[ -f "$ck.ranks" ] || fail "no split kept beside $ck"
+mpirun_n 2 "$mpi" resume "$ck" >/dev/null 2>"$work/err" || { cat "$work/err" >&2; fail "the resume on 2 ranks"; }
+if cmp -s <(data "$work/whole/result.nc" $vars) <(data "$work/cut/result.nc" $vars); then
+  echo "ok: interrupted at $(basename "$ck") and resumed on 2 ranks: the same bits"
+else
+  fail "the resumed run on 2 ranks differs from the whole one"
+fi
+
+# 3. one rank's particle leaves the domain
+cat > "$work/falling.yaml" <<'YAML'
+name: a tin block falling out of the domain
+dimension: 2
+r0: 0.001
+materials:
+  tin: {density: 7157, conductivity: {liquid: 30, solid: 60}, specific_heat: {liquid: 250, solid: 240}, latent_heat: 59200, solidus: 505.08, liquidus: 505.08}
+regions:
+  - {material: tin, kind: liquid, temperature: 700, shape: {box: {min: [0, 0.02], max: [0.01, 0.04]}}}
+domain: {min: [-0.01, -0.05], max: [0.02, 0.05]}
+gravity: [0, -9.81]
+time: {end: 0.2, dt_max: 0.002}
+stages:
+  - ballistic_motion: {}
+  - thermal_step: {}
+output: {every: 0.02}
+YAML
+if mpirun_n 2 "$mpi" run "$work/falling.yaml" --out "$work/fall" >/dev/null 2>"$work/fall.err"; then
+  fail "the falling block's run exited 0"
+fi
+grep -q "left the domain" "$work/fall.err" || { cat "$work/fall.err" >&2; fail "no diagnosis"; }
+ck=$(ls "$work"/fall/checkpoints/*.ckpt | tail -1)
+"$plain" checkpoint info "$ck" >/dev/null || fail "the last good step's checkpoint does not read"
+echo "ok: a particle leaving one rank's box stopped both ranks: $(grep -o 'particles left the domain[^(]*' "$work/fall.err" | head -1)"
+
+[ "$failed" = 0 ] && echo "mpi: all passed" || { echo "mpi: FAILED" >&2; exit 1; }

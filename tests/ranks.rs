@@ -1,0 +1,282 @@
+//! Runs split over ranks (`run --split N`: ranks as threads exchanging messages,
+//! the same code as the `mpi` build's ranks): each gives one rank's results within
+//! round-off, resumes to the same bits on as many ranks, and stops every rank with
+//! the failing rank's diagnosis.
+
+mod common;
+
+use std::path::Path;
+
+use common::{
+    assert_last_frames_identical, bin, frame_f64, newest_checkpoint, repo, run_ok, stderr, times,
+};
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Runs `case` (a path, or a case text written to `dir`) over `ranks` ranks into
+/// `dir/r<ranks>`.
+fn run_split(case: &str, dir: &Path, ranks: usize, set: &[&str]) -> std::path::PathBuf {
+    let out = dir.join(format!("r{ranks}"));
+    let mut args = vec![
+        "run",
+        case,
+        "--out",
+        out.to_str().unwrap(),
+        "--split",
+        Box::leak(ranks.to_string().into_boxed_str()),
+    ];
+    for s in set {
+        args.extend(["--set", s]);
+    }
+    run_ok(&args);
+    out
+}
+
+/// The largest difference of `var` between two results over every frame.
+fn largest_difference(a: &Path, b: &Path, var: &str) -> f64 {
+    let (ra, rb) = (a.join("result.nc"), b.join("result.nc"));
+    assert_eq!(times(&ra), times(&rb), "the frames' times differ");
+    let mut worst: f64 = 0.0;
+    for k in 0..times(&ra).len() {
+        let (x, y) = (frame_f64(&ra, var, k), frame_f64(&rb, var, k));
+        assert_eq!(x.len(), y.len());
+        for (p, q) in x.iter().zip(&y) {
+            if p.is_nan() || q.is_nan() {
+                assert_eq!(
+                    p.is_nan(),
+                    q.is_nan(),
+                    "{var}: one run has a value, one has none"
+                );
+                continue;
+            }
+            worst = worst.max((p - q).abs());
+        }
+    }
+    worst
+}
+
+/// The conduction transient (erfc) and the Stefan problem on 2 and 3 ranks against
+/// one: the same steps, temperatures within 1e-9 K (round-off: the sums over a
+/// row's neighbours go in another order), solid fractions within 1e-12, the
+/// probes' errors against the analytical solutions within 1e-9 of one rank's, and
+/// energy to round-off (balance under 1e-12 of the energy).
+#[test]
+fn the_thermal_cases_over_two_and_three_ranks_give_one_ranks_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (case, probe) in [
+        ("configs/validation/conduction_1d.yaml", "probe_erfc"),
+        ("configs/validation/stefan_sn.yaml", "probe_stefan"),
+    ] {
+        let dir = tmp.path().join(probe);
+        let case = repo().join(case).display().to_string();
+        let one = run_split(&case, &dir, 1, &[]);
+        let s1 = summary(&one);
+        for n in [2, 3] {
+            let many = run_split(&case, &dir, n, &[]);
+            let sn = summary(&many);
+            assert_eq!(s1["steps"], sn["steps"], "{probe}: steps on {n} ranks");
+            let dt = largest_difference(&one, &many, "temperature");
+            assert!(
+                dt < 1e-9,
+                "{probe} on {n} ranks: temperature differs by {dt:e} K"
+            );
+            let df = largest_difference(&one, &many, "solid_fraction");
+            assert!(
+                df < 1e-12,
+                "{probe} on {n} ranks: solid fraction differs by {df:e}"
+            );
+            assert_eq!(
+                largest_difference(&one, &many, "position"),
+                0.0,
+                "{probe}: nothing moves"
+            );
+            let records = |s: &serde_json::Value| s["stages"][probe]["records"].clone();
+            let (r1, rn) = (records(&s1), records(&sn));
+            assert!(
+                r1.as_array().is_some_and(|r| !r.is_empty()),
+                "{probe}: no records"
+            );
+            for (a, b) in r1.as_array().unwrap().iter().zip(rn.as_array().unwrap()) {
+                let (ea, eb) = (a["error"].as_f64().unwrap(), b["error"].as_f64().unwrap());
+                assert!(
+                    (ea - eb).abs() < 1e-9,
+                    "{probe} on {n} ranks: error {eb} vs {ea}"
+                );
+            }
+            let balance = sn["stages"]["thermal_step"]["energy_balance_relative"]
+                .as_f64()
+                .unwrap();
+            assert!(
+                balance.abs() < 1e-12,
+                "{probe} on {n} ranks: energy balance {balance:e}"
+            );
+        }
+    }
+}
+
+/// A tin block 10 × 20 spacings falls freely while it conducts: the bisection cuts
+/// it across its height, rows migrate down into the lower rank's box and the split
+/// is made again as they pile up there.
+const FALLING: &str = r#"
+name: a tin block falling while it conducts
+dimension: 2
+r0: 0.001
+materials:
+  tin: {density: 7157, conductivity: {liquid: 30, solid: 60}, specific_heat: {liquid: 250, solid: 240}, latent_heat: 59200, solidus: 505.08, liquidus: 505.08}
+regions:
+  - {material: tin, kind: liquid, temperature: 700, shape: {box: {min: [0, 0.02], max: [0.01, 0.03]}}}
+  - {material: tin, kind: liquid, temperature: 600, shape: {box: {min: [0, 0.03], max: [0.01, 0.04]}}}
+domain: {min: [-0.01, -0.05], max: [0.02, 0.05]}
+gravity: [0, -9.81]
+time: {end: 0.1, dt_max: 0.002}
+stages:
+  - ballistic_motion: {}
+  - thermal_step: {}
+output: {every: 0.02}
+"#;
+
+/// Positions the same bits on 1, 2 and 3 ranks (free fall is each particle's own),
+/// temperatures within 1e-9 K; rows changed ranks (the log says the split was made
+/// again) and the particle-steps counted once each.
+#[test]
+fn a_falling_block_migrates_between_ranks_and_keeps_one_ranks_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("falling.yaml");
+    std::fs::write(&case, FALLING).unwrap();
+    let case = case.display().to_string();
+    let one = run_split(&case, tmp.path(), 1, &[]);
+    for n in [2, 3] {
+        let many = run_split(&case, tmp.path(), n, &[]);
+        assert_eq!(
+            largest_difference(&one, &many, "position"),
+            0.0,
+            "{n} ranks"
+        );
+        let dt = largest_difference(&one, &many, "temperature");
+        assert!(dt < 1e-9, "{n} ranks: temperature differs by {dt:e} K");
+        let steps = |d: &Path| summary(d)["stages"]["ballistic_motion"]["particle_steps"].clone();
+        assert_eq!(steps(&one), steps(&many), "{n} ranks: particle-steps");
+    }
+    // the split is made again once a tenth more than the mean sits on one rank
+    let out = tmp.path().join("logged");
+    let o = bin()
+        .env("MPSCAST_LOG", "info")
+        .args(["run", &case, "--out", out.to_str().unwrap(), "--split", "2"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("rows split over the ranks again"),
+        "no new split logged: {}",
+        stderr(&o)
+    );
+}
+
+/// A run on 2 ranks stopped at step 30 and resumed on 2 ranks ends with the same bits
+/// as the run that went through; resumed on 3 ranks (split anew), within 1e-9 K.
+#[test]
+fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("falling.yaml");
+    std::fs::write(&case, FALLING).unwrap();
+    let case = case.display().to_string();
+    let whole = run_split(&case, &tmp.path().join("whole"), 2, &[]);
+    for n in ["2", "3"] {
+        let part = run_split(&case, &tmp.path().join(n), 2, &["time.max_steps=30"]);
+        let ck = newest_checkpoint(&part);
+        assert!(
+            mpscast_stages::decompose::split::regions_path(&ck).exists(),
+            "the split is kept beside {}",
+            ck.display()
+        );
+        run_ok(&[
+            "resume",
+            ck.to_str().unwrap(),
+            "--split",
+            n,
+            "--set",
+            "time.max_steps=100000",
+        ]);
+        if n == "2" {
+            assert_last_frames_identical(&whole.join("result.nc"), &part.join("result.nc"));
+        } else {
+            let dt = largest_difference(&whole, &part, "temperature");
+            assert!(
+                dt < 1e-9,
+                "resumed on 3 ranks: temperature differs by {dt:e} K"
+            );
+            assert_eq!(largest_difference(&whole, &part, "position"), 0.0);
+        }
+    }
+}
+
+/// The block falls out of the domain's bottom (y = −0.05 m) at 0.119 s: on 2 ranks
+/// the run stops at the step one rank stops, with the same diagnosis (the same
+/// particles) as on one rank, and leaves a checkpoint of its last good step that
+/// resumes.
+#[test]
+fn a_particle_leaving_one_ranks_box_stops_every_rank_with_its_diagnosis() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("falling.yaml");
+    std::fs::write(&case, FALLING).unwrap();
+    let case = case.display().to_string();
+    let mut messages = vec![];
+    for n in ["1", "2"] {
+        let out = tmp.path().join(format!("r{n}"));
+        let o = bin()
+            .args(["run", &case, "--out", out.to_str().unwrap(), "--split", n])
+            .args(["--set", "time.end=0.2"])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{n} ranks: the run should fail");
+        let e = stderr(&o);
+        let line = e
+            .lines()
+            .find(|l| l.contains("left the domain"))
+            .unwrap_or_else(|| panic!("{n} ranks: no diagnosis in {e}"))
+            .to_string();
+        messages.push(line);
+        let ck = newest_checkpoint(&out);
+        assert!(
+            times(&out.join("result.nc")).last().unwrap() < &0.12,
+            "{n} ranks: frames past the failure"
+        );
+        let o = bin()
+            .args(["checkpoint", "info", ck.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{n} ranks: the checkpoint reads: {}",
+            stderr(&o)
+        );
+    }
+    assert_eq!(
+        messages[0], messages[1],
+        "the same diagnosis on 1 and 2 ranks"
+    );
+}
+
+/// A chain with a stage not made for ranks yet is refused before anything is
+/// written, naming the stage.
+#[test]
+fn a_stage_not_made_for_ranks_is_refused_before_the_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = bin()
+        .current_dir(repo())
+        .args(["run", "configs/validation/hydrostatic_2d.yaml", "--out"])
+        .arg(&out)
+        .args(["--split", "2"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("stage `flow_step` (stages[0]) does not run over ranks yet"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written");
+}
