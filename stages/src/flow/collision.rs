@@ -13,8 +13,8 @@ use crate::neighbour::NeighbourList;
 use crate::operators::separation;
 
 /// Velocity changes of the liquid rows from `nl` (neighbours at `pos`), for distance
-/// factor `alpha` (of the pair's mean r0) and restitution `e`. Returns how many
-/// particles were changed.
+/// factor `alpha` (of the pair's mean r0) and restitution `e`. Returns how many of
+/// the first `counted` rows (a rank's own) were changed.
 pub fn guard(
     t: &ParticleTable,
     pos: &[f64],
@@ -24,6 +24,7 @@ pub fn guard(
     e: f64,
     dt: f64,
     new_pos: &mut [f64],
+    counted: usize,
 ) -> usize {
     let d = t.dim;
     let deltas: Vec<Option<[f64; 3]>> = (0..t.len())
@@ -71,7 +72,7 @@ pub fn guard(
     let mut count = 0;
     for (i, du) in deltas.into_iter().enumerate() {
         if let Some(du) = du {
-            count += 1;
+            count += (i < counted) as usize;
             for a in 0..d {
                 vel[i * d + a] += du[a];
                 new_pos[i * d + a] += dt * du[a];

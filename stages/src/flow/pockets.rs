@@ -6,6 +6,9 @@
 //! top (design §3, step 4).
 
 use crate::neighbour::components;
+use mpscast_pipeline::comm::Comm;
+
+use crate::solver::ranks::UnknownHalo;
 use crate::solver::Csr;
 
 /// The unit vector against gravity (the last axis without gravity).
@@ -44,6 +47,43 @@ pub fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
         .iter()
         .map(|&l| (!has_anchor[l as usize]).then(|| first[l as usize] as u32))
         .collect()
+}
+
+/// Whether any row of a system split over ranks is sealed (no path over the
+/// couplings to an `anchored` row, on any rank): each rank marks what its anchored
+/// rows reach within its own rows (`0..owned`), the marks of its rows that other
+/// ranks read go to them, and again until no rank's marks change.
+pub fn sealed_over_ranks(
+    a: &Csr,
+    anchored: &[bool],
+    owned: usize,
+    halo: &UnknownHalo,
+    comm: &dyn Comm,
+) -> bool {
+    let n = a.n;
+    let mut reached: Vec<f64> = (0..n)
+        .map(|i| (i < owned && anchored[i]) as u8 as f64)
+        .collect();
+    let mut queue: Vec<usize> = (0..owned).filter(|&i| anchored[i]).collect();
+    loop {
+        while let Some(i) = queue.pop() {
+            for &q in &a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]] {
+                let q = q as usize;
+                if q < owned && reached[q] == 0.0 {
+                    reached[q] = 1.0;
+                    queue.push(q);
+                }
+            }
+        }
+        let before: Vec<f64> = reached[owned..].to_vec();
+        halo.exchange(comm, &mut reached);
+        // a ghost newly reached carries the mark on into this rank's rows
+        queue.extend((owned..n).filter(|&g| reached[g] != 0.0 && before[g - owned] == 0.0));
+        if !comm.any(!queue.is_empty()) {
+            break;
+        }
+    }
+    comm.any(reached[..owned].iter().any(|&r| r == 0.0))
 }
 
 /// The row at which each sealed group is held at p = 0: its highest liquid row

@@ -26,7 +26,9 @@ use super::{collision, corrector, pockets, ppe, predictor, shifting};
 use crate::decompose::{Method, Partition};
 use crate::neighbour::NeighbourList;
 use crate::operators::MixedKernel;
+use crate::solver::ranks::{RankedSystem, UnknownHalo};
 use crate::solver::Stop;
+use mpscast_pipeline::comm::Ranks;
 
 pub struct FlowStep {
     p: FlowParams,
@@ -132,6 +134,10 @@ impl Stage for FlowStep {
         x
     }
 
+    fn over_ranks(&self) -> bool {
+        true
+    }
+
     fn max_dt(&self, t: &ParticleTable, _s: &FlowState, ctx: &StepContext) -> Option<f64> {
         let nu = (0..t.len())
             .filter(|&i| t.kind[i] == Kind::Liquid)
@@ -151,7 +157,8 @@ impl Stage for FlowStep {
         let mut timer = [0.0f64; 4];
         let (d, dt) = (t.dim, ctx.dt);
         let liquid: Vec<bool> = t.kind.iter().map(|k| *k == Kind::Liquid).collect();
-        if !liquid.iter().any(|&l| l) {
+        // over ranks, every rank takes the step if any has liquid (its solve is theirs)
+        if ctx.max(liquid.iter().any(|&l| l) as u8 as f64) == 0.0 {
             s.steps += 1;
             return Ok(());
         }
@@ -193,6 +200,11 @@ impl Stage for FlowStep {
         // the pairs borrow the kept candidates, which the pass searches again
         drop(nl0);
         let mut pos = predictor::predict_position(&t.position, &vel, liq, d, dt);
+        if let Some(r) = ctx.ranks {
+            // a ghost's prediction is its owner's (its own neighbourhood is not whole)
+            r.refresh_values(&mut vel, d);
+            r.refresh_values(&mut pos, d);
+        }
         let mut pressure = t.pressure.clone();
         // each pass after the first solves for the pressure that removes what the
         // passes before it left: the step's pressure is the sum of the passes'
@@ -213,12 +225,18 @@ impl Stage for FlowStep {
         if let (Some(sp), Some(sk)) = (self.p.shifting, k.shift) {
             let nl = whole.as_ref().unwrap_or(&last_nl);
             shifting::shift(t, liq, &surface, nl, &sk, vol, sp.coefficient, &mut pos);
+            if let Some(r) = ctx.ranks {
+                r.refresh_values(&mut pos, d);
+            }
         }
         // 6. collision guard
         let before = pos.clone();
         let (alpha, e) = (self.p.collision_distance, self.p.restitution);
-        s.collisions +=
-            collision::guard(t, &before, &mut vel, &last_nl, alpha, e, dt, &mut pos) as u64;
+        let owned = ctx.owned(t.len());
+        let hits = collision::guard(
+            t, &before, &mut vel, &last_nl, alpha, e, dt, &mut pos, owned,
+        );
+        s.collisions += ctx.sum(hits as f64) as u64;
         let StepInputs { liquid, .. } = inp;
         for i in (0..t.len()).filter(|&i| liquid[i]) {
             t.position[i * d..(i + 1) * d].copy_from_slice(&pos[i * d..(i + 1) * d]);
@@ -351,10 +369,27 @@ impl FlowStep {
         }
         .assemble(&rows, &mut sc.csr);
         let mut x: Vec<f64> = rows.iter().map(|&i| pressure[i]).collect();
-        let groups = pockets::sealed_groups(&sc.csr, &anchored);
-        let up = pockets::unit_up(inp.ctx.gravity, d);
-        let tops = pockets::pocket_tops(&groups, &rows, liquid, pos, d, &up);
-        pockets::hold_at_zero(&mut sc.csr, &mut b, &mut x, &tops);
+        let ranks = inp.ctx.ranks;
+        // a rank's own unknowns come first (its rows do)
+        let m_own = ranks.map_or(rows.len(), |r| rows.partition_point(|&i| i < r.owned));
+        let halo = ranks.map(|r| unknown_halo(r, &unknown, &index));
+        let tops = match (ranks, &halo) {
+            (Some(r), Some(h)) => {
+                if pockets::sealed_over_ranks(&sc.csr, &anchored, m_own, h, r.comm) {
+                    return Err(StageError::new(
+                        "liquid sealed off from every free surface (a pocket under solid metal) is not solved over ranks yet; run this case on one rank",
+                    ));
+                }
+                vec![]
+            }
+            _ => {
+                let groups = pockets::sealed_groups(&sc.csr, &anchored);
+                let up = pockets::unit_up(inp.ctx.gravity, d);
+                let tops = pockets::pocket_tops(&groups, &rows, liquid, pos, d, &up);
+                pockets::hold_at_zero(&mut sc.csr, &mut b, &mut x, &tops);
+                tops
+            }
+        };
         for &r in &tops {
             unknown[rows[r]] = false;
             surface[rows[r]] = true;
@@ -367,7 +402,7 @@ impl FlowStep {
         // stencil has ρ V = 0 and r = 0)
         let dt2 = inp.ctx.dt * inp.ctx.dt;
         let scale: Vec<f64> = match self.p.volume_tolerance {
-            Some(_) => row_mass
+            Some(_) => row_mass[..m_own]
                 .iter()
                 .map(|&m| if m > 0.0 { dt2 / m } else { 0.0 })
                 .collect(),
@@ -377,31 +412,42 @@ impl FlowStep {
             relative: tol,
             scaled: self.p.volume_tolerance.map(|v| (&scale[..], v)),
         };
-        // a preconditioner local to each of N blocks of rows, as on N ranks
-        let local = self.p.preconditioner_blocks.filter(|&n| n > 1).map(|n| {
-            let at: Vec<f64> = rows
-                .iter()
-                .flat_map(|&i| pos[i * d..(i + 1) * d].iter().copied())
-                .collect();
-            let part = Partition::new(&at, d, n, Method::Bisection, None);
-            sc.csr.within_blocks(&part.rank)
-        });
         let kind = self.p.preconditioner;
-        let rep = sc
-            .pcg
-            .solve_with(&sc.csr, local.as_ref(), &b, &mut x, &stop, max_it, kind);
+        let rep = match (ranks, &halo) {
+            (Some(r), Some(h)) => {
+                let sys = RankedSystem::new(&sc.csr, m_own, h, r.comm);
+                let (b, x) = (&b[..m_own], &mut x[..m_own]);
+                sc.pcg.solve_with(&sys, None, b, x, &stop, max_it, kind)
+            }
+            _ => {
+                // a preconditioner local to each of N blocks of rows, as on N ranks
+                let local = self.p.preconditioner_blocks.filter(|&n| n > 1).map(|n| {
+                    let at: Vec<f64> = rows
+                        .iter()
+                        .flat_map(|&i| pos[i * d..(i + 1) * d].iter().copied())
+                        .collect();
+                    let part = Partition::new(&at, d, n, Method::Bisection, None);
+                    sc.csr.within_blocks(&part.rank)
+                });
+                sc.pcg
+                    .solve_with(&sc.csr, local.as_ref(), &b, &mut x, &stop, max_it, kind)
+            }
+        };
         timer[2] += t2.elapsed().as_secs_f64();
         let m = rows.len();
         // A converged solve whose iterate is not finite, or (debug builds: one more
         // product a solve) whose true residual is far above the recursive one: the
         // matrix is not the SPD one eq. (10) gives, from a state no run reaches.
-        let finite = x.iter().all(|v| v.is_finite());
+        let finite = x[..m_own].iter().all(|v| v.is_finite());
+        let finite = ranks.map_or(finite, |r| !r.comm.any(!finite));
+        // (over ranks the check would need every rank's rows)
         #[cfg(debug_assertions)]
-        let finite = finite && {
-            let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-            let recursive = rep.relative_residual.max(tol);
-            sc.csr.true_residual(&x, &b) <= 10.0 * recursive * bn.max(f64::MIN_POSITIVE)
-        };
+        let finite = finite
+            && (ranks.is_some() || {
+                let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+                let recursive = rep.relative_residual.max(tol);
+                sc.csr.true_residual(&x, &b) <= 10.0 * recursive * bn.max(f64::MIN_POSITIVE)
+            });
         if rep.converged && !finite {
             return Err(StageError::new(format!(
                 "the pressure solve ended with a pressure that does not satisfy its equations ({m} unknowns): the state is not one the flow step can solve (non-finite or extreme positions, masses or sizes)"
@@ -412,9 +458,14 @@ impl FlowStep {
         s.max_iterations = s.max_iterations.max(rep.iterations as u64);
         s.last_iterations = rep.iterations as u64;
         s.last_residual = rep.relative_residual;
-        s.last_unknowns = (m - tops.len()) as u64;
-        s.last_surface = surface.iter().filter(|&&x| x).count() as u64;
-        s.last_walls = wall.iter().filter(|&&x| x).count() as u64;
+        let own = inp.ctx.owned(n);
+        s.last_unknowns = inp.ctx.sum((m_own - tops.len()) as f64) as u64;
+        s.last_surface =
+            inp.ctx
+                .sum(surface[..own].iter().filter(|&&x| x).count() as f64) as u64;
+        s.last_walls = inp
+            .ctx
+            .sum(wall[..own].iter().filter(|&&x| x).count() as f64) as u64;
         if !rep.converged {
             return Err(StageError::new(format!(
                 "the pressure solve did not converge: relative residual {:.3e} after {} iterations (tolerance {tol:.1e}, {m} unknowns)",
@@ -427,6 +478,9 @@ impl FlowStep {
             } else {
                 0.0
             };
+        }
+        if let Some(r) = ranks {
+            r.refresh_values(pressure, 1);
         }
         // 5. corrector with the minimum-pressure gradient
         let corrected = self.p.corrected_gradient;
@@ -445,9 +499,44 @@ impl FlowStep {
             pos,
             vel,
         );
+        if let Some(r) = ranks {
+            r.refresh_values(pos, d);
+            r.refresh_values(vel, d);
+        }
         // the collision guard reaches α r0 < the PND radius: the near pairs hold all
         // it can find
         let (near, whole) = pv.into_lists(nl);
         Ok((near, whole, surface))
+    }
+}
+
+/// Which of a rank's unknowns its neighbours read and where theirs go: the ghosts'
+/// unknown flags are their owners' (a ghost far from the rank's rows may see
+/// another neighbourhood), exchanged first.
+fn unknown_halo(r: Ranks, unknown: &[bool], index: &[u32]) -> UnknownHalo {
+    let mut flag: Vec<f64> = unknown.iter().map(|&u| u as u8 as f64).collect();
+    r.refresh_values(&mut flag, 1);
+    let g = r.ghosts;
+    UnknownHalo {
+        send: g
+            .send
+            .iter()
+            .map(|rows| {
+                rows.iter()
+                    .filter(|&&i| unknown[i])
+                    .map(|&i| index[i])
+                    .collect()
+            })
+            .collect(),
+        recv: g
+            .recv
+            .iter()
+            .map(|rows| {
+                rows.clone()
+                    .filter(|&i| flag[i] != 0.0)
+                    .map(|i| index[i])
+                    .collect()
+            })
+            .collect(),
     }
 }

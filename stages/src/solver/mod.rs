@@ -3,6 +3,7 @@
 
 pub mod multigrid;
 pub mod pcg;
+pub mod ranks;
 pub mod reduce;
 
 pub use pcg::{Csr, Operator, Pcg, PcgReport, Preconditioner, Stop};

@@ -123,6 +123,15 @@ pub trait Operator: Sync {
     fn csr(&self) -> Option<&Csr> {
         None
     }
+    /// Σ a_i b_i over the whole operator (over every rank's rows for one split
+    /// over ranks), in a fixed order.
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        dot(a, b)
+    }
+    /// Whether `x` holds on every rank's rows.
+    fn all(&self, x: bool) -> bool {
+        x
+    }
 }
 
 impl Operator for Csr {
@@ -337,8 +346,9 @@ impl Pcg {
             v.clear();
             v.resize(n, 0.0);
         }
-        let bnorm = dot(b, b).sqrt();
-        if n == 0 || bnorm == 0.0 {
+        let bnorm = a.dot(b, b).sqrt();
+        // (n = 0 gives ‖b‖ = 0; over ranks, a rank without rows goes on with the rest)
+        if bnorm == 0.0 {
             x.iter_mut().for_each(|v| *v = 0.0);
             return PcgReport {
                 iterations: 0,
@@ -360,8 +370,8 @@ impl Pcg {
             .with_min_len(4096)
             .enumerate()
             .for_each(|(i, ri)| *ri = b[i] - self.q[i]);
-        let mut rnorm = dot(&self.r, &self.r).sqrt();
-        if rnorm <= tol * bnorm || stop.scaled_holds(&self.r) {
+        let mut rnorm = a.dot(&self.r, &self.r).sqrt();
+        if rnorm <= tol * bnorm || a.all(stop.scaled_holds(&self.r)) {
             return PcgReport {
                 iterations: 0,
                 relative_residual: rnorm / bnorm,
@@ -370,10 +380,10 @@ impl Pcg {
         }
         self.apply_preconditioner(kind);
         self.p.copy_from_slice(&self.z);
-        let mut rz = dot(&self.r, &self.z);
+        let mut rz = a.dot(&self.r, &self.z);
         for it in 1..=max_iter {
             a.matvec(&self.p, &mut self.q);
-            let pq = dot(&self.p, &self.q);
+            let pq = a.dot(&self.p, &self.q);
             if !(pq > 0.0) {
                 return PcgReport {
                     iterations: it,
@@ -393,8 +403,8 @@ impl Pcg {
                         *ri -= alpha * q[i];
                     });
             }
-            rnorm = dot(&self.r, &self.r).sqrt();
-            if rnorm <= tol * bnorm || stop.scaled_holds(&self.r) {
+            rnorm = a.dot(&self.r, &self.r).sqrt();
+            if rnorm <= tol * bnorm || a.all(stop.scaled_holds(&self.r)) {
                 return PcgReport {
                     iterations: it,
                     relative_residual: rnorm / bnorm,
@@ -402,7 +412,7 @@ impl Pcg {
                 };
             }
             self.apply_preconditioner(kind);
-            let rz_new = dot(&self.r, &self.z);
+            let rz_new = a.dot(&self.r, &self.z);
             let beta = rz_new / rz;
             rz = rz_new;
             let z = &self.z;
