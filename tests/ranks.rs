@@ -259,6 +259,52 @@ fn a_particle_leaving_one_ranks_box_stops_every_rank_with_its_diagnosis() {
     );
 }
 
+/// The hydrostatic column (creep flow) over 2 and 3 ranks for 0.5 s: positions within
+/// 1e-9 m of one rank's (1e-7 r0; the solves stop at 1e-8 of ‖b‖ from other
+/// preconditioners: each rank's own block), pressures within 1e-6 of ρgH.
+#[test]
+fn the_hydrostatic_column_over_two_and_three_ranks_keeps_one_ranks_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = repo()
+        .join("configs/validation/hydrostatic_2d.yaml")
+        .display()
+        .to_string();
+    let set = ["time.end=0.5"];
+    let one = run_split(&case, tmp.path(), 1, &set);
+    for n in [2, 3] {
+        let many = run_split(&case, tmp.path(), n, &set);
+        let dx = largest_difference(&one, &many, "position");
+        assert!(dx < 1e-9, "{n} ranks: positions differ by {dx:e} m");
+        // ρ g H = 1000 × 9.81 × 0.5
+        let dp = largest_difference(&one, &many, "pressure");
+        assert!(
+            dp < 1e-6 * 4905.0,
+            "{n} ranks: pressures differ by {dp:e} Pa"
+        );
+    }
+}
+
+/// The dam break (Martin & Moyce) over 2 ranks, held to its validation's bounds:
+/// the clock offset no larger than the reference MPS code's 0.267 and the front
+/// within 3 % after it. The splash amplifies a difference at the solver's tolerance
+/// (1e-11 m at 0.02 s, 1e-3 m by 0.06 s; as much with a 2-block preconditioner on
+/// one rank), so the comparison is with the experiment, not one rank's bits.
+#[test]
+fn the_dam_break_over_two_ranks_keeps_its_front() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = repo()
+        .join("configs/validation/dam_break_2d.yaml")
+        .display()
+        .to_string();
+    let many = run_split(&case, tmp.path(), 2, &[]);
+    let p = &summary(&many)["stages"]["probe_surge_front"];
+    let off = p["clock_offset"]["offset_T"].as_f64().unwrap();
+    let e = p["clock_offset"]["max_error_relative"].as_f64().unwrap();
+    assert!(p["points_compared"].as_u64().unwrap() >= 12);
+    assert!(off <= 0.267, "2 ranks: clock offset {off}");
+    assert!(e < 0.03, "2 ranks: front error {e} after ΔT = {off}");
+}
+
 /// A chain with a stage not made for ranks yet is refused before anything is
 /// written, naming the stage.
 #[test]
@@ -267,7 +313,7 @@ fn a_stage_not_made_for_ranks_is_refused_before_the_run() {
     let out = tmp.path().join("r");
     let o = bin()
         .current_dir(repo())
-        .args(["run", "configs/validation/hydrostatic_2d.yaml", "--out"])
+        .args(["run", "configs/sn_bridging_2d.yaml", "--out"])
         .arg(&out)
         .args(["--split", "2"])
         .output()
@@ -275,7 +321,7 @@ fn a_stage_not_made_for_ranks_is_refused_before_the_run() {
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(
-        e.contains("stage `flow_step` (stages[0]) does not run over ranks yet"),
+        e.contains("stage `air_coupling` (stages[1]) does not run over ranks yet"),
         "{e}"
     );
     assert!(!out.exists(), "nothing is written");

@@ -42,6 +42,31 @@ for case in conduction_1d stefan_sn; do
   done
 done
 
+# the flow: the hydrostatic column for 1 s and the dam break, each the same bits as
+# --split; the dam break's front within its validation's bounds
+for n in 2 3; do
+  for case in hydrostatic_2d dam_break_2d; do
+    [ "$case" = dam_break_2d ] && [ "$n" = 3 ] && continue
+    set_end=(); [ "$case" = hydrostatic_2d ] && set_end=(--set time.end=1.0)
+    "$plain" run "configs/validation/$case.yaml" --out "$work/$case.split$n" --split "$n" "${set_end[@]}" >/dev/null 2>&1 \
+      || fail "$case: --split $n did not run"
+    mpirun_n "$n" "$mpi" run "configs/validation/$case.yaml" --out "$work/$case.mpi$n" "${set_end[@]}" >/dev/null 2>"$work/err" \
+      || { cat "$work/err" >&2; fail "$case: mpirun -np $n did not run"; continue; }
+    if cmp -s <(data "$work/$case.split$n/result.nc" $vars,pressure) <(data "$work/$case.mpi$n/result.nc" $vars,pressure); then
+      echo "ok: $case on $n MPI ranks: the same bits as --split $n"
+    else
+      fail "$case on $n MPI ranks differs from --split $n"
+    fi
+  done
+done
+python3 - "$work/dam_break_2d.mpi2/summary.json" <<'PY' || fail "the dam break's front on 2 MPI ranks"
+import json, sys
+p = json.load(open(sys.argv[1]))["stages"]["probe_surge_front"]["clock_offset"]
+off, e = p["offset_T"], p["max_error_relative"]
+print(f"dam break on 2 MPI ranks: clock offset {off} (bound 0.267), front within {100 * e:.2f} % after it (bound 3 %)")
+sys.exit(0 if off <= 0.267 and e < 0.03 else 1)
+PY
+
 # 2. SIGINT and resume on 2 ranks
 case=configs/validation/stefan_sn.yaml
 mpirun_n 2 "$mpi" run "$case" --out "$work/whole" >/dev/null 2>&1 || fail "the whole run on 2 ranks"
