@@ -120,17 +120,21 @@ pub struct DtStats {
     pub last: f64,
 }
 
-/// What takes a run's steps when one process does not hold all of it: the first
-/// rank's runner hands each step to it, and it leaves the whole state of the step's
-/// end in `to` (a run split over ranks gathers it there).
+/// What takes a run's steps when one process does not hold all of it (a run split
+/// over ranks): the first rank's runner hands each step to it, and asks for the
+/// whole table only when it reads it (a frame, a probe, a checkpoint, the end).
 pub trait Engine: Send {
+    /// One step of `state`, in place: its step, time, removed count and stage
+    /// states; its table is the run's as last gathered. On error `state` is the
+    /// last good one.
     fn step(
         &mut self,
         setup: &RunSetup,
-        from: &RunState,
-        to: &mut RunState,
+        state: &mut RunState,
         ws: &mut Workspace,
     ) -> Result<f64, StepError>;
+    /// Makes `state.table` the run's whole table as of its last good step.
+    fn gather(&mut self, state: &mut RunState);
     /// A checkpoint of the state was written to `path` (a run over ranks keeps
     /// its split beside it, so that a run resumed from it takes the same steps).
     fn checkpointed(&mut self, _path: &Path) {}
@@ -532,46 +536,63 @@ impl Runner {
             if interrupt.load(Ordering::SeqCst) {
                 break Ok(Status::Interrupted);
             }
-            let mut next = self.spare.take().unwrap_or_else(|| RunState {
-                step: 0,
-                time: 0.0,
-                table: crate::table::ParticleTable::new(cfg.dimension),
-                stage_states: vec![],
-                removed: Default::default(),
-            });
             let stepped = match self.engine.as_mut() {
-                Some(e) => e.step(&self.setup, &self.state, &mut next, &mut self.workspace),
-                None => self.setup.step(&self.state, &mut next, &mut self.workspace),
+                Some(e) => e.step(&self.setup, &mut self.state, &mut self.workspace),
+                None => {
+                    let mut next = self.spare.take().unwrap_or_else(|| RunState {
+                        step: 0,
+                        time: 0.0,
+                        table: crate::table::ParticleTable::new(cfg.dimension),
+                        stage_states: vec![],
+                        removed: Default::default(),
+                    });
+                    let r = self.setup.step(&self.state, &mut next, &mut self.workspace);
+                    if r.is_ok() {
+                        std::mem::swap(&mut self.state, &mut next);
+                    }
+                    self.spare = Some(next);
+                    r
+                }
             };
             match stepped {
                 Ok(dt) => {
-                    let old = std::mem::replace(&mut self.state, next);
-                    self.spare = Some(old);
                     self.dt_stats = (self.dt_stats.0.min(dt), self.dt_stats.1.max(dt), dt);
                 }
                 Err(e) => {
-                    self.spare = Some(next);
                     break Err(RunError::Failed {
                         error: e,
                         checkpoint: PathBuf::new(),
                     });
                 }
             }
+            let frame_due =
+                self.state.time + eps >= crate::chain::grid_time(self.frames_on_grid, every);
+            let by_steps = cfg
+                .checkpoint
+                .every_steps
+                .is_some_and(|n| self.state.step.is_multiple_of(n));
+            let by_time = self.state.time + eps >= self.next_checkpoint_time;
+            if let Some(e) = self.engine.as_mut() {
+                // what follows reads the table
+                if !cfg.probes.is_empty()
+                    || frame_due
+                    || by_steps
+                    || by_time
+                    || cfg.time.until_solid
+                {
+                    e.gather(&mut self.state);
+                }
+            }
             if let Err(e) = self.sample_probes() {
                 break Err(e);
             }
-            if self.state.time + eps >= crate::chain::grid_time(self.frames_on_grid, every) {
+            if frame_due {
                 if let Err(e) = self.write_frame(self.frames_on_grid) {
                     break Err(e);
                 }
                 last_frame_time = self.state.time;
                 self.frames_on_grid += 1;
             }
-            let by_steps = cfg
-                .checkpoint
-                .every_steps
-                .is_some_and(|n| self.state.step % n == 0);
-            let by_time = self.state.time + eps >= self.next_checkpoint_time;
             if by_time {
                 let every_t = cfg.checkpoint.every_time.unwrap_or(f64::INFINITY);
                 while self.next_checkpoint_time <= self.state.time + eps {
@@ -596,6 +617,8 @@ impl Runner {
             });
         };
         if let Some(e) = self.engine.as_mut() {
+            // the last good step's whole table, for the end frame and checkpoint
+            e.gather(&mut self.state);
             e.finish();
         }
         // Whatever happened, the current state is a good one: save it and close the file.

@@ -82,6 +82,7 @@ pub fn check(setup: &RunSetup) -> Result<(), SplitError> {
 
 const STOP: u8 = 0;
 const STEP: u8 = 1;
+const GATHER: u8 = 2;
 
 /// A split is made again when the most rows a rank holds pass the mean by this.
 pub const REBALANCE: f64 = 0.10;
@@ -222,8 +223,37 @@ impl SplitRun {
     }
 
     /// One step of this rank's rows; every rank calls it together. An error is every
-    /// rank's (the first failing rank's diagnosis).
+    /// rank's (the first failing rank's diagnosis), and leaves the rows as they were.
     pub fn step_local(&mut self, setup: &RunSetup, ws: &mut Workspace) -> Result<f64, StepError> {
+        let before = (
+            self.local.table.clone(),
+            setup
+                .stages
+                .iter()
+                .zip(&self.local.stage_states)
+                .map(|(st, ss)| st.clone_state(ss))
+                .collect::<Vec<_>>(),
+            self.local.step,
+            self.local.time,
+            self.local.removed,
+            self.regions.clone(),
+        );
+        let r = self.try_step(setup, ws);
+        if r.is_err() {
+            let (table, states, step, time, removed, regions) = before;
+            self.local = RunState {
+                step,
+                time,
+                table,
+                stage_states: states,
+                removed,
+            };
+            self.regions = regions;
+        }
+        r
+    }
+
+    fn try_step(&mut self, setup: &RunSetup, ws: &mut Workspace) -> Result<f64, StepError> {
         let comm_arc = self.comm.clone();
         let comm = &*comm_arc;
         let (dt, limiter, _) = setup.dt_limit(&self.local);
@@ -369,8 +399,9 @@ impl SplitRun {
                 STEP => {
                     if let Err(e) = self.step_local(setup, &mut ws) {
                         tracing::debug!(rank = self.comm.rank(), "step failed: {e}");
-                        continue;
                     }
+                }
+                GATHER => {
                     self.gather();
                 }
                 _ => break,
@@ -396,38 +427,49 @@ fn share(comm: &dyn Comm, t: &ParticleTable) -> (Partition, Vec<usize>) {
 }
 
 /// The first rank: asks the others for each step, takes its own share, and gathers
-/// the state.
+/// the state when its runner reads it (each step when the chain has probes: they
+/// read the whole table, here).
 struct Leader(SplitRun);
+
+impl Leader {
+    fn gather_into(&mut self, state: &mut RunState) {
+        self.0.command(GATHER);
+        state.table = self.0.gather().expect("the first rank gathers");
+    }
+}
 
 impl Engine for Leader {
     fn step(
         &mut self,
         setup: &RunSetup,
-        _from: &RunState,
-        to: &mut RunState,
+        state: &mut RunState,
         ws: &mut Workspace,
     ) -> Result<f64, StepError> {
-        let run = &mut self.0;
-        run.command(STEP);
-        let start = run.local.time;
-        let dt = run.step_local(setup, ws)?;
-        to.table = run.gather().expect("the first rank gathers");
-        to.step = run.local.step;
-        to.time = run.local.time;
-        to.removed = run.local.removed;
-        to.stage_states = setup
+        self.0.command(STEP);
+        let start = self.0.local.time;
+        let dt = self.0.step_local(setup, ws)?;
+        let run = &self.0;
+        state.step = run.local.step;
+        state.time = run.local.time;
+        state.removed = run.local.removed;
+        state.stage_states = setup
             .stages
             .iter()
             .zip(&run.local.stage_states)
             .map(|(st, ss)| st.clone_state(ss))
             .collect();
+        if run.writer.iter().all(|&w| w) {
+            return Ok(dt);
+        }
+        self.gather_into(state);
         // the probes read the whole table
+        let run = &mut self.0;
         setup.forget_shared(ws);
         let ctx = setup.context(run.local.step, start, dt);
         let writer = &run.writer;
         setup.apply_stages(
-            &mut to.table,
-            &mut to.stage_states,
+            &mut state.table,
+            &mut state.stage_states,
             ws,
             &ctx,
             |k| !writer[k],
@@ -435,10 +477,18 @@ impl Engine for Leader {
         )?;
         for (k, st) in setup.stages.iter().enumerate() {
             if !writer[k] {
-                run.local.stage_states[k] = st.clone_state(&to.stage_states[k]);
+                run.local.stage_states[k] = st.clone_state(&state.stage_states[k]);
             }
         }
         Ok(dt)
+    }
+
+    fn gather(&mut self, state: &mut RunState) {
+        if self.0.writer.iter().any(|&w| !w) {
+            // gathered with each step, for its probes
+            return;
+        }
+        self.gather_into(state);
     }
 
     fn checkpointed(&mut self, path: &Path) {
