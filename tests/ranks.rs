@@ -252,6 +252,18 @@ fn a_particle_leaving_one_ranks_box_stops_every_rank_with_its_diagnosis() {
             "{n} ranks: the checkpoint reads: {}",
             stderr(&o)
         );
+        // it is the last good step: resumed on one rank, the next step fails the same way
+        let o = bin()
+            .args(["resume", ck.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        assert!(
+            stderr(&o).lines().any(|l| l == messages.last().unwrap()),
+            "{n} ranks: resumed from {}: {}",
+            ck.display(),
+            stderr(&o)
+        );
     }
     assert_eq!(
         messages[0], messages[1],
