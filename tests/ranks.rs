@@ -116,6 +116,36 @@ fn the_thermal_cases_over_two_and_three_ranks_give_one_ranks_results() {
     }
 }
 
+/// The Stefan problem with `shrinkage_update` in place of its probe, for 5 s, on 2
+/// ranks: the same particles freeze (kinds the same bits, freezing times within
+/// 1e-9 s), as many are solid, and the metal's mass is kept to round-off (1e-12).
+#[test]
+fn the_freezing_over_two_ranks_freezes_the_same_particles() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = repo()
+        .join("configs/validation/stefan_sn.yaml")
+        .display()
+        .to_string();
+    let set = ["stages[1]={shrinkage_update: {}}", "time.end=5"];
+    let one = run_split(&case, tmp.path(), 1, &set);
+    let two = run_split(&case, tmp.path(), 2, &set);
+    let (r1, r2) = (one.join("result.nc"), two.join("result.nc"));
+    let last = times(&r1).len() - 1;
+    assert_eq!(
+        common::frame_i8(&r1, "kind", last),
+        common::frame_i8(&r2, "kind", last),
+        "kinds"
+    );
+    let dt = largest_difference(&one, &two, "freezing_time");
+    assert!(dt < 1e-9, "freezing times differ by {dt:e} s");
+    let f = |d: &Path| summary(d)["stages"]["shrinkage_update"].clone();
+    let (f1, f2) = (f(&one), f(&two));
+    assert!(f1["solid_particles"].as_u64().unwrap() > 1000, "{f1}");
+    assert_eq!(f1["solid_particles"], f2["solid_particles"]);
+    let dm = f2["metal_mass_change_relative"].as_f64().unwrap();
+    assert!(dm.abs() < 1e-12, "2 ranks: metal mass changes by {dm:e}");
+}
+
 /// A tin block 10 × 20 spacings falls freely while it conducts: the bisection cuts
 /// it across its height, rows migrate down into the lower rank's box and the split
 /// is made again as they pile up there.

@@ -451,7 +451,12 @@ impl ParticleTable {
 
     /// Σ m over metal particles (fixed-order sum; 0, not −0, with no metal).
     pub fn metal_mass(&self) -> f64 {
-        self.kind
+        self.metal_mass_of(self.len())
+    }
+
+    /// [`ParticleTable::metal_mass`] over the first `n` rows (a rank's own).
+    pub fn metal_mass_of(&self, n: usize) -> f64 {
+        self.kind[..n]
             .iter()
             .zip(&self.mass)
             .filter(|(k, _)| k.is_metal())
@@ -469,8 +474,13 @@ impl ParticleTable {
 
     /// Σ r0^d over metal particles: the metal volume (area in 2-D).
     pub fn metal_volume(&self) -> f64 {
+        self.metal_volume_of(self.len())
+    }
+
+    /// [`ParticleTable::metal_volume`] over the first `n` rows (a rank's own).
+    pub fn metal_volume_of(&self, n: usize) -> f64 {
         let d = self.dim as i32;
-        self.kind
+        self.kind[..n]
             .iter()
             .zip(&self.r0)
             .filter(|(k, _)| k.is_metal())

@@ -278,15 +278,32 @@ impl Stage for ShrinkageUpdate {
                     -t.enthalpy_rate[i] / mats.get(t.material[i]).specific_heat_solid;
             }
         }
-        let counts = t.count_by_kind();
-        s.metal_particles = (counts[Kind::Liquid as usize] + counts[Kind::Solid as usize]) as u64;
-        s.solid_particles = counts[Kind::Solid as usize] as u64;
-        s.metal_volume = t.metal_volume();
-        s.metal_mass = t.metal_mass();
-        if s.all_solid_at.is_none() && counts[Kind::Liquid as usize] == 0 && s.metal_particles > 0 {
+        // over ranks, of every rank's own rows
+        let own = ctx.owned(t.len());
+        let mut sums = [0.0; 4];
+        for k in &t.kind[..own] {
+            match k {
+                Kind::Liquid => sums[0] += 1.0,
+                Kind::Solid => sums[1] += 1.0,
+                _ => {}
+            }
+        }
+        sums[2] = t.metal_volume_of(own);
+        sums[3] = t.metal_mass_of(own);
+        ctx.sums(&mut sums);
+        let (liquid, solid) = (sums[0] as u64, sums[1] as u64);
+        s.metal_particles = liquid + solid;
+        s.solid_particles = solid;
+        s.metal_volume = sums[2];
+        s.metal_mass = sums[3];
+        if s.all_solid_at.is_none() && liquid == 0 && s.metal_particles > 0 {
             s.all_solid_at = Some(ctx.time + ctx.dt);
         }
         Ok(())
+    }
+
+    fn over_ranks(&self) -> bool {
+        true
     }
 
     fn figures(&self, s: &ShrinkageState, _scratch: &()) -> Figures {
