@@ -116,6 +116,52 @@ fn the_thermal_cases_over_two_and_three_ranks_give_one_ranks_results() {
     }
 }
 
+/// Implicit heat (backward Euler, Newton on h(T), the δT system solved over every
+/// rank's rows) on the erfc transient at Δt 0.5 s, 53 × the explicit limit, over 2
+/// and 3 ranks: temperatures within 1e-9 K of one rank's (the solves stop at 1e-10),
+/// the probe's error within 1e-9 of one rank's, energy to round-off (balance under
+/// 1e-12), the same Newton iterations.
+#[test]
+fn implicit_heat_over_two_and_three_ranks_gives_one_ranks_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = repo()
+        .join("configs/validation/conduction_1d.yaml")
+        .display()
+        .to_string();
+    let set = ["stages[0].thermal_step.scheme=implicit", "time.dt_max=0.5"];
+    let one = run_split(&case, tmp.path(), 1, &set);
+    let s1 = summary(&one);
+    for n in [2, 3] {
+        let many = run_split(&case, tmp.path(), n, &set);
+        let sn = summary(&many);
+        let dt = largest_difference(&one, &many, "temperature");
+        assert!(dt < 1e-9, "{n} ranks: temperature differs by {dt:e} K");
+        let e = |s: &serde_json::Value| {
+            s["stages"]["probe_erfc"]["max_error_relative"]
+                .as_f64()
+                .unwrap()
+        };
+        assert!(
+            (e(&s1) - e(&sn)).abs() < 1e-9,
+            "{n} ranks: erfc error {} vs {}",
+            e(&sn),
+            e(&s1)
+        );
+        let th = |s: &serde_json::Value| s["stages"]["thermal_step"].clone();
+        let newton = |s: &serde_json::Value| s["newton_iterations_per_step"].as_f64().unwrap();
+        assert_eq!(
+            newton(&th(&s1)),
+            newton(&th(&sn)),
+            "{n} ranks: Newton iterations"
+        );
+        let balance = th(&sn)["energy_balance_relative"].as_f64().unwrap();
+        assert!(
+            balance.abs() < 1e-12,
+            "{n} ranks: energy balance {balance:e}"
+        );
+    }
+}
+
 /// The Stefan problem with `shrinkage_update` in place of its probe, for 5 s, on 2
 /// ranks: the same particles freeze (kinds the same bits, freezing times within
 /// 1e-9 s), as many are solid, and the metal's mass is kept to round-off (1e-12).

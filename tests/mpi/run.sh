@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Runs over MPI ranks (the `mpi` build under mpirun, issue 24), on this machine's two
 # cores with --oversubscribe:
-# 1. the erfc transient and the Stefan problem on 2 and 3 ranks give the same bits
+# 1. the erfc transient (explicit and implicit heat), the Stefan problem, the
+#    hydrostatic column and the dam break on 2 and 3 ranks give the same bits
 #    as `run --split` on as many ranks (the same decomposition over threads, which
-#    tests/ranks.rs checks against one rank: temperatures within 1e-9 K);
+#    tests/ranks.rs checks against one rank), and the dam break keeps its front
+#    within its validation's bounds;
 # 2. a run on 2 ranks interrupted by SIGINT and resumed on 2 ranks ends with the
 #    same bits as the run that went through;
 # 3. a particle that leaves the domain on one rank stops every rank with the
@@ -28,11 +30,15 @@ fail() { echo "FAIL: $*" >&2; failed=1; }
 data() { ncdump -p 9,17 -v "$2" "$1" | sed -n '/^data:/,$p'; }
 vars=time,position,velocity,temperature,enthalpy,solid_fraction,kind
 
-for case in conduction_1d stefan_sn; do
+for case in conduction_1d stefan_sn conduction_1d_implicit; do
+  file=$case set=()
+  # implicit heat at Δt 0.5 s, 53 × the explicit limit
+  [ "$case" = conduction_1d_implicit ] && file=conduction_1d \
+    set=(--set stages[0].thermal_step.scheme=implicit --set time.dt_max=0.5)
   for n in 2 3; do
-    "$plain" run "configs/validation/$case.yaml" --out "$work/$case.split$n" --split "$n" >/dev/null 2>&1 \
+    "$plain" run "configs/validation/$file.yaml" --out "$work/$case.split$n" --split "$n" "${set[@]}" >/dev/null 2>&1 \
       || fail "$case: --split $n did not run"
-    mpirun_n "$n" "$mpi" run "configs/validation/$case.yaml" --out "$work/$case.mpi$n" >/dev/null 2>"$work/err" \
+    mpirun_n "$n" "$mpi" run "configs/validation/$file.yaml" --out "$work/$case.mpi$n" "${set[@]}" >/dev/null 2>"$work/err" \
       || { cat "$work/err" >&2; fail "$case: mpirun -np $n did not run"; continue; }
     if cmp -s <(data "$work/$case.split$n/result.nc" $vars) <(data "$work/$case.mpi$n/result.nc" $vars); then
       echo "ok: $case on $n MPI ranks: the same bits as --split $n"

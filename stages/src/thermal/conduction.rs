@@ -787,8 +787,7 @@ impl Stage for ThermalStep {
         self.every
     }
     fn over_ranks(&self) -> bool {
-        // the implicit scheme's solve is not split yet
-        self.scheme == Scheme::Explicit
+        true
     }
     fn writes(&self) -> &'static [Field] {
         &[
@@ -877,8 +876,10 @@ impl Stage for ThermalStep {
                 materials: mats,
                 held: &held,
                 params: &self.implicit,
+                ranks: ctx.ranks,
             };
-            let (r, held_heat) = implicit::advance(&step, t, ctx.dt, &mut scratch.solver)?;
+            let (r, mut held_heat) = implicit::advance(&step, t, ctx.dt, &mut scratch.solver)?;
+            ctx.sums(&mut held_heat);
             self.book(t, s, &h_start, &held_heat, ctx, r.substeps);
             s.newton_iterations += r.newton_iterations;
             s.max_newton_iterations = s.max_newton_iterations.max(r.newton_iterations);

@@ -38,7 +38,9 @@ use mpscast_pipeline::{ParticleTable, StageError};
 use super::conduction::{RowPairs, MIN_LEN};
 use super::pair::{half_resistances, series};
 use crate::neighbour::row_blocks;
+use crate::solver::ranks::{RankedSystem, UnknownHalo};
 use crate::solver::{Csr, Pcg, Preconditioner};
+use mpscast_pipeline::comm::Ranks;
 
 /// Rows per block when filling the matrix in parallel.
 const BLOCK: usize = 1024;
@@ -157,6 +159,8 @@ pub(super) struct Step<'a> {
     pub materials: &'a Materials,
     pub held: &'a [bool],
     pub params: &'a ImplicitParams,
+    /// The rank the step runs on (None: one process holds every row).
+    pub ranks: Option<Ranks<'a>>,
 }
 
 /// Advances the enthalpies over `dt` by backward Euler: returns the step's figures
@@ -344,6 +348,22 @@ fn substep(
     let n = t.len();
     let held = step.held;
     let p = step.params;
+    // over ranks: the own rows decide, and the system is solved over every rank's
+    let own = step.ranks.map_or(n, |r| r.owned);
+    let halo = step.ranks.map(|r| UnknownHalo {
+        send: r
+            .ghosts
+            .send
+            .iter()
+            .map(|v| v.iter().map(|&i| i as u32).collect())
+            .collect(),
+        recv: r
+            .ghosts
+            .recv
+            .iter()
+            .map(|v| v.clone().map(|i| i as u32).collect())
+            .collect(),
+    });
     let h_start = h.to_vec();
     let mut x = evaluate(step, t, h);
     let mut q = vec![0.0; n];
@@ -367,7 +387,7 @@ fn substep(
                 }
             })
             .collect();
-        residual = (0..n)
+        residual = (0..own)
             .into_par_iter()
             .with_min_len(MIN_LEN)
             .map(|i| {
@@ -375,6 +395,9 @@ fn substep(
                 minus_r[i].abs() * tau / (t.mass[i] * c)
             })
             .reduce(|| 0.0, f64::max);
+        if let Some(r) = step.ranks {
+            residual = r.max(residual);
+        }
         if !moved && residual <= p.newton_tolerance {
             settled = true;
             break;
@@ -389,14 +412,30 @@ fn substep(
             b[i] = if free[i] { minus_r[i] } else { 0.0 };
         }
         dt_free.iter_mut().for_each(|v| *v = 0.0);
-        let r = s.pcg.solve(
-            &s.matrix,
-            &b,
-            &mut dt_free,
-            p.tolerance,
-            p.solver_iterations,
-            p.preconditioner,
-        );
+        let r = match (step.ranks, &halo) {
+            (Some(rk), Some(halo)) => {
+                let sys = RankedSystem::new(&s.matrix, own, halo, rk.comm);
+                let r = s.pcg.solve(
+                    &sys,
+                    &b[..own],
+                    &mut dt_free[..own],
+                    p.tolerance,
+                    p.solver_iterations,
+                    p.preconditioner,
+                );
+                // a row at its melting point reads its neighbours' δT
+                halo.exchange(rk.comm, &mut dt_free);
+                r
+            }
+            _ => s.pcg.solve(
+                &s.matrix,
+                &b,
+                &mut dt_free,
+                p.tolerance,
+                p.solver_iterations,
+                p.preconditioner,
+            ),
+        };
         report.solver_iterations += r.iterations as u64;
         if !r.converged {
             return Err(StageError::new(format!(
@@ -427,8 +466,18 @@ fn substep(
                     }
                 }
             });
+        if let Some(r) = step.ranks {
+            // a ghost's enthalpy is its owner's (its own row is not whole)
+            r.refresh_values(h, 1);
+        }
         let next = evaluate(step, t, h);
-        moved = next.piece.iter().zip(&x.piece).any(|(a, b)| a != b);
+        moved = next.piece[..own]
+            .iter()
+            .zip(&x.piece[..own])
+            .any(|(a, b)| a != b);
+        if let Some(r) = step.ranks {
+            moved = r.comm.any(moved);
+        }
         x = next;
     }
     if !settled {
@@ -443,7 +492,9 @@ fn substep(
     // were solved with
     for i in 0..n {
         if held[i] {
-            held_heat[t.material[i] as usize] += tau * q[i];
+            if i < own {
+                held_heat[t.material[i] as usize] += tau * q[i];
+            }
         } else {
             h[i] = h_start[i] + tau * q[i] / t.mass[i];
         }
