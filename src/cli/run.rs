@@ -217,7 +217,7 @@ pub fn run(
             let others: Vec<_> = comms
                 .map(|comm| {
                     let (case, limits) = (case.clone(), limits.clone());
-                    std::thread::spawn(move || -> Result<()> {
+                    rank_thread(move || -> Result<()> {
                         let registry = mpscast_stages::registry();
                         let (setup, table) = RunSetup::prepare_within(case, &registry, &limits)?;
                         let state = setup.initial_state(table);
@@ -307,7 +307,7 @@ pub fn resume(checkpoint: &Path, set: &[String], spread: Spread, caps: &Caps) ->
             let first: Arc<dyn Comm> = Arc::new(comms.next().expect("a first rank"));
             for comm in comms {
                 let (path, ov, limits) = (checkpoint.to_path_buf(), ov.clone(), limits.clone());
-                others.push(std::thread::spawn(move || -> Result<()> {
+                others.push(rank_thread(move || -> Result<()> {
                     let registry = mpscast_stages::registry();
                     let (setup, state, _) =
                         mpscast_pipeline::driver::restore_within(&path, &ov, &registry, &limits)?;
@@ -341,6 +341,29 @@ pub fn resume(checkpoint: &Path, set: &[String], spread: Spread, caps: &Caps) ->
     let done = finish(&mut runner, "finished");
     join(others)?;
     done
+}
+
+/// A thread that runs one rank of a `--split` run. A rank that panics or fails
+/// ends the process: the others would wait for it for ever.
+fn rank_thread(
+    f: impl FnOnce() -> Result<()> + Send + 'static,
+) -> std::thread::JoinHandle<Result<()>> {
+    std::thread::spawn(
+        move || match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "error: a rank of the split run failed: {e:#}"
+                );
+                std::process::exit(1);
+            }
+            Err(_) => {
+                let _ = writeln!(std::io::stderr(), "error: a rank of the split run panicked");
+                std::process::exit(101);
+            }
+        },
+    )
 }
 
 /// Waits for the threads of the other ranks of a `--split` run.
