@@ -4,8 +4,8 @@
 # 1. the erfc transient (explicit and implicit heat), the Stefan problem, the
 #    hydrostatic column and the dam break on 2 and 3 ranks give the same bits
 #    as `run --split` on as many ranks (the same decomposition over threads, which
-#    tests/ranks.rs checks against one rank), and the dam break keeps its front
-#    within its validation's bounds;
+#    tests/ranks.rs checks against one rank), the dam break keeps its front within
+#    its validation's bounds, and the 3-D hydrostatic column keeps one process's;
 # 2. a run on 2 ranks interrupted by SIGINT and resumed on 2 ranks ends with the
 #    same bits as the run that went through;
 # 3. a particle that leaves the domain on one rank stops every rank with the
@@ -71,6 +71,26 @@ p = json.load(open(sys.argv[1]))["stages"]["probe_surge_front"]["clock_offset"]
 off, e = p["offset_T"], p["max_error_relative"]
 print(f"dam break on 2 MPI ranks: clock offset {off} (bound 0.267), front within {100 * e:.2f} % after it (bound 3 %)")
 sys.exit(0 if off <= 0.267 and e < 0.03 else 1)
+PY
+
+# the 3-D hydrostatic column for 0.5 s on 2 MPI ranks against one process: positions
+# within 1e-9 m (measured: 1.6e-12 m)
+hyd=configs/validation/hydrostatic_3d.yaml
+"$plain" run "$hyd" --out "$work/h3.one" --set time.end=0.5 >/dev/null 2>&1 || fail "hydrostatic_3d on one process"
+mpirun_n 2 "$mpi" run "$hyd" --out "$work/h3.mpi2" --set time.end=0.5 >/dev/null 2>"$work/err" \
+  || { cat "$work/err" >&2; fail "hydrostatic_3d on 2 MPI ranks"; }
+python3 - <(data "$work/h3.one/result.nc" position) <(data "$work/h3.mpi2/result.nc" position) <<'PY' \
+  || fail "hydrostatic_3d on 2 MPI ranks: positions"
+import re, sys
+num = re.compile(r"-?\d+\.?\d*(?:e[-+]?\d+)?")
+def values(path):
+    text = open(path).read().split("position =", 1)[1]
+    return [float(x) for x in num.findall(text)]
+a, b = values(sys.argv[1]), values(sys.argv[2])
+assert len(a) == len(b) and len(a) > 1000, (len(a), len(b))
+worst = max(abs(x - y) for x, y in zip(a, b))
+print(f"hydrostatic_3d on 2 MPI ranks: positions within {worst:.2e} m of one process (bound 1e-9)")
+sys.exit(0 if worst < 1e-9 else 1)
 PY
 
 # 2. SIGINT and resume on 2 ranks
