@@ -368,32 +368,9 @@ fn report_finds_the_liquid_shut_in_under_a_bridge() {
 }
 
 /// A core of melt 30 × 30 mm (900 particles, r0 = 1 mm) at 510 K sealed in a 5 mm
-/// shell of solid tin, in sand held at 298 K: it freezes inward from the shell.
-const SEALED_CORE: &str = r#"
-name: a core of melt sealed in solid tin
-dimension: 2
-r0: 0.001
-kernel: {weight: mps, re_pnd: 2.1, re_laplacian: 2.1}
-materials:
-  tin: {density: {liquid: 6957, solid: 7157}, conductivity: {liquid: 30, solid: 60}, specific_heat: {liquid: 250, solid: 240}, latent_heat: 59200, solidus: 505.08, liquidus: 505.08, viscosity: 1.9e-3}
-  sand: {density: 1600, conductivity: 0.52, specific_heat: 1170}
-interfaces:
-  - {between: [tin, sand], resistance: 1.0e-2}
-regions:
-  - {material: sand, kind: mold, temperature: 298, shape: {box_shell: {min: [0, 0], max: [0.04, 0.04], thickness: 0.004, open_top: false}}}
-  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0, 0], max: [0.04, 0.005]}}}
-  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0, 0.005], max: [0.005, 0.035]}}}
-  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0.035, 0.005], max: [0.04, 0.035]}}}
-  - {material: tin, kind: solid, temperature: 500, shape: {box: {min: [0, 0.035], max: [0.04, 0.04]}}}
-  - {material: tin, kind: liquid, temperature: 510, shape: {box: {min: [0.005, 0.005], max: [0.035, 0.035]}}}
-domain: {min: [-0.006, -0.006], max: [0.046, 0.046]}
-time: {end: 300, until_solid: true, dt_max: 0.01}
-stages:
-  - flow_step: {creep: true, gravity_scale: 0.025, collision_distance: 0.8, surface_test: neighbour_distribution}
-  - thermal_step: {held: [sand]}
-  - shrinkage_update: {}
-output: {every: 1}
-"#;
+/// shell of solid tin, in sand held at 298 K: it freezes inward from the shell
+/// (also run over ranks by tests/ranks.rs).
+const SEALED_CORE: &str = include_str!("fixtures/sealed_core.yaml");
 
 /// Issue 20, item 1, on the sealed core of `SEALED_CORE`: its 900 particles are one
 /// pocket from the first frame, with the shrinkage (1 − 6957/7157) × 900 mm²

@@ -192,6 +192,41 @@ fn the_freezing_over_two_ranks_freezes_the_same_particles() {
     assert!(dm.abs() < 1e-12, "2 ranks: metal mass changes by {dm:e}");
 }
 
+/// The sealed core of tests/casting.rs (a pocket from the first step: its top is
+/// held at p = 0, found over the ranks) for 2 s on 2 ranks. The creeping pocket
+/// amplifies a difference at the solver's tolerance (to 7e-5 m by 1 s), as a
+/// preconditioner of 2 blocks on one rank does: the 2-rank run is held within twice
+/// that run's distance from one rank (and 1e-9 m), with a pocket in every solve.
+#[test]
+fn a_sealed_pocket_over_two_ranks_keeps_one_ranks_course() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("core.yaml");
+    std::fs::write(&case, include_str!("fixtures/sealed_core.yaml")).unwrap();
+    let case = case.display().to_string();
+    let set = ["time.end=2", "output.every=0.5"];
+    let one = run_split(&case, tmp.path(), 1, &set);
+    let two = run_split(&case, tmp.path(), 2, &set);
+    let blocks = tmp.path().join("blocks");
+    let mut args = vec!["run", &case, "--out", blocks.to_str().unwrap()];
+    for s in set
+        .iter()
+        .chain(&["stages[0].flow_step.preconditioner_blocks=2"])
+    {
+        args.extend(["--set", s]);
+    }
+    run_ok(&args);
+    let split = largest_difference(&one, &two, "position");
+    let preconditioner = largest_difference(&one, &blocks, "position");
+    assert!(
+        split <= 2.0 * preconditioner + 1e-9,
+        "2 ranks {split:e} m from one rank, 2 blocks {preconditioner:e} m"
+    );
+    let f = |d: &Path| summary(d)["stages"]["flow_step"].clone();
+    let (f1, f2) = (f(&one), f(&two));
+    assert!(f1["sealed_pocket_solves"].as_u64().unwrap() > 0);
+    assert_eq!(f1["sealed_pocket_solves"], f2["sealed_pocket_solves"]);
+}
+
 /// A tin block 10 × 20 spacings falls freely while it conducts: the bisection cuts
 /// it across its height, rows migrate down into the lower rank's box and the split
 /// is made again as they pile up there.

@@ -6,7 +6,7 @@
 //! top (design §3, step 4).
 
 use crate::neighbour::components;
-use mpscast_pipeline::comm::Comm;
+use mpscast_pipeline::comm::{from_bytes, to_bytes, Comm};
 
 use crate::solver::ranks::UnknownHalo;
 use crate::solver::Csr;
@@ -49,17 +49,17 @@ pub fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
         .collect()
 }
 
-/// Whether any row of a system split over ranks is sealed (no path over the
-/// couplings to an `anchored` row, on any rank): each rank marks what its anchored
-/// rows reach within its own rows (`0..owned`), the marks of its rows that other
-/// ranks read go to them, and again until no rank's marks change.
-pub fn sealed_over_ranks(
+/// The marks of a system split over ranks: 1 on every row with a path over the
+/// couplings to an `anchored` row on any rank. Each rank marks what its anchored rows
+/// reach within its own rows (`0..owned`), the marks of its rows that other ranks
+/// read go to them, and again until no rank's marks change.
+fn reached_over_ranks(
     a: &Csr,
     anchored: &[bool],
     owned: usize,
     halo: &UnknownHalo,
     comm: &dyn Comm,
-) -> bool {
+) -> Vec<f64> {
     let n = a.n;
     let mut reached: Vec<f64> = (0..n)
         .map(|i| (i < owned && anchored[i]) as u8 as f64)
@@ -80,10 +80,95 @@ pub fn sealed_over_ranks(
         // a ghost newly reached carries the mark on into this rank's rows
         queue.extend((owned..n).filter(|&g| reached[g] != 0.0 && before[g - owned] == 0.0));
         if !comm.any(!queue.is_empty()) {
+            return reached;
+        }
+    }
+}
+
+/// [`pocket_tops`] of a system split over ranks: the ids of the rows held at p = 0,
+/// ascending, the same on every rank. A sealed group is labelled by its smallest id
+/// (the labels spread as the marks do), and its top is chosen over every rank's
+/// rows as on one (a liquid row first, then the highest, then the smallest id: a
+/// table of one process is in id order).
+#[allow(clippy::too_many_arguments)]
+pub fn pocket_tops_over_ranks(
+    a: &Csr,
+    anchored: &[bool],
+    owned: usize,
+    halo: &UnknownHalo,
+    comm: &dyn Comm,
+    rows: &[usize],
+    ids: &[u32],
+    liquid: &[bool],
+    pos: &[f64],
+    d: usize,
+    up: &[f64; 3],
+) -> Vec<u32> {
+    let n = a.n;
+    let reached = reached_over_ranks(a, anchored, owned, halo, comm);
+    let sealed = |r: usize| reached[r] == 0.0;
+    if !comm.any((0..owned).any(sealed)) {
+        return vec![];
+    }
+    let mut label: Vec<f64> = (0..n)
+        .map(|r| {
+            if r < owned && sealed(r) {
+                ids[rows[r]] as f64
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    halo.exchange(comm, &mut label);
+    let mut queue: Vec<usize> = (0..n).filter(|&r| label[r].is_finite()).collect();
+    loop {
+        while let Some(r) = queue.pop() {
+            for &q in &a.col[a.row_ptr[r] + 1..a.row_ptr[r + 1]] {
+                let q = q as usize;
+                if q < owned && sealed(q) && label[r] < label[q] {
+                    label[q] = label[r];
+                    queue.push(q);
+                }
+            }
+        }
+        let before: Vec<f64> = label[owned..].to_vec();
+        halo.exchange(comm, &mut label);
+        queue.extend((owned..n).filter(|&g| label[g] < before[g - owned]));
+        if !comm.any(!queue.is_empty()) {
             break;
         }
     }
-    comm.any(reached[..owned].iter().any(|&r| r == 0.0))
+    let height = |i: usize| (0..d).map(|k| up[k] * pos[i * d + k]).sum::<f64>();
+    // (label, liquid, height, id) of each rank's best row of each group
+    let mut best: std::collections::BTreeMap<u64, (bool, f64, u32)> = Default::default();
+    let better = |c: (bool, f64, u32), b: (bool, f64, u32)| {
+        (c.0, c.1) > (b.0, b.1) || ((c.0, c.1) == (b.0, b.1) && c.2 < b.2)
+    };
+    for r in (0..owned).filter(|&r| sealed(r)) {
+        let i = rows[r];
+        let cand = (liquid[i], height(i), ids[i]);
+        let e = best.entry(label[r] as u64).or_insert(cand);
+        if better(cand, *e) {
+            *e = cand;
+        }
+    }
+    let mine: Vec<f64> = best
+        .iter()
+        .flat_map(|(&l, &(liq, h, id))| [l as f64, liq as u8 as f64, h, id as f64])
+        .collect();
+    let mut all: std::collections::BTreeMap<u64, (bool, f64, u32)> = Default::default();
+    for part in comm.all_gather(to_bytes(&mine)) {
+        for c in from_bytes(&part).chunks_exact(4) {
+            let cand = (c[1] != 0.0, c[2], c[3] as u32);
+            let e = all.entry(c[0] as u64).or_insert(cand);
+            if better(cand, *e) {
+                *e = cand;
+            }
+        }
+    }
+    let mut tops: Vec<u32> = all.values().map(|b| b.2).collect();
+    tops.sort_unstable();
+    tops
 }
 
 /// The row at which each sealed group is held at p = 0: its highest liquid row

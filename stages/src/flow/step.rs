@@ -373,28 +373,33 @@ impl FlowStep {
         // a rank's own unknowns come first (its rows do)
         let m_own = ranks.map_or(rows.len(), |r| rows.partition_point(|&i| i < r.owned));
         let halo = ranks.map(|r| unknown_halo(r, &unknown, &index));
-        let tops = match (ranks, &halo) {
+        let up = pockets::unit_up(inp.ctx.gravity, d);
+        // the rows held at p = 0, and how many groups over every rank
+        let (tops, groups) = match (ranks, &halo) {
             (Some(r), Some(h)) => {
-                if pockets::sealed_over_ranks(&sc.csr, &anchored, m_own, h, r.comm) {
-                    return Err(StageError::new(
-                        "liquid sealed off from every free surface (a pocket under solid metal) is not solved over ranks yet; run this case on one rank",
-                    ));
-                }
-                vec![]
+                let ids = pockets::pocket_tops_over_ranks(
+                    &sc.csr, &anchored, m_own, h, r.comm, &rows, &t.id, liquid, pos, d, &up,
+                );
+                // a rank holds its own rows and its ghosts' of the tops
+                let tops: Vec<usize> = (0..rows.len())
+                    .filter(|&q| ids.binary_search(&t.id[rows[q]]).is_ok())
+                    .collect();
+                (tops, ids.len())
             }
             _ => {
                 let groups = pockets::sealed_groups(&sc.csr, &anchored);
-                let up = pockets::unit_up(inp.ctx.gravity, d);
                 let tops = pockets::pocket_tops(&groups, &rows, liquid, pos, d, &up);
-                pockets::hold_at_zero(&mut sc.csr, &mut b, &mut x, &tops);
-                tops
+                let n = tops.len();
+                (tops, n)
             }
         };
+        pockets::hold_at_zero(&mut sc.csr, &mut b, &mut x, &tops);
         for &r in &tops {
             unknown[rows[r]] = false;
             surface[rows[r]] = true;
         }
-        s.sealed += tops.len() as u64;
+        let own_tops = tops.iter().filter(|&&q| q < m_own).count();
+        s.sealed += groups as u64;
         timer[1] += t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
         let (tol, max_it) = (self.p.tolerance, self.p.max_iterations);
@@ -459,7 +464,7 @@ impl FlowStep {
         s.last_iterations = rep.iterations as u64;
         s.last_residual = rep.relative_residual;
         let own = inp.ctx.owned(n);
-        s.last_unknowns = inp.ctx.sum((m_own - tops.len()) as f64) as u64;
+        s.last_unknowns = inp.ctx.sum((m_own - own_tops) as f64) as u64;
         s.last_surface =
             inp.ctx
                 .sum(surface[..own].iter().filter(|&&x| x).count() as f64) as u64;
