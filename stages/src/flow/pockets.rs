@@ -49,38 +49,38 @@ pub fn sealed_groups(a: &Csr, anchored: &[bool]) -> Vec<Option<u32>> {
         .collect()
 }
 
-/// The marks of a system split over ranks: 1 on every row with a path over the
-/// couplings to an `anchored` row on any rank. Each rank marks what its anchored rows
-/// reach within its own rows (`0..owned`), the marks of its rows that other ranks
-/// read go to them, and again until no rank's marks change.
-fn reached_over_ranks(
+/// Spreads `value` over the couplings of a system split over ranks: a row takes a
+/// neighbour's value when `better(neighbour's, its own)`, within each rank's own
+/// rows (`0..owned`) for which `open` holds, from the rows in `queue`; the own rows'
+/// values go to the ranks that hold them as ghosts, and again until no rank's change.
+#[allow(clippy::too_many_arguments)]
+fn spread_over_ranks(
     a: &Csr,
-    anchored: &[bool],
     owned: usize,
     halo: &UnknownHalo,
     comm: &dyn Comm,
-) -> Vec<f64> {
+    value: &mut [f64],
+    mut queue: Vec<usize>,
+    open: impl Fn(usize) -> bool,
+    better: impl Fn(f64, f64) -> bool,
+) {
     let n = a.n;
-    let mut reached: Vec<f64> = (0..n)
-        .map(|i| (i < owned && anchored[i]) as u8 as f64)
-        .collect();
-    let mut queue: Vec<usize> = (0..owned).filter(|&i| anchored[i]).collect();
     loop {
-        while let Some(i) = queue.pop() {
-            for &q in &a.col[a.row_ptr[i] + 1..a.row_ptr[i + 1]] {
+        while let Some(r) = queue.pop() {
+            for &q in &a.col[a.row_ptr[r] + 1..a.row_ptr[r + 1]] {
                 let q = q as usize;
-                if q < owned && reached[q] == 0.0 {
-                    reached[q] = 1.0;
+                if q < owned && open(q) && better(value[r], value[q]) {
+                    value[q] = value[r];
                     queue.push(q);
                 }
             }
         }
-        let before: Vec<f64> = reached[owned..].to_vec();
-        halo.exchange(comm, &mut reached);
-        // a ghost newly reached carries the mark on into this rank's rows
-        queue.extend((owned..n).filter(|&g| reached[g] != 0.0 && before[g - owned] == 0.0));
+        let before: Vec<f64> = value[owned..].to_vec();
+        halo.exchange(comm, value);
+        // a ghost's new value carries on into this rank's rows
+        queue.extend((owned..n).filter(|&g| value[g] != before[g - owned]));
         if !comm.any(!queue.is_empty()) {
-            return reached;
+            return;
         }
     }
 }
@@ -105,11 +105,26 @@ pub fn pocket_tops_over_ranks(
     up: &[f64; 3],
 ) -> Vec<u32> {
     let n = a.n;
-    let reached = reached_over_ranks(a, anchored, owned, halo, comm);
+    // 1 on the rows with a path to an anchored row on any rank
+    let mut reached: Vec<f64> = (0..n)
+        .map(|i| (i < owned && anchored[i]) as u8 as f64)
+        .collect();
+    let seeds = (0..owned).filter(|&i| anchored[i]).collect();
+    spread_over_ranks(
+        a,
+        owned,
+        halo,
+        comm,
+        &mut reached,
+        seeds,
+        |_| true,
+        |v, w| v > w,
+    );
     let sealed = |r: usize| reached[r] == 0.0;
     if !comm.any((0..owned).any(sealed)) {
         return vec![];
     }
+    // each sealed group's smallest id
     let mut label: Vec<f64> = (0..n)
         .map(|r| {
             if r < owned && sealed(r) {
@@ -120,24 +135,10 @@ pub fn pocket_tops_over_ranks(
         })
         .collect();
     halo.exchange(comm, &mut label);
-    let mut queue: Vec<usize> = (0..n).filter(|&r| label[r].is_finite()).collect();
-    loop {
-        while let Some(r) = queue.pop() {
-            for &q in &a.col[a.row_ptr[r] + 1..a.row_ptr[r + 1]] {
-                let q = q as usize;
-                if q < owned && sealed(q) && label[r] < label[q] {
-                    label[q] = label[r];
-                    queue.push(q);
-                }
-            }
-        }
-        let before: Vec<f64> = label[owned..].to_vec();
-        halo.exchange(comm, &mut label);
-        queue.extend((owned..n).filter(|&g| label[g] < before[g - owned]));
-        if !comm.any(!queue.is_empty()) {
-            break;
-        }
-    }
+    let seeds = (0..n).filter(|&r| label[r].is_finite()).collect();
+    spread_over_ranks(a, owned, halo, comm, &mut label, seeds, sealed, |v, w| {
+        v < w
+    });
     let height = |i: usize| (0..d).map(|k| up[k] * pos[i * d + k]).sum::<f64>();
     // (label, liquid, height, id) of each rank's best row of each group
     let mut best: std::collections::BTreeMap<u64, (bool, f64, u32)> = Default::default();
