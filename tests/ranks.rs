@@ -428,23 +428,61 @@ fn the_dam_break_over_two_ranks_keeps_its_front() {
     assert!(e < 0.03, "2 ranks: front error {e} after ΔT = {off}");
 }
 
-/// A chain with a stage not made for ranks yet is refused before anything is
-/// written, naming the stage.
+/// A pour falling freely: `fill_inflow` is not made for ranks, so it runs on the
+/// first rank over every rank's rows gathered there (its new particles get their
+/// ids there), and the rows go back to the ranks by box; `ballistic_motion` runs
+/// over the ranks. On 2 and 3 ranks the result is one rank's, bit for bit, and as
+/// many particles are poured.
 #[test]
-fn a_stage_not_made_for_ranks_is_refused_before_the_run() {
+fn a_stage_not_made_for_ranks_runs_on_the_first_rank_and_keeps_one_ranks_bits() {
+    const POUR: &str = r#"
+name: a pour falling freely
+dimension: 2
+r0: 0.002
+materials:
+  aluminium: {density: 2500, conductivity: 100, specific_heat: 1100, latent_heat: 397000, solidus: 933.47, liquidus: 933.47}
+regions:
+  - {material: aluminium, kind: solid, temperature: 300, shape: {box: {min: [0.1, 0.0], max: [0.104, 0.004]}}}
+domain: {min: [-0.1, -1.0], max: [0.2, 0.3]}
+gravity: [0, -9.81]
+time: {end: 0.2, dt_max: 0.001}
+stages:
+  - fill_inflow: {material: aluminium, centre: [0.0, 0.2], normal: [0.0, -1.0], patch: {disk: {area: 0.02}}, velocity: 0.2, temperature: 973.15, end: 0.2}
+  - ballistic_motion: {}
+output: {every: 0.05}
+"#;
+    let tmp = tempfile::tempdir().unwrap();
+    let case = tmp.path().join("pour.yaml");
+    std::fs::write(&case, POUR).unwrap();
+    let case = case.display().to_string();
+    let one = run_split(&case, tmp.path(), 1, &[]);
+    let poured = |d: &Path| summary(d)["stages"]["fill_inflow"]["particles_emitted"].clone();
+    assert!(poured(&one).as_u64().unwrap() > 50, "{}", poured(&one));
+    for n in [2, 3] {
+        let many = run_split(&case, tmp.path(), n, &[]);
+        assert_last_frames_identical(&one.join("result.nc"), &many.join("result.nc"));
+        assert_eq!(poured(&one), poured(&many), "{n} ranks");
+    }
+}
+
+/// A probe ahead of a stage that writes is refused before anything is written,
+/// naming it: over ranks it would read the step's end, not the middle.
+#[test]
+fn a_probe_ahead_of_a_stage_that_writes_is_refused_over_ranks() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
     let o = bin()
         .current_dir(repo())
-        .args(["run", "configs/sn_bridging_2d.yaml", "--out"])
+        .args(["run", "configs/validation/conduction_1d.yaml", "--out"])
         .arg(&out)
         .args(["--split", "2"])
+        .args(["--set", "stages=[{probe_erfc: {material: slab, wall: -0.00025, wall_temperature: 400, initial_temperature: 300, lateral: [[0.009, 0.011]], at: [1.0]}}, {thermal_step: {held: [wall]}}]"])
         .output()
         .unwrap();
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(
-        e.contains("stage `air_coupling` (stages[1]) does not run over ranks yet"),
+        e.contains("probe `probe_erfc` (stages[0]) comes before a stage that writes"),
         "{e}"
     );
     assert!(!out.exists(), "nothing is written");

@@ -5,7 +5,8 @@
 #    hydrostatic column and the dam break on 2 and 3 ranks give the same bits
 #    as `run --split` on as many ranks (the same decomposition over threads, which
 #    tests/ranks.rs checks against one rank), the dam break keeps its front within
-#    its validation's bounds, and the 3-D hydrostatic column keeps one process's;
+#    its validation's bounds, and the 3-D hydrostatic column and the Sn 2-D section
+#    (its report) keep one process's;
 # 2. a run on 2 ranks interrupted by SIGINT and resumed on 2 ranks ends with the
 #    same bits as the run that went through;
 # 3. a particle that leaves the domain on one rank stops every rank with the
@@ -91,6 +92,27 @@ assert len(a) == len(b) and len(a) > 1000, (len(a), len(b))
 worst = max(abs(x - y) for x, y in zip(a, b))
 print(f"hydrostatic_3d on 2 MPI ranks: positions within {worst:.2e} m of one process (bound 1e-9)")
 sys.exit(0 if worst < 1e-9 else 1)
+PY
+
+# the Sn 2-D section (flow, air, heat and freezing; air_coupling on the first rank)
+# on 2 MPI ranks against one process: the report's volumes within 0.5 % of the
+# deficit, the freezing time within 0.1 %
+"$plain" run configs/sn_bridging_2d.yaml --out "$work/sn.one" >/dev/null 2>&1 || fail "the Sn section on one process"
+mpirun_n 2 "$mpi" run configs/sn_bridging_2d.yaml --out "$work/sn.mpi2" >/dev/null 2>"$work/err" \
+  || { cat "$work/err" >&2; fail "the Sn section on 2 MPI ranks"; }
+"$plain" report "$work/sn.one/result.nc" --json >"$work/sn.one.json" 2>/dev/null || fail "report, one process"
+"$plain" report "$work/sn.mpi2/result.nc" --json >"$work/sn.mpi2.json" 2>/dev/null || fail "report, 2 ranks"
+python3 - "$work/sn.one.json" "$work/sn.mpi2.json" <<'PY' || fail "the Sn section's report on 2 MPI ranks"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+deficit = a["balance"]["expected_deficit"]
+worst = 0.0
+for key in ("cavity_volume", "dispersed_volume", "particle_deficit"):
+    worst = max(worst, abs(a["balance"][key] - b["balance"][key]) / deficit)
+worst = max(worst, abs(a["pipe"]["volume"] - b["pipe"]["volume"]) / deficit)
+ft = abs(a["freezing_time"] - b["freezing_time"]) / a["freezing_time"]
+print(f"Sn section on 2 MPI ranks: volumes within {100 * worst:.3f} % of the deficit (bound 0.5 %), freezing time within {100 * ft:.4f} % (bound 0.1 %)")
+sys.exit(0 if worst <= 0.005 and ft <= 0.001 else 1)
 PY
 
 # 2. SIGINT and resume on 2 ranks

@@ -46,35 +46,22 @@ pub struct SplitRun {
     writer: Vec<bool>,
 }
 
-/// Refuses a chain whose stages cannot run split: a stage that writes and is not
-/// made for it, one that creates particles, or a probe ahead of a stage that writes
-/// (it would read the step's end instead of the middle).
+/// Refuses a chain whose probe comes ahead of a stage that writes (over ranks it
+/// would read the step's end instead of the middle).
 pub fn check(setup: &RunSetup) -> Result<(), SplitError> {
-    let mut last_writer = None;
-    for (k, st) in setup.stages.iter().enumerate() {
-        if st.writes().is_empty() {
-            continue;
-        }
-        last_writer = Some(k);
-        if !st.over_ranks() {
-            return Err(SplitError(format!(
-                "stage `{}` (stages[{k}]) does not run over ranks yet; run this case on one rank",
-                st.name()
-            )));
-        }
-        if st.capacity() > 0 {
-            return Err(SplitError(format!(
-                "stage `{}` (stages[{k}]) creates particles, which a run over ranks does not do yet; run this case on one rank",
-                st.name()
-            )));
-        }
-    }
+    let last_writer = setup.stages.iter().rposition(|st| !st.writes().is_empty());
     for (k, st) in setup.stages.iter().enumerate() {
         if st.writes().is_empty() && last_writer.is_some_and(|w| k < w) {
             return Err(SplitError(format!(
                 "probe `{}` (stages[{k}]) comes before a stage that writes; over ranks a probe reads the step's end, so it must come after the last stage that writes",
                 st.name()
             )));
+        }
+        if !st.writes().is_empty() && !st.over_ranks() {
+            tracing::info!(
+                "stage `{}` (stages[{k}]) is not made for ranks: each step it runs on the first rank, over every rank's rows gathered there",
+                st.name()
+            );
         }
     }
     Ok(())
@@ -266,47 +253,23 @@ impl SplitRun {
             return Err(setup.dt_too_small(&self.local, dt, &limiter, vec![]));
         }
         let (dt, end) = setup.landing(self.local.time, dt);
-        let (mut table, ghosts) = self.with_ghosts();
-        let owned = self.local.table.len();
-        let ranks = Ranks {
-            comm,
-            owned,
-            ghosts: &ghosts,
-        };
-        let ctx = mpscast_pipeline::stage::StepContext {
-            ranks: Some(ranks),
-            ..setup.context(self.local.step + 1, self.local.time, dt)
-        };
-        setup.forget_shared(ws);
-        let mut dirty: BTreeSet<Field> = BTreeSet::new();
-        let writer = &self.writer;
-        let applied = setup.apply_stages(
-            &mut table,
-            &mut self.local.stage_states,
-            ws,
-            &ctx,
-            |k| writer[k],
-            |k, t| {
-                let st = &setup.stages[k];
-                let stale: Vec<Field> = st
-                    .reads()
-                    .iter()
-                    .copied()
-                    .filter(|f| dirty.contains(f) && COLUMN_FIELDS.contains(f))
-                    .collect();
-                if !stale.is_empty() {
-                    ranks.refresh(t, &stale);
-                }
-                for f in &stale {
-                    dirty.remove(f);
-                }
-                dirty.extend(st.writes().iter().copied());
-            },
-        );
-        agree(comm, applied)?;
-        table.truncate(owned);
+        let base = setup.context(self.local.step + 1, self.local.time, dt);
+        let n_stages = setup.stages.len();
+        let mut from = 0;
+        while from < n_stages {
+            // the stages up to the next one that runs on the first rank alone
+            let serial = (from..n_stages)
+                .find(|&k| self.writer[k] && !setup.stages[k].over_ranks())
+                .unwrap_or(n_stages);
+            if (from..serial).any(|k| self.writer[k]) {
+                self.apply_split(setup, ws, &base, from..serial)?;
+            }
+            if serial < n_stages {
+                self.apply_on_first(setup, ws, &base, serial)?;
+            }
+            from = serial + 1;
+        }
         let before = self.local.removed;
-        self.local.table = table;
         self.local.step += 1;
         self.local.time = end;
         let checked = setup.check_state(&mut self.local);
@@ -330,6 +293,106 @@ impl SplitRun {
             );
         }
         Ok(dt)
+    }
+
+    /// The stages `stages` (each made for ranks) on this rank's rows and ghosts; the
+    /// columns a stage reads that an earlier one of them wrote are refreshed first.
+    fn apply_split(
+        &mut self,
+        setup: &RunSetup,
+        ws: &mut Workspace,
+        base: &mpscast_pipeline::stage::StepContext,
+        stages: std::ops::Range<usize>,
+    ) -> Result<(), StepError> {
+        let comm_arc = self.comm.clone();
+        let comm = &*comm_arc;
+        let (mut table, ghosts) = self.with_ghosts();
+        let owned = self.local.table.len();
+        let ranks = Ranks {
+            comm,
+            owned,
+            ghosts: &ghosts,
+        };
+        let ctx = mpscast_pipeline::stage::StepContext {
+            ranks: Some(ranks),
+            ..*base
+        };
+        setup.forget_shared(ws);
+        let mut dirty: BTreeSet<Field> = BTreeSet::new();
+        let writer = &self.writer;
+        let applied = setup.apply_stages(
+            &mut table,
+            &mut self.local.stage_states,
+            ws,
+            &ctx,
+            |k| stages.contains(&k) && writer[k],
+            |k, t| {
+                let st = &setup.stages[k];
+                let stale: Vec<Field> = st
+                    .reads()
+                    .iter()
+                    .copied()
+                    .filter(|f| dirty.contains(f) && COLUMN_FIELDS.contains(f))
+                    .collect();
+                if !stale.is_empty() {
+                    ranks.refresh(t, &stale);
+                }
+                for f in &stale {
+                    dirty.remove(f);
+                }
+                dirty.extend(st.writes().iter().copied());
+            },
+        );
+        agree(comm, applied)?;
+        table.truncate(owned);
+        self.local.table = table;
+        setup.forget_shared(ws);
+        Ok(())
+    }
+
+    /// Stage `k`, not made for ranks, on the first rank over every rank's rows
+    /// gathered there, which then go back to the ranks whose boxes hold them (its
+    /// new rows too: ids are given there alone). Its state is the first rank's.
+    fn apply_on_first(
+        &mut self,
+        setup: &RunSetup,
+        ws: &mut Workspace,
+        base: &mpscast_pipeline::stage::StepContext,
+        k: usize,
+    ) -> Result<(), StepError> {
+        let comm_arc = self.comm.clone();
+        let comm = &*comm_arc;
+        let mut all = self.gather();
+        setup.forget_shared(ws);
+        let applied = match all.as_mut() {
+            Some(t) => setup.apply_stages(
+                t,
+                &mut self.local.stage_states,
+                ws,
+                base,
+                |j| j == k,
+                |_, _| {},
+            ),
+            None => Ok(()),
+        };
+        agree(comm, applied)?;
+        setup.forget_shared(ws);
+        // every rank's rows from the first, by the box that holds them
+        let n = comm.size();
+        let mut to = vec![vec![]; n];
+        if let Some(t) = &all {
+            let d = t.dim;
+            let mut rows = vec![vec![]; n];
+            for i in 0..t.len() {
+                rows[self.owner(&t.position[i * d..(i + 1) * d])].push(i);
+            }
+            for (b, r) in rows.iter().enumerate() {
+                to[b] = encode(&t.select(r));
+            }
+        }
+        let got = comm.exchange(to);
+        self.local.table = decode(&got[0]);
+        Ok(())
     }
 
     /// Hands each row that left this rank's box to the rank whose box holds it.
