@@ -350,8 +350,8 @@ pub trait Stage: Send + Sync + 'static {
     /// Whether the stage runs on a table split over ranks (`ctx.ranks`): it keeps
     /// its owned rows' results only, reduces what decides the step for all rows
     /// over the ranks and refreshes its ghosts between its phases (`comm`). A stage
-    /// that writes nothing (a probe) needs neither: it reads the whole gathered
-    /// table on the first rank.
+    /// that is not runs on the first rank over every rank's rows gathered there; a
+    /// stage that writes nothing (a probe) reads the gathered table there too.
     fn over_ranks(&self) -> bool {
         false
     }

@@ -7,13 +7,16 @@
 //!    its number density or moment matrix, are then computed from a whole
 //!    neighbourhood) and the way a particle can go in a step;
 //! 3. the chain's stages on the rank's rows and ghosts, the columns a stage reads
-//!    that an earlier stage of the step wrote refreshed before it;
+//!    that an earlier stage of the step wrote refreshed before it; a stage not made
+//!    for ranks runs on the first rank over every rank's rows gathered there, which
+//!    then go back by box (and the ghosts are made anew);
 //! 4. the state check over every rank (any rank's failure fails all of them, with
-//!    its diagnosis), then the rows that left their box to their new owner.
+//!    its diagnosis, and every rank's rows go back to the step's start), then the
+//!    rows that left their box to their new owner.
 //!
-//! The first rank then gathers every row, in id order, as one process would hold
-//! them: the runner writes its frames and checkpoints from that, and the probes
-//! (stages that write nothing) read it there.
+//! The first rank gathers every row, in id order, as one process would hold them,
+//! when its runner reads the table: the runner writes its frames and checkpoints
+//! from that, and the probes (stages that write nothing) read it there.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
