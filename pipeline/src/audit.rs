@@ -182,6 +182,9 @@ pub(crate) struct Before {
     /// The input, kept on the steps whose reads are audited and for stages that
     /// add particles (matched by id).
     copy: Option<(ParticleTable, StageState)>,
+    /// On a step the stage declares itself idle on (`idle_on`): the digest of every
+    /// column, the row count and the encoded state, none of which may change.
+    idle: Option<(Vec<u64>, usize, Vec<u8>)>,
 }
 
 impl Before {
@@ -202,6 +205,13 @@ impl Before {
         self.digests = column_digests(table, &self.kept, table.len());
         self.copy = (audit_reads_at(ctx.step) || st.capacity() > 0)
             .then(|| (table.clone(), st.clone_state(state)));
+        self.idle = st.idle_on(ctx.step).then(|| {
+            (
+                column_digests(table, COLUMN_FIELDS, table.len()),
+                table.len(),
+                st.encode_state(state),
+            )
+        });
     }
 }
 
@@ -213,6 +223,17 @@ pub(crate) fn stage(
     after: (&ParticleTable, &StageState),
     ctx: &StepContext,
 ) -> Result<(), String> {
+    if let Some((digests, rows, state)) = &before.idle {
+        let same = after.0.len() == *rows
+            && column_digests(after.0, COLUMN_FIELDS, *rows) == *digests
+            && st.encode_state(after.1) == *state;
+        if !same {
+            return Err(format!(
+                "declares itself idle on step {} (idle_on), but changed the table or its state (audit of the declarations)",
+                ctx.step
+            ));
+        }
+    }
     let changed: Vec<&str> = match &before.copy {
         Some((table, _)) => {
             let rows = common_rows(table, after.0);

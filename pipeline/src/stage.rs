@@ -289,6 +289,14 @@ pub trait Stage: Send + Sync + 'static {
         1
     }
 
+    /// Whether the stage leaves the table and its state as they are on step `step`
+    /// (a stage whose `apply` returns at once off its `every_steps`; one that
+    /// carries time over such steps does not). A run over ranks skips gathering the
+    /// rows for such a stage on such a step.
+    fn idle_on(&self, _step: u64) -> bool {
+        false
+    }
+
     /// How far the stage reads other particles' fields: a particle's update reads a
     /// row j within `reach` × max(r0_i, r0_j) of it (0: each particle's update reads
     /// its own row only). A domain decomposition copies every row within the chain's
@@ -497,6 +505,7 @@ pub trait DynStage: Send + Sync {
     fn writes(&self) -> &'static [Field];
     fn spoils(&self) -> &'static [Field];
     fn every_steps(&self) -> u64;
+    fn idle_on(&self, step: u64) -> bool;
     fn reach(&self, kernel: &KernelConfig) -> f64;
     fn halo_exchanges(
         &self,
@@ -550,6 +559,9 @@ impl<S: Stage> DynStage for S {
     }
     fn every_steps(&self) -> u64 {
         Stage::every_steps(self)
+    }
+    fn idle_on(&self, step: u64) -> bool {
+        Stage::idle_on(self, step)
     }
     fn reach(&self, kernel: &KernelConfig) -> f64 {
         Stage::reach(self, kernel)

@@ -251,6 +251,9 @@ impl Stage for AirCoupling {
     fn every_steps(&self) -> u64 {
         self.every
     }
+    fn idle_on(&self, step: u64) -> bool {
+        !step.is_multiple_of(self.every)
+    }
     fn writes(&self) -> &'static [Field] {
         // it creates and moves particles (every field the scene sets) and puts the
         // air back on sites clear of the metal

@@ -363,6 +363,9 @@ impl SplitRun {
         base: &mpscast_pipeline::stage::StepContext,
         k: usize,
     ) -> Result<(), StepError> {
+        if setup.stages[k].idle_on(base.step) {
+            return Ok(());
+        }
         let comm_arc = self.comm.clone();
         let comm = &*comm_arc;
         let mut all = self.gather();
