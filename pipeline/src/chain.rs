@@ -472,11 +472,8 @@ impl RunSetup {
     ) -> Result<f64, StepError> {
         let (dt, end) = self.landing(from.time, self.next_dt(from)?);
         to.table.clone_from(&from.table);
-        to.stage_states.clear();
+        to.stage_states = self.clone_states(&from.stage_states);
         to.removed = from.removed;
-        for (st, ss) in self.stages.iter().zip(&from.stage_states) {
-            to.stage_states.push(st.clone_state(ss));
-        }
         let ctx = self.context(from.step + 1, from.time, dt);
         // what the last step derived from its positions is stale
         ws.shared.clear();
@@ -549,6 +546,26 @@ impl RunSetup {
             }
         }
         Ok(())
+    }
+
+    /// A copy of the stages' states `states`.
+    pub fn clone_states(&self, states: &[StageState]) -> Vec<StageState> {
+        self.stages
+            .iter()
+            .zip(states)
+            .map(|(st, ss)| st.clone_state(ss))
+            .collect()
+    }
+
+    /// A copy of the run's state `s`.
+    pub fn clone_run(&self, s: &RunState) -> RunState {
+        RunState {
+            step: s.step,
+            time: s.time,
+            table: s.table.clone(),
+            stage_states: self.clone_states(&s.stage_states),
+            removed: s.removed,
+        }
     }
 
     /// Empties what the stages of the last step derived from the positions.

@@ -465,7 +465,12 @@ impl ParticleTable {
 
     /// Σ m h over all particles, J (per unit depth in 2-D); fixed-order sum.
     pub fn total_energy(&self) -> f64 {
-        self.mass
+        self.total_energy_of(self.len())
+    }
+
+    /// [`ParticleTable::total_energy`] over the first `n` rows (a rank's own).
+    pub fn total_energy_of(&self, n: usize) -> f64 {
+        self.mass[..n]
             .iter()
             .zip(&self.enthalpy)
             .map(|(m, h)| m * h)

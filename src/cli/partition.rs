@@ -68,12 +68,7 @@ pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
     let tmp = std::env::temp_dir().join(format!("mpscast-partition-{}", std::process::id()));
     let (mut runner, from, _) = start_at(a.config, &set, a.steps, a.after, &tmp)?;
     let (before, t_split) = (runner.state.table.clone(), runner.state.time);
-    let stages = &runner.setup.stages;
-    let states: Vec<_> = stages
-        .iter()
-        .zip(&runner.state.stage_states)
-        .map(|(s, st)| s.clone_state(st))
-        .collect();
+    let states = runner.setup.clone_states(&runner.state.stage_states);
     let summary = runner.run(&AtomicBool::new(false), &mut |_| {});
     let _ = std::fs::remove_dir_all(&tmp);
     let summary = summary?;

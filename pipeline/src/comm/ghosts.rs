@@ -40,16 +40,11 @@ impl fmt::Debug for Ranks<'_> {
 impl Ranks<'_> {
     /// Sends the owners' values of the columns `fields` to every ghost.
     pub fn refresh(&self, t: &mut ParticleTable, fields: &[Field]) {
-        let fields: Vec<Field> = fields
-            .iter()
-            .copied()
-            .filter(|f| *f != Field::AirSites)
-            .collect();
         let to: Vec<Vec<u8>> = self
             .ghosts
             .send
             .iter()
-            .map(|rows| to_bytes(&t.pack(rows, &fields)))
+            .map(|rows| to_bytes(&t.pack(rows, fields)))
             .collect();
         let got = self.comm.exchange(to);
         for (a, bytes) in got.iter().enumerate() {
@@ -57,7 +52,7 @@ impl Ranks<'_> {
                 continue;
             }
             let rows: Vec<usize> = self.ghosts.recv[a].clone().collect();
-            t.unpack(&rows, &fields, &from_bytes(bytes));
+            t.unpack(&rows, fields, &from_bytes(bytes));
         }
     }
 
@@ -96,9 +91,5 @@ impl Ranks<'_> {
 
     pub fn max(&self, x: f64) -> f64 {
         self.comm.max(x)
-    }
-
-    pub fn min(&self, x: f64) -> f64 {
-        self.comm.min(x)
     }
 }

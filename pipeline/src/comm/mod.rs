@@ -48,25 +48,17 @@ impl dyn Comm + '_ {
 
     /// The largest `x` of any rank (NaN if any rank's is NaN).
     pub fn max(&self, x: f64) -> f64 {
-        self.fold(x, f64::max)
-    }
-
-    pub fn min(&self, x: f64) -> f64 {
-        self.fold(x, f64::min)
-    }
-
-    /// Whether any rank's `x` is true.
-    pub fn any(&self, x: bool) -> bool {
-        self.all_gather(vec![x as u8]).iter().any(|b| b[0] != 0)
-    }
-
-    fn fold(&self, x: f64, f: fn(f64, f64) -> f64) -> f64 {
         let parts = self.all_gather(to_bytes(&[x]));
         let vals: Vec<f64> = parts.iter().map(|p| from_bytes(p)[0]).collect();
         if vals.iter().any(|v| v.is_nan()) {
             return f64::NAN;
         }
-        vals.into_iter().reduce(f).unwrap_or(x)
+        vals.into_iter().fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Whether any rank's `x` is true.
+    pub fn any(&self, x: bool) -> bool {
+        self.all_gather(vec![x as u8]).iter().any(|b| b[0] != 0)
     }
 }
 
@@ -79,22 +71,4 @@ pub fn from_bytes(b: &[u8]) -> Vec<f64> {
     b.chunks_exact(8)
         .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
         .collect()
-}
-
-/// One rank alone: every call returns what it was given.
-pub struct One;
-
-impl Comm for One {
-    fn rank(&self) -> usize {
-        0
-    }
-    fn size(&self) -> usize {
-        1
-    }
-    fn all_gather(&self, mine: Vec<u8>) -> Vec<Vec<u8>> {
-        vec![mine]
-    }
-    fn exchange(&self, to: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
-        to
-    }
 }

@@ -128,12 +128,7 @@ impl SplitRun {
             step: state.step,
             time: state.time,
             table: t.select(&mine),
-            stage_states: setup
-                .stages
-                .iter()
-                .zip(&state.stage_states)
-                .map(|(st, ss)| st.clone_state(ss))
-                .collect(),
+            stage_states: setup.clone_states(&state.stage_states),
             removed: state.removed,
         };
         tracing::info!(
@@ -155,24 +150,19 @@ impl SplitRun {
         })
     }
 
-    /// This rank's rows.
-    pub fn local(&self) -> &RunState {
-        &self.local
-    }
-
     /// Splits the rows again by bisection of where they are now.
     fn resplit(&mut self) {
         let all = self.comm.all_gather(encode(&self.local.table));
-        let mut t = ParticleTable::new(self.local.table.dim);
-        for bytes in &all {
-            t.append(&decode::<ParticleTable>(bytes));
-        }
-        let next_id = self.local.table.next_id;
-        let mut t = t.sorted_by_id();
-        t.next_id = next_id;
+        let t = merged(self.local.table.dim, self.local.table.next_id, &all);
         let (part, mine) = share(&*self.comm, &t);
         self.local.table = t.select(&mine);
         self.regions = part.regions;
+    }
+
+    /// Whether the chain has stages that write nothing (probes): the first rank
+    /// runs them over the gathered table after each step.
+    fn has_probes(&self) -> bool {
+        self.writer.iter().any(|&w| !w)
     }
 
     fn owner(&self, x: &[f64]) -> usize {
@@ -215,30 +205,10 @@ impl SplitRun {
     /// One step of this rank's rows; every rank calls it together. An error is every
     /// rank's (the first failing rank's diagnosis), and leaves the rows as they were.
     pub fn step_local(&mut self, setup: &RunSetup, ws: &mut Workspace) -> Result<f64, StepError> {
-        let before = (
-            self.local.table.clone(),
-            setup
-                .stages
-                .iter()
-                .zip(&self.local.stage_states)
-                .map(|(st, ss)| st.clone_state(ss))
-                .collect::<Vec<_>>(),
-            self.local.step,
-            self.local.time,
-            self.local.removed,
-            self.regions.clone(),
-        );
+        let before = (setup.clone_run(&self.local), self.regions.clone());
         let r = self.try_step(setup, ws);
         if r.is_err() {
-            let (table, states, step, time, removed, regions) = before;
-            self.local = RunState {
-                step,
-                time,
-                table,
-                stage_states: states,
-                removed,
-            };
-            self.regions = regions;
+            (self.local, self.regions) = before;
         }
         r
     }
@@ -349,7 +319,6 @@ impl SplitRun {
         agree(comm, applied)?;
         table.truncate(owned);
         self.local.table = table;
-        setup.forget_shared(ws);
         Ok(())
     }
 
@@ -382,20 +351,15 @@ impl SplitRun {
             None => Ok(()),
         };
         agree(comm, applied)?;
-        setup.forget_shared(ws);
         // every rank's rows from the first, by the box that holds them
-        let n = comm.size();
-        let mut to = vec![vec![]; n];
-        if let Some(t) = &all {
-            let d = t.dim;
-            let mut rows = vec![vec![]; n];
-            for i in 0..t.len() {
-                rows[self.owner(&t.position[i * d..(i + 1) * d])].push(i);
-            }
-            for (b, r) in rows.iter().enumerate() {
-                to[b] = encode(&t.select(r));
-            }
-        }
+        let to = match &all {
+            Some(t) => self
+                .by_box(t)
+                .iter()
+                .map(|r| encode(&t.select(r)))
+                .collect(),
+            None => vec![vec![]; comm.size()],
+        };
         let got = comm.exchange(to);
         self.local.table = decode(&got[0]);
         Ok(())
@@ -403,35 +367,41 @@ impl SplitRun {
 
     /// Hands each row that left this rank's box to the rank whose box holds it.
     fn migrate(&mut self) {
-        let (me, n) = (self.comm.rank(), self.comm.size());
+        let me = self.comm.rank();
         let t = &self.local.table;
+        let (dim, next_id) = (t.dim, t.next_id);
+        let by_box = self.by_box(t);
+        let mut keep = vec![false; t.len()];
+        for &i in &by_box[me] {
+            keep[i] = true;
+        }
+        let to = by_box
+            .iter()
+            .enumerate()
+            .map(|(b, rows)| {
+                if b == me || rows.is_empty() {
+                    vec![]
+                } else {
+                    encode(&t.select(rows))
+                }
+            })
+            .collect();
+        let mut got = self.comm.exchange(to);
+        self.local.table.retain(&keep);
+        if got.iter().any(|b| !b.is_empty()) {
+            got[me] = encode(&self.local.table);
+            self.local.table = merged(dim, next_id, &got);
+        }
+    }
+
+    /// The rows of `t` in each rank's box, ascending.
+    fn by_box(&self, t: &ParticleTable) -> Vec<Vec<usize>> {
         let d = t.dim;
-        let mut leave = vec![vec![]; n];
-        let mut keep = vec![true; t.len()];
+        let mut rows = vec![vec![]; self.comm.size()];
         for i in 0..t.len() {
-            let o = self.owner(&t.position[i * d..(i + 1) * d]);
-            if o != me {
-                leave[o].push(i);
-                keep[i] = false;
-            }
+            rows[self.owner(&t.position[i * d..(i + 1) * d])].push(i);
         }
-        let to = leave.iter().map(|rows| encode(&t.select(rows))).collect();
-        let got = self.comm.exchange(to);
-        let next_id = t.next_id;
-        let t = &mut self.local.table;
-        t.retain(&keep);
-        let mut came = 0;
-        for (a, bytes) in got.iter().enumerate() {
-            if a != me {
-                let rows: ParticleTable = decode(bytes);
-                came += rows.len();
-                t.append(&rows);
-            }
-        }
-        if came > 0 {
-            *t = t.sorted_by_id();
-        }
-        t.next_id = next_id;
+        rows
     }
 
     /// Every rank's rows, in id order, on the first rank (None on the others).
@@ -441,18 +411,12 @@ impl SplitRun {
         if me != 0 {
             to[0] = encode(&self.local.table);
         }
-        let got = self.comm.exchange(to);
+        let mut got = self.comm.exchange(to);
         if me != 0 {
             return None;
         }
-        let mut all = self.local.table.clone();
-        for bytes in &got[1..] {
-            all.append(&decode::<ParticleTable>(bytes));
-        }
-        let next_id = self.local.table.next_id;
-        let mut all = all.sorted_by_id();
-        all.next_id = next_id;
-        Some(all)
+        got[0] = encode(&self.local.table);
+        Some(merged(self.local.table.dim, self.local.table.next_id, &got))
     }
 
     fn command(&self, c: u8) -> u8 {
@@ -483,6 +447,18 @@ impl SplitRun {
         assert_eq!(self.comm.rank(), 0, "the first rank leads");
         Box::new(Leader(self))
     }
+}
+
+/// The rows of tables other ranks encoded (`parts`, empty ones skipped), in id order,
+/// with `next_id`: a rank's rows as one process would hold them.
+fn merged(dim: usize, next_id: u32, parts: &[Vec<u8>]) -> ParticleTable {
+    let mut t = ParticleTable::new(dim);
+    for bytes in parts.iter().filter(|b| !b.is_empty()) {
+        t.append(&decode::<ParticleTable>(bytes));
+    }
+    let mut t = t.sorted_by_id();
+    t.next_id = next_id;
+    t
 }
 
 /// The bisection of a whole table over the ranks, and this rank's rows of it.
@@ -521,13 +497,8 @@ impl Engine for Leader {
         state.step = run.local.step;
         state.time = run.local.time;
         state.removed = run.local.removed;
-        state.stage_states = setup
-            .stages
-            .iter()
-            .zip(&run.local.stage_states)
-            .map(|(st, ss)| st.clone_state(ss))
-            .collect();
-        if run.writer.iter().all(|&w| w) {
+        state.stage_states = setup.clone_states(&run.local.stage_states);
+        if !run.has_probes() {
             return Ok(dt);
         }
         self.gather_into(state);
@@ -553,7 +524,7 @@ impl Engine for Leader {
     }
 
     fn gather(&mut self, state: &mut RunState) {
-        if self.0.writer.iter().any(|&w| !w) {
+        if self.0.has_probes() {
             // gathered with each step, for its probes
             return;
         }

@@ -28,7 +28,6 @@ use crate::neighbour::NeighbourList;
 use crate::operators::MixedKernel;
 use crate::solver::ranks::{RankedSystem, UnknownHalo};
 use crate::solver::Stop;
-use mpscast_pipeline::comm::Ranks;
 
 pub struct FlowStep {
     p: FlowParams,
@@ -372,7 +371,7 @@ impl FlowStep {
         let ranks = inp.ctx.ranks;
         // a rank's own unknowns come first (its rows do)
         let m_own = ranks.map_or(rows.len(), |r| rows.partition_point(|&i| i < r.owned));
-        let halo = ranks.map(|r| unknown_halo(r, &unknown, &index));
+        let halo = ranks.map(|r| UnknownHalo::of_unknowns(r, &unknown, &index));
         let up = pockets::unit_up(inp.ctx.gravity, d);
         // the rows held at p = 0, and how many groups over every rank
         let (tops, groups) = match (ranks, &halo) {
@@ -420,7 +419,8 @@ impl FlowStep {
         let kind = self.p.preconditioner;
         let rep = match (ranks, &halo) {
             (Some(r), Some(h)) => {
-                let sys = RankedSystem::new(&sc.csr, m_own, h, r.comm);
+                let exchange = |v: &mut [f64]| h.exchange(r.comm, v);
+                let sys = RankedSystem::new(&sc.csr, m_own, &exchange, r.comm);
                 let (b, x) = (&b[..m_own], &mut x[..m_own]);
                 sc.pcg.solve_with(&sys, None, b, x, &stop, max_it, kind)
             }
@@ -512,36 +512,5 @@ impl FlowStep {
         // it can find
         let (near, whole) = pv.into_lists(nl);
         Ok((near, whole, surface))
-    }
-}
-
-/// Which of a rank's unknowns its neighbours read and where theirs go: the ghosts'
-/// unknown flags are their owners' (a ghost far from the rank's rows may see
-/// another neighbourhood), exchanged first.
-fn unknown_halo(r: Ranks, unknown: &[bool], index: &[u32]) -> UnknownHalo {
-    let mut flag: Vec<f64> = unknown.iter().map(|&u| u as u8 as f64).collect();
-    r.refresh_values(&mut flag, 1);
-    let g = r.ghosts;
-    UnknownHalo {
-        send: g
-            .send
-            .iter()
-            .map(|rows| {
-                rows.iter()
-                    .filter(|&&i| unknown[i])
-                    .map(|&i| index[i])
-                    .collect()
-            })
-            .collect(),
-        recv: g
-            .recv
-            .iter()
-            .map(|rows| {
-                rows.clone()
-                    .filter(|&i| flag[i] != 0.0)
-                    .map(|i| index[i])
-                    .collect()
-            })
-            .collect(),
     }
 }

@@ -1,13 +1,15 @@
 //! A symmetric system split over ranks as an [`Operator`] over one rank's rows: the
 //! rank assembles its owned rows (first) and its ghosts' rows (after them; not
-//! solved), a product reads the owners' current values at the ghost columns, and dot
+//! solved), a product reads the owners' current values at the ghost columns (an
+//! exchange the caller gives: of the ghost rows, or of the unknowns among them,
+//! [`UnknownHalo`]), and dot
 //! products and convergence tests go over every rank. The preconditioner is built on
 //! the owned block alone (the couplings to other ranks dropped), so IC(0), Jacobi or
 //! the multigrid is each rank's own, as in block-Jacobi methods.
 
 use std::sync::Mutex;
 
-use mpscast_pipeline::comm::{from_bytes, to_bytes, Comm};
+use mpscast_pipeline::comm::{from_bytes, to_bytes, Comm, Ranks};
 
 use super::pcg::{Csr, Operator};
 use super::reduce::dot;
@@ -22,6 +24,37 @@ pub struct UnknownHalo {
 }
 
 impl UnknownHalo {
+    /// The halo of the rows with `unknown` set, numbered by `index`: the ghosts'
+    /// flags are their owners' (a ghost far from the rank's rows may see another
+    /// neighbourhood), exchanged first.
+    pub fn of_unknowns(r: Ranks, unknown: &[bool], index: &[u32]) -> UnknownHalo {
+        let mut flag: Vec<f64> = unknown.iter().map(|&u| u as u8 as f64).collect();
+        r.refresh_values(&mut flag, 1);
+        let g = r.ghosts;
+        UnknownHalo {
+            send: g
+                .send
+                .iter()
+                .map(|rows| {
+                    rows.iter()
+                        .filter(|&&i| unknown[i])
+                        .map(|&i| index[i])
+                        .collect()
+                })
+                .collect(),
+            recv: g
+                .recv
+                .iter()
+                .map(|rows| {
+                    rows.clone()
+                        .filter(|&i| flag[i] != 0.0)
+                        .map(|i| index[i])
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
     /// Writes the owners' values into the ghost entries of `full`.
     pub fn exchange(&self, comm: &dyn Comm, full: &mut [f64]) {
         let to = self
@@ -48,14 +81,20 @@ pub struct RankedSystem<'a> {
     a: &'a Csr,
     owned: usize,
     block: Csr,
-    halo: &'a UnknownHalo,
+    exchange: &'a (dyn Fn(&mut [f64]) + Sync),
     comm: &'a dyn Comm,
     full: Mutex<Vec<f64>>,
 }
 
 impl<'a> RankedSystem<'a> {
-    /// `a`: the rank's rows, its `owned` unknowns first.
-    pub fn new(a: &'a Csr, owned: usize, halo: &'a UnknownHalo, comm: &'a dyn Comm) -> Self {
+    /// `a`: the rank's rows, its `owned` unknowns first; `exchange` writes the
+    /// owners' values into the ghost entries of a vector over all of them.
+    pub fn new(
+        a: &'a Csr,
+        owned: usize,
+        exchange: &'a (dyn Fn(&mut [f64]) + Sync),
+        comm: &'a dyn Comm,
+    ) -> Self {
         let mut block = Csr::default();
         block.clear(owned);
         for i in 0..owned {
@@ -71,7 +110,7 @@ impl<'a> RankedSystem<'a> {
             a,
             owned,
             block,
-            halo,
+            exchange,
             comm,
             full: Mutex::new(vec![0.0; a.n]),
         }
@@ -85,7 +124,7 @@ impl Operator for RankedSystem<'_> {
     fn matvec(&self, x: &[f64], y: &mut [f64]) {
         let mut full = self.full.lock().expect("one product at a time");
         full[..self.owned].copy_from_slice(x);
-        self.halo.exchange(self.comm, &mut full);
+        (self.exchange)(&mut full);
         let a = self.a;
         for (i, yi) in y.iter_mut().enumerate() {
             let (s, e) = (a.row_ptr[i], a.row_ptr[i + 1]);

@@ -340,14 +340,7 @@ impl ThermalStep {
         s.steps += 1;
         s.substeps += nsub;
         s.max_substeps = s.max_substeps.max(nsub);
-        let owned = ctx.owned(t.len());
-        s.energy = ctx.sum(
-            t.mass[..owned]
-                .iter()
-                .zip(&t.enthalpy[..owned])
-                .map(|(m, h)| m * h)
-                .sum(),
-        );
+        s.energy = ctx.sum(t.total_energy_of(ctx.owned(t.len())));
     }
 }
 

@@ -38,7 +38,7 @@ use mpscast_pipeline::{ParticleTable, StageError};
 use super::conduction::{RowPairs, MIN_LEN};
 use super::pair::{half_resistances, series};
 use crate::neighbour::row_blocks;
-use crate::solver::ranks::{RankedSystem, UnknownHalo};
+use crate::solver::ranks::RankedSystem;
 use crate::solver::{Csr, Pcg, Preconditioner};
 use mpscast_pipeline::comm::Ranks;
 
@@ -350,20 +350,6 @@ fn substep(
     let p = step.params;
     // over ranks: the own rows decide, and the system is solved over every rank's
     let own = step.ranks.map_or(n, |r| r.owned);
-    let halo = step.ranks.map(|r| UnknownHalo {
-        send: r
-            .ghosts
-            .send
-            .iter()
-            .map(|v| v.iter().map(|&i| i as u32).collect())
-            .collect(),
-        recv: r
-            .ghosts
-            .recv
-            .iter()
-            .map(|v| v.clone().map(|i| i as u32).collect())
-            .collect(),
-    });
     let h_start = h.to_vec();
     let mut x = evaluate(step, t, h);
     let mut q = vec![0.0; n];
@@ -412,9 +398,11 @@ fn substep(
             b[i] = if free[i] { minus_r[i] } else { 0.0 };
         }
         dt_free.iter_mut().for_each(|v| *v = 0.0);
-        let r = match (step.ranks, &halo) {
-            (Some(rk), Some(halo)) => {
-                let sys = RankedSystem::new(&s.matrix, own, halo, rk.comm);
+        let r = match step.ranks {
+            Some(rk) => {
+                // every row a rank holds is a row of the system
+                let exchange = |v: &mut [f64]| rk.refresh_values(v, 1);
+                let sys = RankedSystem::new(&s.matrix, own, &exchange, rk.comm);
                 let r = s.pcg.solve(
                     &sys,
                     &b[..own],
@@ -424,10 +412,10 @@ fn substep(
                     p.preconditioner,
                 );
                 // a row at its melting point reads its neighbours' δT
-                halo.exchange(rk.comm, &mut dt_free);
+                rk.refresh_values(&mut dt_free, 1);
                 r
             }
-            _ => s.pcg.solve(
+            None => s.pcg.solve(
                 &s.matrix,
                 &b,
                 &mut dt_free,
