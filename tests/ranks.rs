@@ -15,6 +15,13 @@ fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
 }
 
+/// Writes the case `text` to `dir/name` and gives its path.
+fn case_file(dir: &Path, name: &str, text: &str) -> String {
+    let case = dir.join(name);
+    std::fs::write(&case, text).unwrap();
+    case.display().to_string()
+}
+
 /// Runs `case` (a path, or a case text written to `dir`) over `ranks` ranks into
 /// `dir/r<ranks>`.
 fn run_split(case: &str, dir: &Path, ranks: usize, set: &[&str]) -> std::path::PathBuf {
@@ -200,9 +207,11 @@ fn the_freezing_over_two_ranks_freezes_the_same_particles() {
 #[test]
 fn a_sealed_pocket_over_two_ranks_keeps_one_ranks_course() {
     let tmp = tempfile::tempdir().unwrap();
-    let case = tmp.path().join("core.yaml");
-    std::fs::write(&case, include_str!("fixtures/sealed_core.yaml")).unwrap();
-    let case = case.display().to_string();
+    let case = case_file(
+        tmp.path(),
+        "core.yaml",
+        include_str!("fixtures/sealed_core.yaml"),
+    );
     let set = ["time.end=2", "output.every=0.5"];
     let one = run_split(&case, tmp.path(), 1, &set);
     let two = run_split(&case, tmp.path(), 2, &set);
@@ -254,9 +263,7 @@ output: {every: 0.02}
 #[test]
 fn a_falling_block_migrates_between_ranks_and_keeps_one_ranks_results() {
     let tmp = tempfile::tempdir().unwrap();
-    let case = tmp.path().join("falling.yaml");
-    std::fs::write(&case, FALLING).unwrap();
-    let case = case.display().to_string();
+    let case = case_file(tmp.path(), "falling.yaml", FALLING);
     let one = run_split(&case, tmp.path(), 1, &[]);
     for n in [2, 3] {
         let many = run_split(&case, tmp.path(), n, &[]);
@@ -285,23 +292,45 @@ fn a_falling_block_migrates_between_ranks_and_keeps_one_ranks_results() {
     );
 }
 
-/// A run on 2 ranks stopped at step 30 and resumed on 2 ranks ends with the same bits
-/// as the run that went through; resumed on 3 ranks (split anew), within 1e-9 K.
+/// A run on 2 ranks stopped at step 30 writes its checkpoint as a manifest and a
+/// piece a rank (each rank's rows), with the split; resumed on 2 ranks it ends with
+/// the same bits as the run that went through; resumed on 3 ranks (split anew) or
+/// in one process, within 1e-9 K.
 #[test]
 fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
+    use mpscast_pipeline::checkpoint;
     let tmp = tempfile::tempdir().unwrap();
-    let case = tmp.path().join("falling.yaml");
-    std::fs::write(&case, FALLING).unwrap();
-    let case = case.display().to_string();
+    let case = case_file(tmp.path(), "falling.yaml", FALLING);
     let whole = run_split(&case, &tmp.path().join("whole"), 2, &[]);
-    for n in ["2", "3"] {
+    for n in ["2", "3", "1"] {
         let part = run_split(&case, &tmp.path().join(n), 2, &["time.max_steps=30"]);
         let ck = newest_checkpoint(&part);
+        let m = checkpoint::read_manifest(&ck)
+            .unwrap()
+            .unwrap_or_else(|| panic!("{} is no manifest", ck.display()));
+        assert_eq!(m.pieces.len(), 2, "a piece a rank");
+        let rows: Vec<usize> = (0..2)
+            .map(|k| checkpoint::read_piece(&ck, &m, k).unwrap().len())
+            .collect();
+        assert!(rows.iter().all(|&r| r > 0), "each rank's rows: {rows:?}");
+        let whole_ck = checkpoint::read(&ck).unwrap();
+        assert_eq!(whole_ck.table.len(), rows.iter().sum::<usize>());
         assert!(
-            mpscast_stages::decompose::split::regions_path(&ck).exists(),
-            "the split is kept beside {}",
-            ck.display()
+            whole_ck.table.id.windows(2).all(|w| w[0] < w[1]),
+            "the pieces read back in id order"
         );
+        assert_eq!(
+            mpscast_stages::decompose::split::saved_regions(&ck).map(|r| r.len()),
+            Some(2),
+            "the split is in the manifest"
+        );
+        // the checkpoints before it, with their pieces, are kept as for one rank
+        let pieces = std::fs::read_dir(ck.parent().unwrap())
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_str().unwrap().contains(".ckpt.rank"))
+            .count();
+        assert_eq!(pieces, 2 * checkpoint::list(ck.parent().unwrap()).len());
         run_ok(&[
             "resume",
             ck.to_str().unwrap(),
@@ -316,7 +345,7 @@ fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
             let dt = largest_difference(&whole, &part, "temperature");
             assert!(
                 dt < 1e-9,
-                "resumed on 3 ranks: temperature differs by {dt:e} K"
+                "resumed on {n} ranks: temperature differs by {dt:e} K"
             );
             assert_eq!(largest_difference(&whole, &part, "position"), 0.0);
         }
@@ -330,9 +359,7 @@ fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
 #[test]
 fn a_particle_leaving_one_ranks_box_stops_every_rank_with_its_diagnosis() {
     let tmp = tempfile::tempdir().unwrap();
-    let case = tmp.path().join("falling.yaml");
-    std::fs::write(&case, FALLING).unwrap();
-    let case = case.display().to_string();
+    let case = case_file(tmp.path(), "falling.yaml", FALLING);
     let mut messages = vec![];
     for n in ["1", "2"] {
         let out = tmp.path().join(format!("r{n}"));
@@ -428,13 +455,13 @@ fn the_dam_break_over_two_ranks_keeps_its_front() {
     assert!(e < 0.03, "2 ranks: front error {e} after ΔT = {off}");
 }
 
-/// A pour falling freely: `fill_inflow` is not made for ranks, so it runs on the
-/// first rank over every rank's rows gathered there (its new particles get their
-/// ids there), and the rows go back to the ranks by box; `ballistic_motion` runs
-/// over the ranks. On 2 and 3 ranks the result is one rank's, bit for bit, and as
-/// many particles are poured.
+/// A pour falling freely: `fill_inflow` runs on each rank's own rows (the first rank
+/// gives the new particles their ids, every rank drives the nozzle particles it
+/// holds), and the rows it moves out of their box go to their new rank;
+/// `ballistic_motion` runs over the ranks. On 2 and 3 ranks the result is one
+/// rank's, bit for bit, and as many particles are poured.
 #[test]
-fn a_stage_not_made_for_ranks_runs_on_the_first_rank_and_keeps_one_ranks_bits() {
+fn a_pour_over_ranks_keeps_one_ranks_bits() {
     const POUR: &str = r#"
 name: a pour falling freely
 dimension: 2
@@ -452,9 +479,7 @@ stages:
 output: {every: 0.05}
 "#;
     let tmp = tempfile::tempdir().unwrap();
-    let case = tmp.path().join("pour.yaml");
-    std::fs::write(&case, POUR).unwrap();
-    let case = case.display().to_string();
+    let case = case_file(tmp.path(), "pour.yaml", POUR);
     let one = run_split(&case, tmp.path(), 1, &[]);
     let poured = |d: &Path| summary(d)["stages"]["fill_inflow"]["particles_emitted"].clone();
     assert!(poured(&one).as_u64().unwrap() > 50, "{}", poured(&one));
@@ -462,6 +487,74 @@ output: {every: 0.05}
         let many = run_split(&case, tmp.path(), n, &[]);
         assert_last_frames_identical(&one.join("result.nc"), &many.join("result.nc"));
         assert_eq!(poured(&one), poured(&many), "{n} ranks");
+    }
+}
+
+/// A tin block falls through air, on 1, 2 and 3 ranks: the air (`air_coupling` on
+/// each rank's own rows, the blocked sites and the air's sites taken over every
+/// rank) fills the space the block leaves, level by level, and the air pushed out
+/// under it leaves through the full top. Every air decision is one rank's: the same sites, moves,
+/// removals, positions the same bits; temperatures within 1e-9 K (the conduction's
+/// sums go in another order), the heat's energy balance one rank's to 1e-12.
+#[test]
+fn air_over_ranks_makes_one_ranks_moves() {
+    const AIR: &str = r#"
+name: a tin block falling through air
+dimension: 2
+r0: 0.001
+materials:
+  tin: {density: 7157, conductivity: {liquid: 30, solid: 60}, specific_heat: {liquid: 250, solid: 240}, latent_heat: 59200, solidus: 505.08, liquidus: 505.08}
+  air: {density: 1.2, conductivity: 0.026, specific_heat: 1005}
+regions:
+  - {material: tin, kind: liquid, temperature: 700, shape: {box: {min: [0.004, 0.02], max: [0.012, 0.03]}}}
+  - {material: air, kind: air, temperature: 300, shape: {box: {min: [0, 0], max: [0.016, 0.02]}}}
+  - {material: air, kind: air, temperature: 300, shape: {box: {min: [0, 0.02], max: [0.004, 0.03]}}}
+  - {material: air, kind: air, temperature: 300, shape: {box: {min: [0.012, 0.02], max: [0.016, 0.03]}}}
+  - {material: air, kind: air, temperature: 300, shape: {box: {min: [0, 0.03], max: [0.016, 0.04]}}}
+domain: {min: [0, -0.02], max: [0.016, 0.04]}
+gravity: [0, -4.0]
+time: {end: 0.1, dt_max: 0.002}
+stages:
+  - ballistic_motion: {}
+  - air_coupling: {material: air, temperature: 300, region: {min: [0, 0], max: [0.016, 0.04]}}
+  - thermal_step: {}
+output: {every: 0.02}
+"#;
+    let tmp = tempfile::tempdir().unwrap();
+    let case = case_file(tmp.path(), "air.yaml", AIR);
+    let one = run_split(&case, tmp.path(), 1, &[]);
+    let air = |d: &Path| summary(d)["stages"]["air_coupling"].clone();
+    let a = air(&one);
+    assert!(a["moves"].as_u64().unwrap() > 100, "the air moves: {a}");
+    assert!(
+        a["vented"].as_u64().unwrap() + a["removed"].as_u64().unwrap() > 0,
+        "{a}"
+    );
+    for n in [2, 3] {
+        let many = run_split(&case, tmp.path(), n, &[]);
+        let b = air(&many);
+        for k in ["moves", "vented", "removed", "seeded", "seeds_skipped"] {
+            assert_eq!(a[k], b[k], "{n} ranks: air {k}");
+        }
+        assert_eq!(
+            largest_difference(&one, &many, "position"),
+            0.0,
+            "{n} ranks"
+        );
+        let dt = largest_difference(&one, &many, "temperature");
+        assert!(dt < 1e-9, "{n} ranks: temperature differs by {dt:e} K");
+        // the heat's balance holds the air's removed energy too: one rank's, to
+        // round-off
+        let balance = |d: &Path| {
+            summary(d)["stages"]["thermal_step"]["energy_balance_relative"]
+                .as_f64()
+                .unwrap()
+        };
+        let (e1, en) = (balance(&one), balance(&many));
+        assert!(
+            (e1 - en).abs() < 1e-12,
+            "{n} ranks: energy balance {en} vs {e1}"
+        );
     }
 }
 

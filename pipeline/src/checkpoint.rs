@@ -14,6 +14,16 @@
 //! as it was, and each stage's state through `Stage::migrate_state`. Format 2 (before
 //! the count of particles removed at the domain's bounds) is read by [`v2`]'s: no
 //! particle had been removed, and the stages' states are format 3's.
+//!
+//! A run over ranks writes its checkpoint in pieces (design §9): each rank writes its
+//! own rows to `step_N.ckpt.rankK` (magic `MPSCKPCE`, then the same header as above
+//! with the layout of [`ParticleTable`], the payload a table), and the first rank then
+//! writes the manifest `step_N.ckpt` (magic `MPSCKMAN`, the header with the layout
+//! of [`Manifest`]): the snapshot without rows, the split, and each piece's row
+//! count, length and CRC. The manifest is written last, so a checkpoint whose
+//! manifest exists has all its pieces. [`read`] puts the pieces back together into
+//! one table in id order, the table one process would hold: any reader takes either
+//! kind of checkpoint.
 
 use std::fs;
 use std::io::Write;
@@ -26,6 +36,9 @@ use crate::config::Override;
 use crate::table::ParticleTable;
 
 pub const MAGIC: &[u8; 8] = b"MPSCKPT\0";
+/// The magic bytes of a run over ranks' manifest, and of a rank's piece.
+pub const MANIFEST_MAGIC: &[u8; 8] = b"MPSCKMAN";
+pub const PIECE_MAGIC: &[u8; 8] = b"MPSCKPCE";
 pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 8 + 8 + 4;
 
@@ -65,6 +78,37 @@ pub struct Snapshot {
 /// The layout fingerprint of [`Snapshot`] (with the table), in every format-3 header.
 pub fn snapshot_layout() -> u64 {
     crate::layout::fingerprint::<Snapshot>()
+}
+
+/// The layout fingerprints of [`Manifest`] and of a piece's [`ParticleTable`].
+pub fn manifest_layout() -> u64 {
+    static L: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *L.get_or_init(crate::layout::fingerprint::<Manifest>)
+}
+pub fn piece_layout() -> u64 {
+    static L: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *L.get_or_init(crate::layout::fingerprint::<ParticleTable>)
+}
+
+/// The checkpoint of a run over ranks, without its rows, which are in the pieces.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Manifest {
+    /// The run's snapshot; its table has no rows (its dimension and next id only).
+    pub snapshot: Snapshot,
+    /// The ranks' boxes, as the split encodes them, so that a run resumed on as many
+    /// ranks takes the same steps.
+    pub split: Vec<u8>,
+    /// Rank k's piece, in rank order.
+    pub pieces: Vec<Piece>,
+}
+
+/// What the manifest knows of a rank's piece, to check it against.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Piece {
+    pub rows: u64,
+    /// Payload bytes and their CRC-32.
+    pub bytes: u64,
+    pub checksum: u32,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -121,20 +165,128 @@ pub enum CheckpointError {
     },
     #[error("{path}: the checkpoint payload does not decode: {message}")]
     Decode { path: PathBuf, message: String },
+    #[error("{path}: piece {rank} of the checkpoint {manifest}: {message}")]
+    Piece {
+        path: PathBuf,
+        manifest: PathBuf,
+        rank: usize,
+        message: String,
+    },
 }
 
 /// Encodes a snapshot with its header.
 pub fn encode(s: &Snapshot) -> Vec<u8> {
-    let payload =
-        bincode::serde::encode_to_vec(s, bincode::config::standard()).expect("snapshot encodes");
+    seal(MAGIC, snapshot_layout(), &bincode_of(s))
+}
+
+fn bincode_of<T: Serialize>(v: &T) -> Vec<u8> {
+    bincode::serde::encode_to_vec(v, bincode::config::standard()).expect("encodes")
+}
+
+/// `payload` behind the format-3 header: `magic`, the version, `layout`, the
+/// payload's length and CRC-32.
+fn seal(magic: &[u8; 8], layout: u64, payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + payload.len());
-    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(magic);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&snapshot_layout().to_le_bytes());
+    out.extend_from_slice(&layout.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
+    out.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    out.extend_from_slice(payload);
     out
+}
+
+/// The payload of what [`seal`] wrote, each part of the header checked (format 3
+/// only: pieces and manifests have no older format).
+fn unseal<'a>(
+    bytes: &'a [u8],
+    magic: &[u8; 8],
+    layout: u64,
+    path: &Path,
+) -> Result<&'a [u8], CheckpointError> {
+    let p = || path.to_path_buf();
+    if bytes.len() < 8 || &bytes[..8] != magic {
+        return Err(CheckpointError::NotACheckpoint { path: p() });
+    }
+    if bytes.len() < HEADER {
+        return Err(CheckpointError::HeaderCut {
+            path: p(),
+            expected: HEADER as u64,
+            found: bytes.len() as u64,
+        });
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    if version != FORMAT_VERSION {
+        return Err(CheckpointError::Version {
+            path: p(),
+            found: version,
+            expected: FORMAT_VERSION,
+        });
+    }
+    let found = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
+    if found != layout {
+        return Err(CheckpointError::Layout {
+            path: p(),
+            found,
+            expected: layout,
+        });
+    }
+    payload_of(bytes, 20, HEADER, path)
+}
+
+/// The payload after a header of `header` bytes whose length and CRC-32 are at byte
+/// `at`, checked against both.
+fn payload_of<'a>(
+    bytes: &'a [u8],
+    at: usize,
+    header: usize,
+    path: &Path,
+) -> Result<&'a [u8], CheckpointError> {
+    let p = || path.to_path_buf();
+    let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
+    let crc = u32::from_le_bytes(bytes[at + 8..at + 12].try_into().unwrap());
+    let payload = &bytes[header..];
+    if payload.len() as u64 > len {
+        return Err(CheckpointError::Trailing {
+            path: p(),
+            expected: len,
+            extra: payload.len() as u64 - len,
+        });
+    }
+    if (payload.len() as u64) < len {
+        return Err(CheckpointError::Truncated {
+            path: p(),
+            expected: len,
+            found: payload.len() as u64,
+        });
+    }
+    let found = crc32fast::hash(payload);
+    if found != crc {
+        return Err(CheckpointError::Corrupted {
+            path: p(),
+            expected: crc,
+            found,
+        });
+    }
+    Ok(payload)
+}
+
+/// Decodes the whole of `payload` as a `T`.
+fn decode_all<T: serde::de::DeserializeOwned>(
+    payload: &[u8],
+    path: &Path,
+) -> Result<T, CheckpointError> {
+    let (v, used) = decode_bounded::<T>(payload).map_err(|e| CheckpointError::Decode {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    if used != payload.len() {
+        return Err(CheckpointError::Decode {
+            path: path.to_path_buf(),
+            message: format!("{} trailing bytes", payload.len() - used),
+        });
+    }
+    Ok(v)
 }
 
 /// Decodes `bytes` with bincode, allowing it to claim no more memory than such bytes
@@ -214,31 +366,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
             });
         }
     }
-    let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
-    let crc = u32::from_le_bytes(bytes[at + 8..at + 12].try_into().unwrap());
-    let payload = &bytes[header..];
-    if payload.len() as u64 > len {
-        return Err(CheckpointError::Trailing {
-            path: p(),
-            expected: len,
-            extra: payload.len() as u64 - len,
-        });
-    }
-    if (payload.len() as u64) < len {
-        return Err(CheckpointError::Truncated {
-            path: p(),
-            expected: len,
-            found: payload.len() as u64,
-        });
-    }
-    let found = crc32fast::hash(payload);
-    if found != crc {
-        return Err(CheckpointError::Corrupted {
-            path: p(),
-            expected: crc,
-            found,
-        });
-    }
+    let payload = payload_of(bytes, at, header, path)?;
     let decoded = if version == 1 {
         v1::decode(payload).map(|(s, used)| (s.into(), used))
     } else if version == 2 {
@@ -268,18 +396,210 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     Ok(s)
 }
 
-pub fn read(path: &Path) -> Result<Snapshot, CheckpointError> {
-    let err = |source| CheckpointError::Read {
-        path: path.to_path_buf(),
-        cause: source,
-    };
+/// The bytes of the regular file `path`.
+fn read_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
     // a device or pipe (/dev/zero) would be read without end
-    let meta = fs::metadata(path).map_err(err)?;
-    if !meta.is_file() {
-        return Err(err(std::io::Error::other("not a regular file")));
+    if !fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
     }
-    let bytes = fs::read(path).map_err(err)?;
-    decode(&bytes, path)
+    fs::read(path)
+}
+
+/// The checkpoint at `path`, whole: a run over ranks' pieces put back together into
+/// one table in id order.
+pub fn read(path: &Path) -> Result<Snapshot, CheckpointError> {
+    let bytes = read_bytes(path).map_err(|cause| CheckpointError::Read {
+        path: path.to_path_buf(),
+        cause,
+    })?;
+    if !bytes.starts_with(MANIFEST_MAGIC) {
+        return decode(&bytes, path);
+    }
+    let m = decode_manifest(&bytes, path)?;
+    let mut t = ParticleTable::new(m.snapshot.table.dim);
+    for k in 0..m.pieces.len() {
+        t.append(&read_piece(path, &m, k)?);
+    }
+    let mut t = t.sorted_by_id();
+    t.next_id = m.snapshot.table.next_id;
+    t.check_consistent()
+        .map_err(|message| CheckpointError::Decode {
+            path: path.to_path_buf(),
+            message,
+        })?;
+    let mut s = m.snapshot;
+    s.table = t;
+    Ok(s)
+}
+
+/// The manifest at `path` if it is one (None for a whole checkpoint).
+pub fn read_manifest(path: &Path) -> Result<Option<Manifest>, CheckpointError> {
+    let bytes = read_bytes(path).map_err(|cause| CheckpointError::Read {
+        path: path.to_path_buf(),
+        cause,
+    })?;
+    if !bytes.starts_with(MANIFEST_MAGIC) {
+        return Ok(None);
+    }
+    decode_manifest(&bytes, path).map(Some)
+}
+
+fn decode_manifest(bytes: &[u8], path: &Path) -> Result<Manifest, CheckpointError> {
+    let payload = unseal(bytes, MANIFEST_MAGIC, manifest_layout(), path)?;
+    let mut m: Manifest = decode_all(payload, path)?;
+    m.snapshot.format_version = FORMAT_VERSION;
+    if !m.snapshot.table.is_empty() {
+        return Err(CheckpointError::Decode {
+            path: path.to_path_buf(),
+            message: "the manifest's table has rows (they belong in the pieces)".into(),
+        });
+    }
+    Ok(m)
+}
+
+/// Where rank `rank`'s piece of the checkpoint `manifest` is.
+pub fn piece_path(manifest: &Path, rank: usize) -> PathBuf {
+    let mut p = manifest.as_os_str().to_owned();
+    p.push(format!(".rank{rank}"));
+    PathBuf::from(p)
+}
+
+/// Rank `rank`'s rows of the checkpoint whose manifest `m` is at `path`, checked
+/// against the manifest.
+pub fn read_piece(
+    path: &Path,
+    m: &Manifest,
+    rank: usize,
+) -> Result<ParticleTable, CheckpointError> {
+    let at = piece_path(path, rank);
+    let fail = |message: String| CheckpointError::Piece {
+        path: at.clone(),
+        manifest: path.to_path_buf(),
+        rank,
+        message,
+    };
+    let Some(want) = m.pieces.get(rank) else {
+        return Err(fail(format!(
+            "the manifest lists {} pieces",
+            m.pieces.len()
+        )));
+    };
+    let bytes = read_bytes(&at).map_err(|e| fail(format!("cannot read it: {e}")))?;
+    let payload =
+        unseal(&bytes, PIECE_MAGIC, piece_layout(), &at).map_err(|e| fail(e.to_string()))?;
+    let crc = crc32fast::hash(payload);
+    if payload.len() as u64 != want.bytes || crc != want.checksum {
+        return Err(fail(format!(
+            "{} bytes of CRC {crc:08x}, the manifest's piece is {} bytes of CRC {:08x} (a piece of another checkpoint?)",
+            payload.len(),
+            want.bytes,
+            want.checksum
+        )));
+    }
+    let mut t: ParticleTable = decode_all(payload, &at).map_err(|e| fail(e.to_string()))?;
+    if t.len() as u64 != want.rows || t.dim != m.snapshot.table.dim {
+        return Err(fail(format!(
+            "{} rows of dimension {}, the manifest's {} of {}",
+            t.len(),
+            t.dim,
+            want.rows,
+            m.snapshot.table.dim
+        )));
+    }
+    t.next_id = m.snapshot.table.next_id;
+    t.check_consistent().map_err(fail)?;
+    Ok(t)
+}
+
+/// Writes rank `rank`'s rows `t` as its piece of the checkpoint `manifest`
+/// (atomically), and says what the manifest is to hold of it.
+pub fn write_piece(
+    manifest: &Path,
+    rank: usize,
+    t: &ParticleTable,
+) -> Result<Piece, CheckpointError> {
+    let path = piece_path(manifest, rank);
+    let payload = bincode_of(t);
+    let piece = Piece {
+        rows: t.len() as u64,
+        bytes: payload.len() as u64,
+        checksum: crc32fast::hash(&payload),
+    };
+    let bytes = seal(PIECE_MAGIC, piece_layout(), &payload);
+    write_atomic(&path, &bytes).map_err(|cause| CheckpointError::Write { path, cause })?;
+    Ok(piece)
+}
+
+/// Writes the manifest `m` (after every rank wrote its piece) and keeps the newest
+/// `keep` checkpoints.
+pub fn write_manifest(dir: &Path, m: &Manifest, keep: usize) -> Result<PathBuf, CheckpointError> {
+    let path = path_of(dir, m.snapshot.step);
+    let bytes = seal(MANIFEST_MAGIC, manifest_layout(), &bincode_of(m));
+    write_atomic(&path, &bytes).map_err(|source| CheckpointError::Write {
+        path: path.clone(),
+        cause: source,
+    })?;
+    prune(dir, &path, keep);
+    Ok(path)
+}
+
+/// Where the checkpoint of step `step` goes in `dir`.
+pub fn path_of(dir: &Path, step: u64) -> PathBuf {
+    dir.join(format!("step_{step:010}.ckpt"))
+}
+
+/// Removes the checkpoint `path` and the files that belong to it (its pieces).
+pub fn remove(path: &Path) -> std::io::Result<()> {
+    fs::remove_file(path)?;
+    remove_pieces(path, |_| true);
+    Ok(())
+}
+
+/// Removes the pieces beside checkpoint `path` whose rank `drop` chooses.
+fn remove_pieces(path: &Path, drop: impl Fn(usize) -> bool) {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str())) else {
+        return;
+    };
+    let prefix = format!("{name}.rank");
+    for e in fs::read_dir(dir).into_iter().flatten().flatten() {
+        let rank = e.file_name().to_str().and_then(|n| {
+            n.strip_prefix(&prefix)
+                .and_then(|r| r.parse::<usize>().ok())
+        });
+        if rank.is_some_and(&drop) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Keeps the newest `keep` checkpoints of `dir` (`written` among them), and removes
+/// pieces that belong to no checkpoint or to another split of `written`'s step (a
+/// run that wrote it again on fewer ranks).
+fn prune(dir: &Path, written: &Path, keep: usize) {
+    let mut old = list(dir);
+    old.retain(|p| p != written);
+    let n = old.len();
+    if n + 1 > keep {
+        for p in &old[..n + 1 - keep] {
+            let _ = remove(p);
+        }
+    }
+    let ranks = read_manifest(written)
+        .ok()
+        .flatten()
+        .map_or(0, |m| m.pieces.len());
+    remove_pieces(written, |k| k >= ranks);
+    // pieces whose manifest is gone (a rank's piece of a step whose manifest was
+    // never written)
+    for e in fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if let Some((ckpt, rank)) = name.rsplit_once(".rank") {
+            if rank.parse::<usize>().is_ok() && !dir.join(ckpt).exists() {
+                let _ = fs::remove_file(&p);
+            }
+        }
+    }
 }
 
 /// Writes `bytes` to `path` atomically: a reader sees the old file or the new one,
@@ -311,19 +631,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// Writes a checkpoint named after its step into `dir` and keeps the newest `keep`.
 pub fn write(dir: &Path, s: &Snapshot, keep: usize) -> Result<PathBuf, CheckpointError> {
-    let path = dir.join(format!("step_{:010}.ckpt", s.step));
+    let path = path_of(dir, s.step);
     write_atomic(&path, &encode(s)).map_err(|source| CheckpointError::Write {
         path: path.clone(),
         cause: source,
     })?;
-    let mut old = list(dir);
-    old.retain(|p| p != &path);
-    let n = old.len();
-    if n + 1 > keep {
-        for p in &old[..n + 1 - keep] {
-            let _ = fs::remove_file(p);
-        }
-    }
+    prune(dir, &path, keep);
     Ok(path)
 }
 
@@ -527,5 +840,116 @@ mod tests {
             decode(b"hello world, not a checkpoint", p),
             Err(CheckpointError::NotACheckpoint { .. })
         ));
+    }
+
+    /// Three ranks' rows of `snap()`'s case, ids 0–5 dealt out of order.
+    fn pieces() -> Vec<ParticleTable> {
+        let one = snap().table;
+        let mut ranks = vec![
+            ParticleTable::new(2),
+            ParticleTable::new(2),
+            ParticleTable::new(2),
+        ];
+        for (k, id) in [(2, 0u32), (0, 1), (1, 2), (0, 3), (2, 4), (1, 5)] {
+            let mut row = one.clone();
+            row.id[0] = id;
+            row.position[0] = id as f64;
+            ranks[k].append(&row);
+        }
+        ranks
+    }
+
+    /// Writes `pieces` and their manifest for `s` into `dir`.
+    fn write_split(dir: &Path, s: &Snapshot, pieces: &[ParticleTable], keep: usize) -> PathBuf {
+        let manifest = path_of(dir, s.step);
+        let written = pieces
+            .iter()
+            .enumerate()
+            .map(|(k, t)| write_piece(&manifest, k, t).unwrap())
+            .collect();
+        let mut bare = s.clone();
+        bare.table = ParticleTable::new(2);
+        bare.table.next_id = 6;
+        let m = Manifest {
+            snapshot: bare,
+            split: vec![7, 7],
+            pieces: written,
+        };
+        write_manifest(dir, &m, keep).unwrap()
+    }
+
+    #[test]
+    fn pieces_read_back_as_one_table_in_id_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_split(dir.path(), &snap(), &pieces(), 3);
+        let s = read(&path).unwrap();
+        assert_eq!(s.table.id, vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(s.table.position[2 * 4], 4.0);
+        assert_eq!(s.table.next_id, 6);
+        assert_eq!((s.step, s.stage_states.clone()), (7, vec![vec![1, 2, 3]]));
+        let m = read_manifest(&path).unwrap().expect("a manifest");
+        assert_eq!(m.split, vec![7, 7]);
+        assert_eq!(read_piece(&path, &m, 1).unwrap().id, vec![2, 5]);
+        // a whole checkpoint is no manifest
+        let whole = write(dir.path(), &Snapshot { step: 8, ..snap() }, 3).unwrap();
+        assert!(read_manifest(&whole).unwrap().is_none());
+    }
+
+    #[test]
+    fn a_missing_damaged_or_foreign_piece_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_split(dir.path(), &snap(), &pieces(), 3);
+        let piece = piece_path(&path, 1);
+        let good = fs::read(&piece).unwrap();
+        let named = |e: CheckpointError| {
+            let text = e.to_string();
+            assert!(
+                text.contains("step_0000000007.ckpt.rank1") && text.contains("piece 1"),
+                "{text}"
+            );
+            text
+        };
+        fs::remove_file(&piece).unwrap();
+        named(read(&path).unwrap_err());
+        let mut bad = good.clone();
+        let last = bad.len() - 1;
+        bad[last] ^= 1;
+        fs::write(&piece, &bad).unwrap();
+        assert!(named(read(&path).unwrap_err()).contains("corrupted"));
+        // another step's piece, whole and sound, in its place
+        let mut other = pieces();
+        other[1].temperature[0] = 4.0;
+        let elsewhere = tempfile::tempdir().unwrap();
+        write_split(elsewhere.path(), &snap(), &other, 3);
+        fs::copy(piece_path(&path_of(elsewhere.path(), 7), 1), &piece).unwrap();
+        assert!(named(read(&path).unwrap_err()).contains("another checkpoint"));
+        fs::write(&piece, &good).unwrap();
+        assert_eq!(read(&path).unwrap().table.len(), 6);
+    }
+
+    #[test]
+    fn old_checkpoints_go_with_their_pieces() {
+        let dir = tempfile::tempdir().unwrap();
+        for step in 1..=4 {
+            write_split(dir.path(), &Snapshot { step, ..snap() }, &pieces(), 2);
+        }
+        // a piece whose manifest was never written
+        write_piece(&path_of(dir.path(), 9), 0, &pieces()[0]).unwrap();
+        write(dir.path(), &Snapshot { step: 5, ..snap() }, 2).unwrap();
+        let mut names: Vec<String> = fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        let want: Vec<String> = ["step_0000000004.ckpt"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain((0..3).map(|k| format!("step_0000000004.ckpt.rank{k}")))
+            .chain(["step_0000000005.ckpt".to_string()])
+            .collect();
+        assert_eq!(names, want);
+        remove(&path_of(dir.path(), 4)).unwrap();
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 }

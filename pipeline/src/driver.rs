@@ -121,8 +121,9 @@ pub struct DtStats {
 }
 
 /// What takes a run's steps when one process does not hold all of it (a run split
-/// over ranks): the first rank's runner hands each step to it, and asks for the
-/// whole table only when it reads it (a frame, a probe, a checkpoint, the end).
+/// over ranks): the first rank's runner hands each step and each checkpoint to it,
+/// and asks for the whole table only when it reads it (a frame, a probe,
+/// `until_solid`, the end).
 pub trait Engine: Send {
     /// One step of `state`, in place: its step, time, removed count and stage
     /// states; its table is the run's as last gathered. On error `state` is the
@@ -135,9 +136,16 @@ pub trait Engine: Send {
     ) -> Result<f64, StepError>;
     /// Makes `state.table` the run's whole table as of its last good step.
     fn gather(&mut self, state: &mut RunState);
-    /// A checkpoint of the state was written to `path` (a run over ranks keeps
-    /// its split beside it, so that a run resumed from it takes the same steps).
-    fn checkpointed(&mut self, _path: &Path) {}
+    /// Writes the checkpoint `snap` describes into `dir`, keeping the newest `keep`:
+    /// `snap` is the run's but for its table, which has no rows; the rows are the
+    /// engine's (a run over ranks writes each rank's in a piece of its own, with the
+    /// split, so that a run resumed from it takes the same steps).
+    fn checkpoint(
+        &mut self,
+        dir: &Path,
+        snap: Snapshot,
+        keep: usize,
+    ) -> Result<PathBuf, CheckpointError>;
     /// The run takes no more steps.
     fn finish(&mut self) {}
 }
@@ -232,7 +240,7 @@ fn claim_dir(dir: &Path, force: bool) -> Result<RunLock, RunError> {
             fs::remove_file(&result).map_err(io(&result, "cannot remove the old result"))?;
         }
         for p in ckpts {
-            fs::remove_file(&p).map_err(io(&p, "cannot remove the old checkpoint"))?;
+            checkpoint::remove(&p).map_err(io(&p, "cannot remove the old checkpoint"))?;
         }
         let _ = fs::remove_file(dir.join("summary.json"));
         let _ = fs::remove_file(dir.join("result.pvd"));
@@ -381,7 +389,7 @@ impl Runner {
         };
         for p in checkpoint::list(ckdir) {
             if checkpoint_step(&p).is_some_and(|s| s > snap.step) {
-                fs::remove_file(&p).map_err(io(&p, "cannot remove a later checkpoint"))?;
+                checkpoint::remove(&p).map_err(io(&p, "cannot remove a later checkpoint"))?;
             }
         }
         let mut vtu = vtu_sink(&setup, &dir)?;
@@ -439,7 +447,8 @@ impl Runner {
         Ok(())
     }
 
-    fn snapshot(&self, wall: f64) -> Snapshot {
+    /// The run's snapshot with `table` for its table.
+    fn snapshot(&self, wall: f64, table: crate::table::ParticleTable) -> Snapshot {
         let case = &self.setup.case;
         Snapshot {
             config_text: case.text.clone(),
@@ -448,7 +457,7 @@ impl Runner {
             run_id: self.run_id.clone(),
             step: self.state.step,
             time: self.state.time,
-            table: self.state.table.clone(),
+            table,
             stage_states: self
                 .setup
                 .stages
@@ -497,15 +506,26 @@ impl Runner {
         if let Some(s) = self.sink.as_mut() {
             s.sync()?;
         }
-        let p = checkpoint::write(
-            &checkpoint_dir(&self.dir),
-            &self.snapshot(wall),
-            KEEP_CHECKPOINTS,
-        )?;
-        self.last_checkpoint = Some(p.clone());
-        if let Some(e) = self.engine.as_mut() {
-            e.checkpointed(&p);
+        let dir = checkpoint_dir(&self.dir);
+        if let Some(last) = self.last_checkpoint.as_ref() {
+            // the state is the one it was resumed from, no step later: that
+            // checkpoint holds it (a run over other ranks would write other pieces
+            // over its pieces)
+            if checkpoint_step(last) == Some(self.state.step) && last.exists() {
+                return Ok(last.clone());
+            }
         }
+        let p = if self.engine.is_some() {
+            let mut rows = crate::table::ParticleTable::new(self.state.table.dim);
+            rows.next_id = self.state.table.next_id;
+            let snap = self.snapshot(wall, rows);
+            let e = self.engine.as_mut().expect("an engine");
+            e.checkpoint(&dir, snap, KEEP_CHECKPOINTS)?
+        } else {
+            let snap = self.snapshot(wall, self.state.table.clone());
+            checkpoint::write(&dir, &snap, KEEP_CHECKPOINTS)?
+        };
+        self.last_checkpoint = Some(p.clone());
         Ok(p)
     }
 
@@ -573,13 +593,8 @@ impl Runner {
                 .is_some_and(|n| self.state.step.is_multiple_of(n));
             let by_time = self.state.time + eps >= self.next_checkpoint_time;
             if let Some(e) = self.engine.as_mut() {
-                // what follows reads the table
-                if !cfg.probes.is_empty()
-                    || frame_due
-                    || by_steps
-                    || by_time
-                    || cfg.time.until_solid
-                {
+                // what follows reads the table (the engine writes the checkpoints)
+                if !cfg.probes.is_empty() || frame_due || cfg.time.until_solid {
                     e.gather(&mut self.state);
                 }
             }
@@ -617,9 +632,8 @@ impl Runner {
             });
         };
         if let Some(e) = self.engine.as_mut() {
-            // the last good step's whole table, for the end frame and checkpoint
+            // the last good step's whole table, for the end frame
             e.gather(&mut self.state);
-            e.finish();
         }
         // Whatever happened, the current state is a good one: save it and close the file.
         let status = match &outcome {
@@ -636,6 +650,9 @@ impl Runner {
             extra_frame = Some(self.write_frame(self.frames_on_grid));
         }
         let ck = self.checkpoint(wall(self));
+        if let Some(e) = self.engine.as_mut() {
+            e.finish();
+        }
         // series.csv from the file's series, so that it holds a resumed run's
         // earlier frames too
         let series_write = self.sink.as_ref().map(|s| {
@@ -875,7 +892,59 @@ pub fn restore_within(
     registry: &StageRegistry,
     limits: &Limits,
 ) -> Result<(RunSetup, RunState, Snapshot), RunError> {
-    let snap = checkpoint::read(path)?;
+    restore_snapshot(checkpoint::read(path)?, path, overrides, registry, limits)
+}
+
+/// What rank `rank` of a run over `ranks` ranks resumes from a checkpoint: its own
+/// piece when as many ranks wrote it, else the whole table.
+pub struct Share {
+    pub setup: RunSetup,
+    pub state: RunState,
+    /// The split the checkpoint's ranks ran with (a manifest's), as the split
+    /// encodes it.
+    pub split: Option<Vec<u8>>,
+    /// Whether `state.table` holds this rank's piece alone.
+    pub piece: bool,
+}
+
+/// [`restore_within`] for rank `rank` of `ranks`: reads the manifest and this rank's
+/// piece only, when the checkpoint has `ranks` pieces.
+pub fn restore_share(
+    path: &Path,
+    overrides: &[Override],
+    registry: &StageRegistry,
+    limits: &Limits,
+    rank: usize,
+    ranks: usize,
+) -> Result<Share, RunError> {
+    let manifest = checkpoint::read_manifest(path)?;
+    let split = manifest.as_ref().map(|m| m.split.clone());
+    let (snap, piece) = match manifest {
+        Some(m) if m.pieces.len() == ranks => {
+            let rows = checkpoint::read_piece(path, &m, rank)?;
+            let mut snap = m.snapshot;
+            snap.table = rows;
+            (snap, true)
+        }
+        _ => (checkpoint::read(path)?, false),
+    };
+    let (setup, state, _) = restore_snapshot(snap, path, overrides, registry, limits)?;
+    Ok(Share {
+        setup,
+        state,
+        split,
+        piece,
+    })
+}
+
+/// The run of snapshot `snap`, read from `path`, as [`restore_within`] gives it.
+fn restore_snapshot(
+    snap: Snapshot,
+    path: &Path,
+    overrides: &[Override],
+    registry: &StageRegistry,
+    limits: &Limits,
+) -> Result<(RunSetup, RunState, Snapshot), RunError> {
     let mut all = snap.overrides.clone();
     all.extend_from_slice(overrides);
     let case = load_str(&snap.config_text, &snap.config_file, &all)?;

@@ -291,8 +291,8 @@ pub trait Stage: Send + Sync + 'static {
 
     /// Whether the stage leaves the table and its state as they are on step `step`
     /// (a stage whose `apply` returns at once off its `every_steps`; one that
-    /// carries time over such steps does not). A run over ranks skips gathering the
-    /// rows for such a stage on such a step.
+    /// carries time over such steps does not). A run over ranks skips such a stage,
+    /// and the exchanges it would make, on such a step.
     fn idle_on(&self, _step: u64) -> bool {
         false
     }
@@ -357,10 +357,19 @@ pub trait Stage: Send + Sync + 'static {
 
     /// Whether the stage runs on a table split over ranks (`ctx.ranks`): it keeps
     /// its owned rows' results only, reduces what decides the step for all rows
-    /// over the ranks and refreshes its ghosts between its phases (`comm`). A stage
-    /// that is not runs on the first rank over every rank's rows gathered there; a
-    /// stage that writes nothing (a probe) reads the gathered table there too.
+    /// over the ranks and refreshes its ghosts between its phases (`comm`). A chain
+    /// with a stage that writes and is not is refused over ranks; a stage that
+    /// writes nothing (a probe) reads the table gathered on the first rank.
     fn over_ranks(&self) -> bool {
+        false
+    }
+
+    /// Whether the stage, made for ranks, runs on each rank's own rows alone, with
+    /// no ghosts (`ctx.ranks` has none): it may then add rows (on the first rank,
+    /// which gives the ids, the other ranks' id counters kept level) and remove its
+    /// own, and it exchanges what it reads of the other ranks' rows itself. The rows
+    /// it moves out of their rank's box go to their new rank after it.
+    fn over_own_rows(&self) -> bool {
         false
     }
 
@@ -517,6 +526,7 @@ pub trait DynStage: Send + Sync {
     fn places(&self) -> Vec<(&'static str, Vec<f64>)>;
     fn repeatable(&self) -> bool;
     fn over_ranks(&self) -> bool;
+    fn over_own_rows(&self) -> bool;
     fn initial_state(&self, table: &ParticleTable, ctx: &StepContext) -> StageState;
     fn max_dt(&self, table: &ParticleTable, state: &StageState, ctx: &StepContext) -> Option<f64>;
     fn new_scratch(&self) -> StageScratch;
@@ -582,6 +592,9 @@ impl<S: Stage> DynStage for S {
     }
     fn repeatable(&self) -> bool {
         Stage::repeatable(self)
+    }
+    fn over_own_rows(&self) -> bool {
+        Stage::over_own_rows(self)
     }
     fn over_ranks(&self) -> bool {
         Stage::over_ranks(self)

@@ -1,5 +1,5 @@
-//! `mpscast checkpoint info CKPT` (what a checkpoint holds and whether this build can
-//! resume it) and `mpscast checkpoint regenerate` (the golden checkpoints of
+//! `mpscast checkpoint info CKPT` (what a checkpoint holds, the pieces of a run over
+//! ranks', and whether this build can resume it) and `mpscast checkpoint regenerate` (the golden checkpoints of
 //! `checkpoints/`, written anew on purpose after a change of a state's layout or of
 //! the physics).
 
@@ -37,6 +37,16 @@ pub fn info(path: &Path) -> Result<ExitCode> {
         snap.table.len(),
         snap.capacity
     );
+    if let Some(m) = checkpoint::read_manifest(path)? {
+        let rows: Vec<String> = m.pieces.iter().map(|p| p.rows.to_string()).collect();
+        println!(
+            "written over {} ranks: {} pieces ({}.rank0 ...) of {} rows",
+            m.pieces.len(),
+            m.pieces.len(),
+            path.display(),
+            rows.join(", ")
+        );
+    }
     println!("stages (state bytes, layout written / this build's):");
     let registry = mpscast_stages::registry();
     let built = load_case_of(&snap).and_then(|c| {

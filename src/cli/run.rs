@@ -192,50 +192,79 @@ pub fn run(
             dir.display()
         );
     }
+    // the scene built above goes to the first taker: this process's rank (the first
+    // rank's runner, or an MPI rank's share); a thread's rank builds its own
+    let built = Arc::new(std::sync::Mutex::new(Some((setup, table))));
+    let taken = built.clone();
+    let follow = move |comm: Arc<dyn Comm>| -> Result<Follower> {
+        let (setup, table) = match taken.lock().expect("not poisoned").take() {
+            Some(built) => built,
+            None => RunSetup::prepare_within(case.clone(), &mpscast_stages::registry(), &limits)?,
+        };
+        let state = setup.initial_state(table);
+        Ok((SplitRun::new(comm, &setup, &state)?, setup))
+    };
+    over_ranks(
+        spread,
+        move || {
+            let (setup, table) = built.lock().expect("not poisoned").take().expect("built");
+            Runner::start(setup, table, &dir, force)
+        },
+        |comm, runner| Ok(SplitRun::new(comm, &runner.setup, &runner.state)?),
+        follow,
+    )
+}
+
+/// A rank other than the first: its share of the run, and the chain it steps.
+type Follower = (SplitRun, RunSetup);
+
+/// Runs the runner `start` makes over the ranks of `spread`. The first rank leads with
+/// the share `lead` makes of the runner's state. Every other rank, an MPI process or a
+/// thread of this one, builds its share with `follow` (each builds the scene or reads
+/// the checkpoint for itself, as MPI ranks do) and steps it as the first asks.
+fn over_ranks(
+    spread: Spread,
+    start: impl FnOnce() -> Result<Runner, RunError>,
+    lead: impl FnOnce(Arc<dyn Comm>, &Runner) -> Result<SplitRun>,
+    follow: impl Fn(Arc<dyn Comm>) -> Result<Follower> + Clone + Send + 'static,
+) -> Result<ExitCode> {
     match spread {
-        Spread::Comm(comm) if ranks > 1 => {
+        Spread::Comm(comm) if comm.size() > 1 => {
             if comm.rank() == 0 {
-                let started = Runner::start(setup, table, &dir, force);
-                let runner = agree_started(&*comm, started)?;
-                let lead = SplitRun::new(comm, &runner.setup, &runner.state)?.lead();
-                finish(&mut runner.with_engine(lead), "finished")
+                let runner = agree_started(&*comm, start())?;
+                let split = lead(comm, &runner)?;
+                finish(&mut runner.with_engine(split.lead()), "finished")
             } else {
                 agree_started(&*comm, Ok(()))?;
-                // a signal to every rank stops the run through the first rank, after its
-                // step (a second one stops this rank at once)
+                let (split, setup) = follow(comm)?;
+                // a signal to every rank stops the run through the first rank, after
+                // its step (a second one stops this rank at once)
                 let _flag = interrupt_flag();
-                let state = setup.initial_state(table);
-                SplitRun::new(comm, &setup, &state)?.serve(&setup);
+                split.serve(&setup);
                 Ok(ExitCode::SUCCESS)
             }
         }
         Spread::Threads(n) if n > 1 => {
-            let runner = Runner::start(setup, table, &dir, force)?;
-            // the other ranks build the same scene, each for itself, as MPI ranks do
+            let runner = start()?;
             let mut comms = ThreadComm::group(n).into_iter();
             let first: Arc<dyn Comm> = Arc::new(comms.next().expect("a first rank"));
             let others: Vec<_> = comms
                 .map(|comm| {
-                    let (case, limits) = (case.clone(), limits.clone());
+                    let follow = follow.clone();
                     rank_thread(move || -> Result<()> {
-                        let registry = mpscast_stages::registry();
-                        let (setup, table) = RunSetup::prepare_within(case, &registry, &limits)?;
-                        let state = setup.initial_state(table);
-                        SplitRun::new(Arc::new(comm), &setup, &state)?.serve(&setup);
+                        let (split, setup) = follow(Arc::new(comm))?;
+                        split.serve(&setup);
                         Ok(())
                     })
                 })
                 .collect();
-            let lead = SplitRun::new(first, &runner.setup, &runner.state)?.lead();
-            let mut runner = runner.with_engine(lead);
+            let split = lead(first, &runner)?;
+            let mut runner = runner.with_engine(split.lead());
             let done = finish(&mut runner, "finished");
             join(others)?;
             done
         }
-        _ => {
-            let mut runner = Runner::start(setup, table, &dir, force)?;
-            finish(&mut runner, "finished")
-        }
+        _ => finish(&mut start()?, "finished"),
     }
 }
 
@@ -265,82 +294,42 @@ pub fn resume(checkpoint: &Path, set: &[String], spread: Spread, caps: &Caps) ->
     let ov = overrides(set)?;
     let registry = mpscast_stages::registry();
     let limits = caps.limits(None);
-    let comm = match &spread {
-        Spread::Comm(c) if c.size() > 1 => Some(c.clone()),
-        _ => None,
+    let (overrides_first, limits_first) = (ov.clone(), limits.clone());
+    let path = checkpoint.to_path_buf();
+    let follow = move |comm: Arc<dyn Comm>| -> Result<Follower> {
+        // each rank reads its own piece of the checkpoint (or the whole, and takes
+        // its share of it)
+        let registry = mpscast_stages::registry();
+        let (rank, size) = (comm.rank(), comm.size());
+        let share =
+            mpscast_pipeline::driver::restore_share(&path, &ov, &registry, &limits, rank, size)?;
+        split::check(&share.setup).context("a run over ranks")?;
+        Ok((SplitRun::resumed(comm, &share)?, share.setup))
     };
-    if let Some(comm) = comm.as_ref().filter(|c| c.rank() != 0) {
-        // every rank reads the checkpoint and takes its share of it
-        let (setup, state, _) =
-            mpscast_pipeline::driver::restore_within(checkpoint, &ov, &registry, &limits)?;
-        split::check(&setup).context("a run over ranks")?;
-        agree_started(&**comm, Ok(()))?;
-        let _flag = interrupt_flag();
-        SplitRun::with_regions(
-            comm.clone(),
-            &setup,
-            &state,
-            split::saved_regions(checkpoint),
-        )?
-        .serve(&setup);
-        return Ok(ExitCode::SUCCESS);
-    }
-    let resumed = Runner::resume(checkpoint, &ov, &registry, &limits);
-    let mut others = vec![];
-    let mut runner = match (&comm, spread) {
-        (Some(comm), _) => {
-            let runner = agree_started(&**comm, resumed)?;
+    over_ranks(
+        spread,
+        || {
+            let runner = Runner::resume(checkpoint, &overrides_first, &registry, &limits_first)?;
+            eprintln!(
+                "resuming at step {} (t = {:.6} s) into {}",
+                runner.state.step,
+                runner.state.time,
+                runner.dir().display()
+            );
+            Ok(runner)
+        },
+        |comm, runner| {
             split::check(&runner.setup).context("a run over ranks")?;
-            let lead = SplitRun::with_regions(
-                comm.clone(),
+            let regions = split::saved_regions(checkpoint);
+            Ok(SplitRun::with_regions(
+                comm,
                 &runner.setup,
                 &runner.state,
-                split::saved_regions(checkpoint),
-            )?
-            .lead();
-            runner.with_engine(lead)
-        }
-        (None, Spread::Threads(n)) if n > 1 => {
-            let runner = resumed?;
-            split::check(&runner.setup).context("--split")?;
-            let mut comms = ThreadComm::group(n).into_iter();
-            let first: Arc<dyn Comm> = Arc::new(comms.next().expect("a first rank"));
-            for comm in comms {
-                let (path, ov, limits) = (checkpoint.to_path_buf(), ov.clone(), limits.clone());
-                others.push(rank_thread(move || -> Result<()> {
-                    let registry = mpscast_stages::registry();
-                    let (setup, state, _) =
-                        mpscast_pipeline::driver::restore_within(&path, &ov, &registry, &limits)?;
-                    SplitRun::with_regions(
-                        Arc::new(comm),
-                        &setup,
-                        &state,
-                        split::saved_regions(&path),
-                    )?
-                    .serve(&setup);
-                    Ok(())
-                }));
-            }
-            let lead = SplitRun::with_regions(
-                first,
-                &runner.setup,
-                &runner.state,
-                split::saved_regions(checkpoint),
-            )?
-            .lead();
-            runner.with_engine(lead)
-        }
-        _ => resumed?,
-    };
-    eprintln!(
-        "resuming at step {} (t = {:.6} s) into {}",
-        runner.state.step,
-        runner.state.time,
-        runner.dir().display()
-    );
-    let done = finish(&mut runner, "finished");
-    join(others)?;
-    done
+                regions,
+            )?)
+        },
+        follow,
+    )
 }
 
 /// A thread that runs one rank of a `--split` run. A rank that panics or fails

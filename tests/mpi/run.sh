@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Runs over MPI ranks (the `mpi` build under mpirun, issue 24), on this machine's two
 # cores with --oversubscribe:
-# 1. the erfc transient (explicit and implicit heat), the Stefan problem, the
-#    hydrostatic column and the dam break on 2 and 3 ranks give the same bits
-#    as `run --split` on as many ranks (the same decomposition over threads, which
+# 1. on 2 and 3 ranks the erfc transient (explicit and implicit heat), the Stefan
+#    problem and the hydrostatic column, and on 2 the dam break and the Al pour
+#    (inflow and air), give the same bits as `run --split` on as many ranks (the same decomposition over threads, which
 #    tests/ranks.rs checks against one rank), the dam break keeps its front within
 #    its validation's bounds, and the 3-D hydrostatic column and the Sn 2-D section
-#    (its report) keep one process's;
-# 2. a run on 2 ranks interrupted by SIGINT and resumed on 2 ranks ends with the
-#    same bits as the run that went through;
+#    (its report, on 2 and 3 ranks) keep one process's;
+# 2. a run on 2 ranks interrupted by SIGINT writes a piece of checkpoint a rank, and
+#    resumed on 2 ranks (each reading its own piece) ends with the same bits as the
+#    run that went through; SIGINT to mpirun stops the run with a checkpoint too;
 # 3. a particle that leaves the domain on one rank stops every rank with the
 #    diagnosis and a checkpoint of the last good step.
 # Installs OpenMPI and libclang (scripts/setup.sh with MPSCAST_MPI=1) when missing.
@@ -66,6 +67,16 @@ for n in 2 3; do
     fi
   done
 done
+# the Al pour for 0.5 s (inflow, flow, air, heat): the same bits as --split 2
+pour=configs/al_pour_fast_2d.yaml
+"$plain" run "$pour" --out "$work/pour.split2" --split 2 --set time.end=0.5 >/dev/null 2>&1 || fail "the pour: --split 2 did not run"
+mpirun_n 2 "$mpi" run "$pour" --out "$work/pour.mpi2" --set time.end=0.5 >/dev/null 2>"$work/err" \
+  || { cat "$work/err" >&2; fail "the pour: mpirun -np 2 did not run"; }
+if cmp -s <(data "$work/pour.split2/result.nc" $vars) <(data "$work/pour.mpi2/result.nc" $vars); then
+  echo "ok: the Al pour on 2 MPI ranks: the same bits as --split 2"
+else
+  fail "the Al pour on 2 MPI ranks differs from --split 2"
+fi
 python3 - "$work/dam_break_2d.mpi2/summary.json" <<'PY' || fail "the dam break's front on 2 MPI ranks"
 import json, sys
 p = json.load(open(sys.argv[1]))["stages"]["probe_surge_front"]["clock_offset"]
@@ -94,16 +105,18 @@ print(f"hydrostatic_3d on 2 MPI ranks: positions within {worst:.2e} m of one pro
 sys.exit(0 if worst < 1e-9 else 1)
 PY
 
-# the Sn 2-D section (flow, air, heat and freezing; air_coupling on the first rank)
-# on 2 MPI ranks against one process: the report's volumes within 0.5 % of the
+# the Sn 2-D section (flow, air, heat and freezing) on 2 and 3 MPI ranks against one
+# process: the report's volumes within 0.5 % of the
 # deficit, the freezing time within 0.1 %
 "$plain" run configs/sn_bridging_2d.yaml --out "$work/sn.one" >/dev/null 2>&1 || fail "the Sn section on one process"
-mpirun_n 2 "$mpi" run configs/sn_bridging_2d.yaml --out "$work/sn.mpi2" >/dev/null 2>"$work/err" \
-  || { cat "$work/err" >&2; fail "the Sn section on 2 MPI ranks"; }
 "$plain" report "$work/sn.one/result.nc" --json >"$work/sn.one.json" 2>/dev/null || fail "report, one process"
-"$plain" report "$work/sn.mpi2/result.nc" --json >"$work/sn.mpi2.json" 2>/dev/null || fail "report, 2 ranks"
-python3 - "$work/sn.one.json" "$work/sn.mpi2.json" <<'PY' || fail "the Sn section's report on 2 MPI ranks"
+for n in 2 3; do
+mpirun_n "$n" "$mpi" run configs/sn_bridging_2d.yaml --out "$work/sn.mpi$n" >/dev/null 2>"$work/err" \
+  || { cat "$work/err" >&2; fail "the Sn section on $n MPI ranks"; }
+"$plain" report "$work/sn.mpi$n/result.nc" --json >"$work/sn.mpi$n.json" 2>/dev/null || fail "report, $n ranks"
+python3 - "$work/sn.one.json" "$work/sn.mpi$n.json" "$n" <<'PY' || fail "the Sn section's report on $n MPI ranks"
 import json, sys
+n = sys.argv[3]
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
 deficit = a["balance"]["expected_deficit"]
 worst = 0.0
@@ -111,9 +124,10 @@ for key in ("cavity_volume", "dispersed_volume", "particle_deficit"):
     worst = max(worst, abs(a["balance"][key] - b["balance"][key]) / deficit)
 worst = max(worst, abs(a["pipe"]["volume"] - b["pipe"]["volume"]) / deficit)
 ft = abs(a["freezing_time"] - b["freezing_time"]) / a["freezing_time"]
-print(f"Sn section on 2 MPI ranks: volumes within {100 * worst:.3f} % of the deficit (bound 0.5 %), freezing time within {100 * ft:.4f} % (bound 0.1 %)")
+print(f"Sn section on {n} MPI ranks: volumes within {100 * worst:.3f} % of the deficit (bound 0.5 %), freezing time within {100 * ft:.4f} % (bound 0.1 %)")
 sys.exit(0 if worst <= 0.005 and ft <= 0.001 else 1)
 PY
+done
 
 # 2. SIGINT and resume on 2 ranks
 case=configs/validation/stefan_sn.yaml
@@ -131,12 +145,35 @@ pkill -INT -f "^$mpi run $case --out $work/cut" || true
 wait "$launcher" && fail "the interrupted run exited 0" || true
 grep -q "interrupted" "$work/cut.err" || { cat "$work/cut.err" >&2; fail "no interruption reported"; }
 ck=$(ls "$work"/cut/checkpoints/*.ckpt | tail -1)
-[ -f "$ck.ranks" ] || fail "no split kept beside $ck"
+# each rank wrote its rows as its piece, the first the manifest (with the split)
+[ -f "$ck.rank0" ] && [ -f "$ck.rank1" ] || fail "no piece a rank beside $ck"
+"$plain" checkpoint info "$ck" >"$work/info" && grep -q "2 pieces" "$work/info" || fail "checkpoint info does not tell of the pieces"
 mpirun_n 2 "$mpi" resume "$ck" >/dev/null 2>"$work/err" || { cat "$work/err" >&2; fail "the resume on 2 ranks"; }
 if cmp -s <(data "$work/whole/result.nc" $vars) <(data "$work/cut/result.nc" $vars); then
   echo "ok: interrupted at $(basename "$ck") and resumed on 2 ranks: the same bits"
 else
   fail "the resumed run on 2 ranks differs from the whole one"
+fi
+
+# SIGINT to mpirun itself, which passes it on to the ranks: the run stops after its
+# step with a checkpoint that reads
+hyd3=configs/validation/hydrostatic_3d.yaml
+timeout 300 mpirun "${as_root[@]}" --oversubscribe -np 2 "$mpi" run "$hyd3" --out "$work/launcher" >/dev/null 2>"$work/launcher.err" &
+launcher=$!
+for _ in $(seq 1 200); do
+  [ -f "$work/launcher/result.nc" ] && break
+  sleep 0.05
+done
+sleep 2
+kill -INT "$launcher"
+wait "$launcher" && fail "the run interrupted through mpirun exited 0" || true
+if grep -q "interrupted at step" "$work/launcher.err"; then
+  ck=$(ls "$work"/launcher/checkpoints/*.ckpt | tail -1)
+  "$plain" checkpoint info "$ck" >"$work/info" && grep -q "2 pieces" "$work/info" \
+    && echo "ok: SIGINT to mpirun: $(grep -o 'interrupted at step [0-9]*' "$work/launcher.err"), a checkpoint in 2 pieces" \
+    || fail "SIGINT to mpirun: the checkpoint does not read"
+else
+  cat "$work/launcher.err" >&2; fail "SIGINT to mpirun: no interruption reported"
 fi
 
 # 3. one rank's particle leaves the domain

@@ -92,4 +92,29 @@ impl Ranks<'_> {
     pub fn max(&self, x: f64) -> f64 {
         self.comm.max(x)
     }
+
+    /// Entry by entry, whether any rank's `x` is true (every rank's `x` as long).
+    pub fn any_each(&self, x: &[bool]) -> Vec<bool> {
+        let mut bits = vec![0u8; x.len().div_ceil(8)];
+        for (i, _) in x.iter().enumerate().filter(|(_, &b)| b) {
+            bits[i / 8] |= 1 << (i % 8);
+        }
+        let mut out = vec![false; x.len()];
+        for part in self.comm.all_gather(bits) {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o |= part[i / 8] & (1 << (i % 8)) != 0;
+            }
+        }
+        out
+    }
+
+    /// Every rank's `mine`, in rank order.
+    pub fn gather_all(&self, mine: Vec<u8>) -> Vec<Vec<u8>> {
+        self.comm.all_gather(mine)
+    }
+
+    /// Whether this is the first rank (which gives the ids of new rows).
+    pub fn first(&self) -> bool {
+        self.comm.rank() == 0
+    }
 }

@@ -19,6 +19,11 @@
 //! 3. open empty sites of the region's top layer are re-seeded with air at
 //!    `temperature`.
 //!
+//! Over ranks the stage runs on each rank's own rows (`Stage::over_own_rows`): the
+//! blocked sites are any rank's, every rank takes every rank's air (its id, site and
+//! energy) in id order and makes the same plan, applies it to its own air, and the
+//! first rank adds the seeded air.
+//!
 //! The stage goes after the stages that move metal (`fill_inflow`, `flow_step`) and
 //! before `thermal_step`: between them, metal sits on air it has just passed over,
 //! and conduction across such a pair grows without bound as the two meet (the first
@@ -34,6 +39,7 @@
 use serde::{Deserialize, Serialize};
 
 use mpscast_pipeline::config::{BoxSpec, KernelConfig};
+use mpscast_pipeline::material::Material;
 use mpscast_pipeline::stage::{BuildContext, Figures, ParamError, AIR_FIELDS};
 use mpscast_pipeline::table::Particle;
 use mpscast_pipeline::{Field, Kind, ParticleTable, Stage, StageError, StepContext};
@@ -218,6 +224,184 @@ impl AirCoupling {
         self.site(k)
     }
 
+    /// Whether each site has a metal or mold particle of `t` within the clearance.
+    fn blocked(&self, t: &ParticleTable) -> Vec<bool> {
+        let d = self.dim;
+        let solid: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
+        let reach = self.clearance * self.r0;
+        // Its own grid, not the step's shared one: the test needs cells of
+        // `clearance` · r0, and the shared grid's cells are the Laplacian radius
+        // (4 r0 by default), which would give each site (4 / 0.8)^d times as many
+        // candidates to look at.
+        let cl = CellList::build(&t.position, d, reach, Some(&solid));
+        let mut x = vec![0.0; d];
+        (0..self.sites())
+            .map(|site| {
+                self.centre(site, &mut x);
+                let mut hit = false;
+                cl.for_candidates(&x, |j| {
+                    if !hit {
+                        let r2: f64 = (0..d).map(|a| (t.position[j * d + a] - x[a]).powi(2)).sum();
+                        hit = r2 < reach * reach;
+                    }
+                });
+                hit
+            })
+            .collect()
+    }
+
+    /// What becomes of each air particle `air` (in the order they are taken) on the
+    /// sites `blocked` leaves open, and the air seeded at the open top (steps 1–3 of
+    /// the module's doc); the counters of `s` as it goes.
+    fn plan(&self, blocked: &[bool], air: &[AirRow], s: &mut AirState, m: &Material) -> Plan {
+        let d = self.dim;
+        let up = d - 1;
+        let ns = self.sites();
+        // occupants, as indices into `air`
+        let mut occupant: Vec<u32> = vec![u32::MAX; ns];
+        let mut homeless = Vec::new();
+        for (k, a) in air.iter().enumerate() {
+            match a.site {
+                Some(site) if occupant[site] == u32::MAX && !blocked[site] => {
+                    occupant[site] = k as u32
+                }
+                _ => homeless.push(k),
+            }
+        }
+        let mut fates = vec![Fate::Stay; air.len()];
+        // 1'. displaced air: to a free open neighbour, upward first, else out
+        let mut moved = vec![false; air.len()];
+        let mut vented = Vec::new();
+        let deltas = neighbour_offsets(d, up);
+        for &k in &homeless {
+            let target = air[k].site.and_then(|site| {
+                deltas.iter().find_map(|&dl| {
+                    self.offset(site, dl)
+                        .filter(|&n| !blocked[n] && occupant[n] == u32::MAX)
+                })
+            });
+            match target {
+                Some(n) => {
+                    occupant[n] = k as u32;
+                    moved[k] = true;
+                }
+                None => vented.push(k),
+            }
+        }
+        // 2. fill open empty sites level by level from the bottom
+        let levels = self.size[up];
+        let per_level = ns / levels;
+        let mut side = Vec::new();
+        for a in 0..d {
+            if a != up {
+                let mut o = [0i64; 3];
+                o[a] = -1;
+                side.push(o);
+                o[a] = 1;
+                side.push(o);
+            }
+        }
+        let mut above = [0i64; 3];
+        above[up] = 1;
+        for site in 0..ns {
+            if blocked[site] || occupant[site] != u32::MAX {
+                continue;
+            }
+            let donor = match self.offset(site, above) {
+                Some(a) if !blocked[a] => {
+                    Some(a).filter(|&a| occupant[a] != u32::MAX && !moved[occupant[a] as usize])
+                }
+                // under an overhang: from a side neighbour
+                _ => side.iter().find_map(|&dl| {
+                    self.offset(site, dl).filter(|&n| {
+                        !blocked[n] && occupant[n] != u32::MAX && !moved[occupant[n] as usize]
+                    })
+                }),
+            };
+            if let Some(from) = donor {
+                let k = occupant[from] as usize;
+                occupant[from] = u32::MAX;
+                occupant[site] = k as u32;
+                moved[k] = true;
+            }
+        }
+        // pushed-out air re-enters at the top as fresh air, while there is room
+        let fresh_h = m.enthalpy(self.temperature, true);
+        let top_sites = (levels - 1) * per_level..ns;
+        let mut free_top = top_sites
+            .clone()
+            .filter(|&site| !blocked[site] && occupant[site] == u32::MAX)
+            .collect::<Vec<_>>()
+            .into_iter();
+        let mut vents = vec![false; air.len()];
+        for &k in &vented {
+            s.energy_removed += air[k].energy;
+            match free_top.next() {
+                Some(site) => {
+                    occupant[site] = k as u32;
+                    moved[k] = true;
+                    vents[k] = true;
+                    s.vented += 1;
+                    s.energy_seeded += air[k].mass * fresh_h;
+                }
+                None => {
+                    fates[k] = Fate::Remove;
+                    s.removed += 1;
+                    s.reservoir.push(air[k].id);
+                }
+            }
+        }
+        for site in 0..ns {
+            let k = occupant[site];
+            if k != u32::MAX && moved[k as usize] {
+                let k = k as usize;
+                fates[k] = if vents[k] {
+                    Fate::Vent(site)
+                } else {
+                    Fate::Move(site)
+                };
+                s.moved += 1;
+            }
+        }
+        // 3. re-seed the open top
+        let mut seeds = Vec::new();
+        let mut x = vec![0.0; d];
+        for site in top_sites {
+            if blocked[site] || occupant[site] != u32::MAX {
+                continue;
+            }
+            let returning = if s.reservoir.is_empty() {
+                None
+            } else {
+                Some(s.reservoir.remove(0))
+            };
+            if returning.is_none() && s.seeded >= self.budget {
+                s.seeds_skipped += 1;
+                continue;
+            }
+            self.centre(site, &mut x);
+            let p = Particle::at_temperature(
+                Kind::Air,
+                self.material,
+                m,
+                self.temperature,
+                x.clone(),
+                vec![0.0; d],
+                self.r0,
+            );
+            if returning.is_none() {
+                s.seeded += 1;
+            }
+            s.energy_seeded += p.mass * p.enthalpy;
+            seeds.push((p, returning));
+        }
+        Plan {
+            fates,
+            seeds,
+            fresh_h,
+        }
+    }
+
     fn offset(&self, s: usize, delta: [i64; 3]) -> Option<usize> {
         let mut k = self.ijk(s);
         for a in 0..3 {
@@ -264,6 +448,14 @@ impl Stage for AirCoupling {
         self.budget as usize
     }
 
+    fn over_ranks(&self) -> bool {
+        true
+    }
+    fn over_own_rows(&self) -> bool {
+        // it moves air anywhere on the lattice, removes and adds it
+        true
+    }
+
     fn apply(
         &self,
         t: &mut ParticleTable,
@@ -275,178 +467,82 @@ impl Stage for AirCoupling {
             return Ok(());
         }
         let d = self.dim;
-        let up = d - 1;
-        let ns = self.sites();
-        // 1. blocked sites
-        let solid: Vec<bool> = t.kind.iter().map(|k| *k != Kind::Air).collect();
-        let reach = self.clearance * self.r0;
-        // Its own grid, not the step's shared one: the test needs cells of
-        // `clearance` · r0, and the shared grid's cells are the Laplacian radius
-        // (4 r0 by default), which would give each site (4 / 0.8)^d times as many
-        // candidates to look at.
-        let cl = CellList::build(&t.position, d, reach, Some(&solid));
-        let mut x = vec![0.0; d];
-        let blocked: Vec<bool> = (0..ns)
-            .map(|site| {
-                self.centre(site, &mut x);
-                let mut hit = false;
-                cl.for_candidates(&x, |j| {
-                    if !hit {
-                        let r2: f64 = (0..d).map(|a| (t.position[j * d + a] - x[a]).powi(2)).sum();
-                        hit = r2 < reach * reach;
-                    }
-                });
-                hit
+        // blocked sites, from this rank's metal and mold (over ranks, any rank's)
+        let mut blocked = self.blocked(t);
+        if let Some(r) = ctx.ranks {
+            blocked = r.any_each(&blocked);
+        }
+        // the air, in table order (over ranks, every rank's in id order)
+        let rows: Vec<usize> = (0..t.len()).filter(|&i| t.kind[i] == Kind::Air).collect();
+        let mine: Vec<AirRow> = rows
+            .iter()
+            .map(|&i| AirRow {
+                id: t.id[i],
+                site: self.site_of(t.pos(i)),
+                energy: t.mass[i] * t.enthalpy[i],
+                mass: t.mass[i],
             })
             .collect();
-        // occupants
-        let mut occupant: Vec<u32> = vec![u32::MAX; ns];
-        let mut keep = vec![true; t.len()];
-        let mut homeless = Vec::new();
-        for i in 0..t.len() {
-            if t.kind[i] != Kind::Air {
-                continue;
-            }
-            match self.site_of(t.pos(i)) {
-                Some(site) if occupant[site] == u32::MAX && !blocked[site] => {
-                    occupant[site] = i as u32
-                }
-                _ => homeless.push(i),
-            }
-        }
-        // 1'. displaced air: to a free open neighbour, upward first, else removed
-        let mut moved = vec![false; t.len()];
-        let mut vented = Vec::new();
-        let deltas = neighbour_offsets(d, up);
-        for &i in &homeless {
-            let target = self.site_of(t.pos(i)).and_then(|site| {
-                deltas.iter().find_map(|&dl| {
-                    self.offset(site, dl)
-                        .filter(|&n| !blocked[n] && occupant[n] == u32::MAX)
-                })
-            });
-            match target {
-                Some(n) => {
-                    occupant[n] = i as u32;
-                    moved[i] = true;
-                }
-                None => vented.push(i),
-            }
-        }
-        // 2. fill open empty sites level by level from the bottom
-        let levels = self.size[up];
-        let per_level = ns / levels;
-        let mut side = Vec::new();
-        for a in 0..d {
-            if a != up {
-                let mut m = [0i64; 3];
-                m[a] = -1;
-                side.push(m);
-                m[a] = 1;
-                side.push(m);
-            }
-        }
-        let mut above = [0i64; 3];
-        above[up] = 1;
-        for site in 0..ns {
-            if blocked[site] || occupant[site] != u32::MAX {
-                continue;
-            }
-            let donor = match self.offset(site, above) {
-                Some(a) if !blocked[a] => {
-                    Some(a).filter(|&a| occupant[a] != u32::MAX && !moved[occupant[a] as usize])
-                }
-                // under an overhang: from a side neighbour
-                _ => side.iter().find_map(|&dl| {
-                    self.offset(site, dl).filter(|&n| {
-                        !blocked[n] && occupant[n] != u32::MAX && !moved[occupant[n] as usize]
+        let air = match ctx.ranks {
+            None => mine,
+            Some(r) => {
+                let bytes = bincode::serde::encode_to_vec(&mine, bincode::config::standard())
+                    .expect("air rows encode");
+                let mut all: Vec<AirRow> = r
+                    .gather_all(bytes)
+                    .iter()
+                    .flat_map(|b| {
+                        bincode::serde::decode_from_slice::<Vec<AirRow>, _>(
+                            b,
+                            bincode::config::standard(),
+                        )
+                        .expect("another rank's air rows decode")
+                        .0
                     })
-                }),
+                    .collect();
+                all.sort_by_key(|a| a.id);
+                all
+            }
+        };
+        let m = ctx.materials.get(self.material);
+        let plan = self.plan(&blocked, &air, s, m);
+        // this rank's rows of the plan
+        let row_of: std::collections::HashMap<u32, usize> =
+            rows.iter().map(|&i| (t.id[i], i)).collect();
+        let mut keep = vec![true; t.len()];
+        let mut x = vec![0.0; d];
+        for (a, fate) in air.iter().zip(&plan.fates) {
+            let Some(&i) = row_of.get(&a.id) else {
+                continue;
             };
-            if let Some(from) = donor {
-                let i = occupant[from] as usize;
-                occupant[from] = u32::MAX;
-                occupant[site] = i as u32;
-                moved[i] = true;
-            }
-        }
-        // pushed-out air re-enters at the top as fresh air, while there is room
-        let fresh_h = ctx
-            .materials
-            .get(self.material)
-            .enthalpy(self.temperature, true);
-        let top_sites = (levels - 1) * per_level..ns;
-        let free: Vec<usize> = top_sites
-            .clone()
-            .filter(|&site| !blocked[site] && occupant[site] == u32::MAX)
-            .collect();
-        let mut free_top = free.into_iter();
-        for &i in &vented {
-            s.energy_removed += t.mass[i] * t.enthalpy[i];
-            match free_top.next() {
-                Some(site) => {
-                    occupant[site] = i as u32;
-                    moved[i] = true;
-                    s.vented += 1;
-                    t.enthalpy[i] = fresh_h;
-                    t.temperature[i] = self.temperature;
-                    s.energy_seeded += t.mass[i] * fresh_h;
+            match *fate {
+                Fate::Stay => {}
+                Fate::Remove => keep[i] = false,
+                Fate::Move(site) | Fate::Vent(site) => {
+                    if matches!(fate, Fate::Vent(_)) {
+                        t.enthalpy[i] = plan.fresh_h;
+                        t.temperature[i] = self.temperature;
+                    }
+                    self.centre(site, &mut x);
+                    t.position[i * d..(i + 1) * d].copy_from_slice(&x);
+                    t.velocity[i * d..(i + 1) * d].fill(0.0);
                 }
-                None => {
-                    keep[i] = false;
-                    s.removed += 1;
-                    s.reservoir.push(t.id[i]);
-                }
-            }
-        }
-        // write the moves
-        for site in 0..ns {
-            let i = occupant[site];
-            if i != u32::MAX && moved[i as usize] {
-                let i = i as usize;
-                self.centre(site, &mut x);
-                t.position[i * d..(i + 1) * d].copy_from_slice(&x);
-                t.velocity[i * d..(i + 1) * d].fill(0.0);
-                s.moved += 1;
             }
         }
         if keep.iter().any(|k| !k) {
             t.retain(&keep);
         }
-        // 3. re-seed the open top
-        let m = ctx.materials.get(self.material);
-        for site in top_sites {
-            if blocked[site] || occupant[site] != u32::MAX {
-                continue;
-            }
-            let returning = if s.reservoir.is_empty() {
-                None
-            } else {
-                Some(s.reservoir.remove(0))
-            };
-            if returning.is_none() && s.seeded >= self.budget {
-                s.seeds_skipped += 1;
-                continue;
-            }
-            self.centre(site, &mut x);
-            let p = Particle::at_temperature(
-                Kind::Air,
-                self.material,
-                m,
-                self.temperature,
-                x.clone(),
-                vec![0.0; d],
-                self.r0,
-            );
-            let energy = p.mass * p.enthalpy;
-            match returning {
-                Some(id) => t.push_returning(id, p),
-                None => {
+        // the seeds: ids are the first rank's to give, the others keep count
+        let first = ctx.ranks.is_none_or(|r| r.first());
+        for (p, returning) in plan.seeds {
+            match (first, returning) {
+                (true, Some(id)) => t.push_returning(id, p),
+                (true, None) => {
                     t.push(p);
-                    s.seeded += 1;
                 }
+                (false, Some(_)) => {}
+                (false, None) => t.next_id += 1,
             }
-            s.energy_seeded += energy;
         }
         Ok(())
     }
@@ -464,6 +560,38 @@ impl Stage for AirCoupling {
         f.insert("energy_seeded".into(), s.energy_seeded.into());
         f
     }
+}
+
+/// What the plan knows of an air particle.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct AirRow {
+    id: u32,
+    /// The site it sits on, if inside the region.
+    site: Option<usize>,
+    mass: f64,
+    /// m h, J (per unit depth in 2-D).
+    energy: f64,
+}
+
+/// What becomes of an air particle this step.
+#[derive(Clone, Copy, Debug)]
+enum Fate {
+    Stay,
+    /// To a site.
+    Move(usize),
+    /// Out through the top and back in, as fresh air, on a top site.
+    Vent(usize),
+    /// Out through the top, which is full.
+    Remove,
+}
+
+/// A step of the air: each particle's fate, in the order they were given, and the
+/// particles seeded at the top (with the id they come back with, if any).
+struct Plan {
+    fates: Vec<Fate>,
+    seeds: Vec<(Particle, Option<u32>)>,
+    /// The enthalpy of fresh air, J/kg.
+    fresh_h: f64,
 }
 
 /// Neighbour offsets for displaced air: straight up, then the upper diagonals, then

@@ -7,22 +7,26 @@
 //!    its number density or moment matrix, are then computed from a whole
 //!    neighbourhood) and the way a particle can go in a step;
 //! 3. the chain's stages on the rank's rows and ghosts, the columns a stage reads
-//!    that an earlier stage of the step wrote refreshed before it; a stage not made
-//!    for ranks runs on the first rank over every rank's rows gathered there, which
-//!    then go back by box (and the ghosts are made anew);
+//!    that an earlier stage of the step wrote refreshed before it; a stage that adds
+//!    or removes rows (`Stage::over_own_rows`) runs on each rank's own rows, the
+//!    rows it moved out of their box then go to their new rank, and the ghosts are
+//!    made anew;
 //! 4. the state check over every rank (any rank's failure fails all of them, with
 //!    its diagnosis, and every rank's rows go back to the step's start), then the
 //!    rows that left their box to their new owner.
 //!
 //! The first rank gathers every row, in id order, as one process would hold them,
-//! when its runner reads the table: the runner writes its frames and checkpoints
-//! from that, and the probes (stages that write nothing) read it there.
+//! when its runner reads the table: the runner writes its frames from that, and the
+//! probes (stages that write nothing) read it there. A checkpoint is written by every
+//! rank, each its own rows as a piece, then the manifest by the first rank
+//! (`mpscast_pipeline::checkpoint`).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use mpscast_pipeline::chain::{RunSetup, RunState, StepError, Workspace};
+use mpscast_pipeline::checkpoint::{self, CheckpointError, Manifest, Piece, Snapshot};
 use mpscast_pipeline::comm::{from_bytes, to_bytes, Comm, Ghosts, Ranks};
 use mpscast_pipeline::driver::Engine;
 use mpscast_pipeline::stage::{Field, COLUMN_FIELDS};
@@ -50,7 +54,8 @@ pub struct SplitRun {
 }
 
 /// Refuses a chain whose probe comes ahead of a stage that writes (over ranks it
-/// would read the step's end instead of the middle).
+/// would read the step's end instead of the middle), or with a stage that writes
+/// and is not made for ranks.
 pub fn check(setup: &RunSetup) -> Result<(), SplitError> {
     let last_writer = setup.stages.iter().rposition(|st| !st.writes().is_empty());
     for (k, st) in setup.stages.iter().enumerate() {
@@ -61,10 +66,10 @@ pub fn check(setup: &RunSetup) -> Result<(), SplitError> {
             )));
         }
         if !st.writes().is_empty() && !st.over_ranks() {
-            tracing::info!(
-                "stage `{}` (stages[{k}]) is not made for ranks: each step it runs on the first rank, over every rank's rows gathered there",
+            return Err(SplitError(format!(
+                "stage `{}` (stages[{k}]) writes the table but is not made for ranks (`Stage::over_ranks`): run the case in one process",
                 st.name()
-            );
+            )));
         }
     }
     Ok(())
@@ -73,6 +78,7 @@ pub fn check(setup: &RunSetup) -> Result<(), SplitError> {
 const STOP: u8 = 0;
 const STEP: u8 = 1;
 const GATHER: u8 = 2;
+const CHECKPOINT: u8 = 3;
 
 /// A split is made again when the most rows a rank holds pass the mean by this.
 pub const REBALANCE: f64 = 0.10;
@@ -96,9 +102,45 @@ impl SplitRun {
         state: &RunState,
         regions: Option<Vec<Region>>,
     ) -> Result<Self, SplitError> {
+        Self::build(comm, setup, state, regions, false)
+    }
+
+    /// This rank's share of the run resumed from checkpoint `path` into `share`
+    /// ([`mpscast_pipeline::driver::restore_share`]): its own piece with the split
+    /// it was written with, or its rows of the whole table.
+    pub fn resumed(
+        comm: Arc<dyn Comm>,
+        share: &mpscast_pipeline::driver::Share,
+    ) -> Result<Self, SplitError> {
+        let regions = share.split.as_deref().and_then(decode_regions);
+        if share.piece && regions.as_ref().is_none_or(|r| r.len() != comm.size()) {
+            return Err(SplitError(
+                "the checkpoint's manifest has a piece for each rank but no split that reads"
+                    .into(),
+            ));
+        }
+        Self::build(comm, &share.setup, &share.state, regions, share.piece)
+    }
+
+    /// `state`'s rows are this rank's already when `piece`.
+    fn build(
+        comm: Arc<dyn Comm>,
+        setup: &RunSetup,
+        state: &RunState,
+        regions: Option<Vec<Region>>,
+        piece: bool,
+    ) -> Result<Self, SplitError> {
         check(setup)?;
         let t = &state.table;
         let (part, mine) = match regions.filter(|r| r.len() == comm.size()) {
+            Some(regions) if piece => (
+                Partition {
+                    method: Method::Bisection,
+                    rank: vec![],
+                    regions,
+                },
+                (0..t.len()).collect(),
+            ),
             Some(regions) => {
                 let d = t.dim;
                 let me = comm.rank();
@@ -230,17 +272,17 @@ impl SplitRun {
         let n_stages = setup.stages.len();
         let mut from = 0;
         while from < n_stages {
-            // the stages up to the next one that runs on the first rank alone
-            let serial = (from..n_stages)
-                .find(|&k| self.writer[k] && !setup.stages[k].over_ranks())
+            // the stages up to the next one that runs on each rank's own rows alone
+            let own = (from..n_stages)
+                .find(|&k| self.writer[k] && setup.stages[k].over_own_rows())
                 .unwrap_or(n_stages);
-            if (from..serial).any(|k| self.writer[k]) {
-                self.apply_split(setup, ws, &base, from..serial)?;
+            if (from..own).any(|k| self.writer[k]) {
+                self.apply_split(setup, ws, &base, from..own)?;
             }
-            if serial < n_stages {
-                self.apply_on_first(setup, ws, &base, serial)?;
+            if own < n_stages {
+                self.apply_own(setup, ws, &base, own)?;
             }
-            from = serial + 1;
+            from = own + 1;
         }
         let before = self.local.removed;
         self.local.step += 1;
@@ -322,10 +364,9 @@ impl SplitRun {
         Ok(())
     }
 
-    /// Stage `k`, not made for ranks, on the first rank over every rank's rows
-    /// gathered there, which then go back to the ranks whose boxes hold them (its
-    /// new rows too: ids are given there alone). Its state is the first rank's.
-    fn apply_on_first(
+    /// Stage `k` (`Stage::over_own_rows`) on each rank's own rows, without ghosts;
+    /// the rows it moved out of their box then go to their new rank.
+    fn apply_own(
         &mut self,
         setup: &RunSetup,
         ws: &mut Workspace,
@@ -337,31 +378,37 @@ impl SplitRun {
         }
         let comm_arc = self.comm.clone();
         let comm = &*comm_arc;
-        let mut all = self.gather();
+        let n = comm.size();
+        let none = Ghosts {
+            send: vec![vec![]; n],
+            recv: vec![0..0; n],
+        };
+        let ranks = Ranks {
+            comm,
+            owned: self.local.table.len(),
+            ghosts: &none,
+        };
+        let ctx = mpscast_pipeline::stage::StepContext {
+            ranks: Some(ranks),
+            ..*base
+        };
         setup.forget_shared(ws);
-        let applied = match all.as_mut() {
-            Some(t) => setup.apply_stages(
-                t,
-                &mut self.local.stage_states,
-                ws,
-                base,
-                |j| j == k,
-                |_, _| {},
-            ),
-            None => Ok(()),
-        };
+        let applied = setup.apply_stages(
+            &mut self.local.table,
+            &mut self.local.stage_states,
+            ws,
+            &ctx,
+            |j| j == k,
+            |_, _| {},
+        );
         agree(comm, applied)?;
-        // every rank's rows from the first, by the box that holds them
-        let to = match &all {
-            Some(t) => self
-                .by_box(t)
-                .iter()
-                .map(|r| encode(&t.select(r)))
-                .collect(),
-            None => vec![vec![]; comm.size()],
-        };
-        let got = comm.exchange(to);
-        self.local.table = decode(&got[0]);
+        // a returning id may come back below the rank's others
+        if self.local.table.id.windows(2).any(|w| w[0] > w[1]) {
+            let next_id = self.local.table.next_id;
+            self.local.table = self.local.table.sorted_by_id();
+            self.local.table.next_id = next_id;
+        }
+        self.migrate();
         Ok(())
     }
 
@@ -419,6 +466,25 @@ impl SplitRun {
         Some(merged(self.local.table.dim, self.local.table.next_id, &got))
     }
 
+    /// Every rank writes its rows as its piece of the checkpoint whose manifest the
+    /// first rank names (`manifest`; None on the others). The first rank gets the
+    /// pieces, in rank order, or the first rank's failure to write.
+    fn write_piece(&self, manifest: Option<&Path>) -> Option<Result<Vec<Piece>, String>> {
+        use std::os::unix::ffi::{OsStrExt, OsStringExt};
+        let named = manifest.map_or(vec![], |p| p.as_os_str().as_bytes().to_vec());
+        let all = self.comm.all_gather(named);
+        let path = PathBuf::from(std::ffi::OsString::from_vec(all[0].clone()));
+        let me = self.comm.rank();
+        let wrote =
+            checkpoint::write_piece(&path, me, &self.local.table).map_err(|e| e.to_string());
+        let got = self.comm.all_gather(encode(&wrote));
+        (me == 0).then(|| {
+            got.iter()
+                .map(|b| decode::<Result<Piece, String>>(b))
+                .collect()
+        })
+    }
+
     fn command(&self, c: u8) -> u8 {
         self.comm.all_gather(vec![c])[0][0]
     }
@@ -436,6 +502,9 @@ impl SplitRun {
                 }
                 GATHER => {
                     self.gather();
+                }
+                CHECKPOINT => {
+                    self.write_piece(None);
                 }
                 _ => break,
             }
@@ -531,13 +600,31 @@ impl Engine for Leader {
         self.gather_into(state);
     }
 
-    fn checkpointed(&mut self, path: &Path) {
-        if let Err(e) = save_regions(path, &self.0.regions) {
-            tracing::warn!(
-                "cannot keep the split beside {}: {e}; a run resumed from it splits anew",
-                path.display()
-            );
-        }
+    fn checkpoint(
+        &mut self,
+        dir: &Path,
+        mut snap: Snapshot,
+        keep: usize,
+    ) -> Result<PathBuf, CheckpointError> {
+        self.0.command(CHECKPOINT);
+        let path = checkpoint::path_of(dir, snap.step);
+        let pieces = self
+            .0
+            .write_piece(Some(&path))
+            .expect("the first rank collects the pieces")
+            .map_err(|message| CheckpointError::Write {
+                path: path.clone(),
+                cause: std::io::Error::other(message),
+            })?;
+        // every rank keeps the run's id counter level (ids are given on the first)
+        snap.table = ParticleTable::new(self.0.local.table.dim);
+        snap.table.next_id = self.0.local.table.next_id;
+        let manifest = Manifest {
+            snapshot: snap,
+            split: encode(&self.0.regions),
+            pieces,
+        };
+        checkpoint::write_manifest(dir, &manifest, keep)
     }
 
     fn finish(&mut self) {
@@ -630,33 +717,79 @@ fn decode<T: serde::de::DeserializeOwned>(b: &[u8]) -> T {
         .0
 }
 
-/// Where the split of the run at checkpoint `path` is kept.
-pub fn regions_path(path: &Path) -> PathBuf {
-    let mut p = path.as_os_str().to_owned();
-    p.push(".ranks");
-    PathBuf::from(p)
-}
-
-/// Writes the split beside checkpoint `path` (atomically), and removes the splits
-/// of checkpoints no longer there.
-fn save_regions(path: &Path, regions: &[Region]) -> std::io::Result<()> {
-    mpscast_pipeline::checkpoint::write_atomic(&regions_path(path), &encode(&regions))?;
-    if let Some(dir) = path.parent() {
-        for e in std::fs::read_dir(dir)?.flatten() {
-            let p = e.path();
-            let ckpt = p.to_str().and_then(|s| s.strip_suffix(".ranks"));
-            if ckpt.is_some_and(|c| !Path::new(c).exists()) {
-                let _ = std::fs::remove_file(&p);
-            }
-        }
-    }
-    Ok(())
-}
-
-/// The split kept beside checkpoint `path`, if there is one that reads.
+/// The split the run of checkpoint `path` was written with over ranks, if its
+/// manifest has one that reads.
 pub fn saved_regions(path: &Path) -> Option<Vec<Region>> {
-    let bytes = std::fs::read(regions_path(path)).ok()?;
-    bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+    let m = checkpoint::read_manifest(path).ok()??;
+    decode_regions(&m.split)
+}
+
+fn decode_regions(bytes: &[u8]) -> Option<Vec<Region>> {
+    bincode::serde::decode_from_slice(bytes, bincode::config::standard())
         .ok()
         .map(|(r, _)| r)
+}
+
+#[cfg(test)]
+mod tests {
+    use mpscast_pipeline::stage::factory;
+    use mpscast_pipeline::{Field, ParticleTable, RunSetup, Stage, StageError, StepContext};
+
+    /// A stage that writes the table and is not made for ranks.
+    struct Warm;
+
+    impl Stage for Warm {
+        type State = ();
+        type Scratch = ();
+        fn name(&self) -> &'static str {
+            "warm"
+        }
+        fn reads(&self) -> &'static [Field] {
+            &[Field::Temperature]
+        }
+        fn writes(&self) -> &'static [Field] {
+            &[Field::Temperature]
+        }
+        fn apply(
+            &self,
+            t: &mut ParticleTable,
+            _: &mut (),
+            _: &mut (),
+            _: &StepContext,
+        ) -> Result<(), StageError> {
+            t.temperature.iter_mut().for_each(|x| *x += 1.0);
+            Ok(())
+        }
+    }
+
+    #[derive(serde::Deserialize)]
+    struct NoParams {}
+
+    #[test]
+    fn a_stage_that_writes_and_is_not_made_for_ranks_is_refused() {
+        let mut r = crate::registry();
+        r.register("warm", factory(|_: NoParams, _| Ok(Warm)));
+        let text = r#"
+name: warm
+dimension: 2
+r0: 0.001
+materials:
+  tin: {density: 7157, conductivity: 30, specific_heat: 250, latent_heat: 59200, solidus: 505.08, liquidus: 505.08}
+regions:
+  - {material: tin, kind: liquid, temperature: 700, shape: {box: {min: [0, 0], max: [0.01, 0.01]}}}
+domain: {min: [-0.01, -0.01], max: [0.02, 0.02]}
+time: {end: 0.01, dt_max: 0.001}
+stages:
+  - thermal_step: {}
+  - warm: {}
+output: {every: 0.01}
+"#;
+        let case = mpscast_pipeline::config::load_str(text, "warm.yaml", &[]).unwrap();
+        let (setup, _) = RunSetup::prepare(case, &r).unwrap();
+        let e = super::check(&setup).unwrap_err().to_string();
+        assert!(
+            e.contains("stage `warm` (stages[1]) writes the table but is not made for ranks"),
+            "{e}"
+        );
+    }
 }

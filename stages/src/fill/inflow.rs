@@ -21,6 +21,11 @@
 //! layers, waiting points and driven particles are the stage state, so a resumed run
 //! emits the same particles.
 //!
+//! Over ranks the stage runs on each rank's own rows (`Stage::over_own_rows`): a
+//! rank drives the nozzle particles it holds, a point is blocked when any rank's
+//! metal or mold is on it, and the first rank adds the new particles while every
+//! rank keeps the same state and id count.
+//!
 //! Time step. While layers are left the stage limits Δt to C r0 / u (eq. 12 with the
 //! inlet speed): before the first layer is in, the chain's Courant condition sees no
 //! moving metal and would take dt_max, which moved the fast pour's first layer a
@@ -328,6 +333,13 @@ impl Stage for FillInflow {
     type State = InflowState;
     type Scratch = ();
 
+    fn over_ranks(&self) -> bool {
+        true
+    }
+    fn over_own_rows(&self) -> bool {
+        // it adds rows, and drives its own wherever they are
+        true
+    }
     fn name(&self) -> &'static str {
         "fill_inflow"
     }
@@ -391,22 +403,36 @@ impl Stage for FillInflow {
         let mut x = vec![0.0; d];
         let mut vel = vec![0.0; d];
         vel[self.normal_axis] = self.normal_sign * self.speed;
-        // drive the particles still in the nozzle
+        // drive the particles still in the nozzle (over ranks, each rank its own)
         if !s.driven.is_empty() {
             let row: std::collections::HashMap<u32, usize> =
                 t.id.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+            let mine = |id: u32| {
+                row.get(&id)
+                    .filter(|&&i| t.kind[i] == Kind::Liquid)
+                    .copied()
+            };
+            let here: Vec<bool> = s
+                .driven
+                .iter()
+                .map(|&(id, _, _)| mine(id).is_some())
+                .collect();
+            let anywhere = match ctx.ranks {
+                Some(r) => r.any_each(&here),
+                None => here,
+            };
             let limit = self.nozzle * self.r0;
+            let mut k = 0;
             s.driven.retain(|&(id, t_emit, p)| {
-                let Some(&i) = row.get(&id) else { return false };
-                if t.kind[i] != Kind::Liquid {
+                k += 1;
+                if !anywhere[k - 1] || self.speed * (now - t_emit) > limit {
                     return false;
                 }
-                if self.speed * (now - t_emit) > limit {
-                    return false;
+                if let Some(i) = mine(id) {
+                    self.place(p, t_emit, now, &mut x);
+                    t.position[i * d..(i + 1) * d].copy_from_slice(&x);
+                    t.velocity[i * d..(i + 1) * d].copy_from_slice(&vel);
                 }
-                self.place(p, t_emit, now, &mut x);
-                t.position[i * d..(i + 1) * d].copy_from_slice(&x);
-                t.velocity[i * d..(i + 1) * d].copy_from_slice(&vel);
                 true
             });
         }
@@ -430,34 +456,54 @@ impl Stage for FillInflow {
         // particle is nearer than `clearance` r0: a particle placed on another one
         // would make the pressure solve blow up.
         let reach = CLEARANCE * self.r0;
-        let blockers: Vec<usize> = (0..t.len()).filter(|&i| t.kind[i] != Kind::Air).collect();
+        let near = |x: &[f64], y: &[f64]| {
+            let r2: f64 = (0..d).map(|a| (y[a] - x[a]).powi(2)).sum();
+            r2 < reach * reach
+        };
         let waiting = std::mem::take(&mut s.waiting);
-        let first_new = t.len();
-        for (k, p) in waiting {
-            let t_emit = self.layer_time(k).max(now - 0.5 * self.r0 / self.speed);
-            self.place(p, t_emit, now, &mut x);
-            let near = |y: &[f64]| {
-                let r2: f64 = (0..d).map(|a| (y[a] - x[a]).powi(2)).sum();
-                r2 < reach * reach
-            };
-            // the particles there before this step, and those just emitted
-            let blocked = blockers
-                .iter()
-                .any(|&j| near(&t.position[j * d..(j + 1) * d]))
-                || (first_new..t.len()).any(|j| near(&t.position[j * d..(j + 1) * d]));
-            if blocked {
+        let places: Vec<(f64, Vec<f64>)> = waiting
+            .iter()
+            .map(|&(k, p)| {
+                let t_emit = self.layer_time(k).max(now - 0.5 * self.r0 / self.speed);
+                self.place(p, t_emit, now, &mut x);
+                (t_emit, x.clone())
+            })
+            .collect();
+        // the points a particle there before this step blocks (over ranks, any
+        // rank's)
+        let blockers: Vec<usize> = (0..t.len()).filter(|&i| t.kind[i] != Kind::Air).collect();
+        let taken: Vec<bool> = places
+            .iter()
+            .map(|(_, x)| blockers.iter().any(|&j| near(x, t.pos(j))))
+            .collect();
+        let taken = match ctx.ranks {
+            Some(r) => r.any_each(&taken),
+            None => taken,
+        };
+        // ids are the first rank's to give; the others keep count
+        let first = ctx.ranks.is_none_or(|r| r.first());
+        let mut emitted: Vec<Vec<f64>> = vec![];
+        for (((k, p), (t_emit, x)), taken) in waiting.into_iter().zip(places).zip(taken) {
+            // and those just emitted
+            if taken || emitted.iter().any(|y| near(&x, y)) {
                 s.waiting.push((k, p));
                 continue;
             }
-            let id = t.push(Particle::at_temperature(
-                Kind::Liquid,
-                self.material,
-                m,
-                self.temperature,
-                x.clone(),
-                vel.clone(),
-                self.r0,
-            ));
+            let id = if first {
+                t.push(Particle::at_temperature(
+                    Kind::Liquid,
+                    self.material,
+                    m,
+                    self.temperature,
+                    x.clone(),
+                    vel.clone(),
+                    self.r0,
+                ))
+            } else {
+                t.next_id += 1;
+                t.next_id - 1
+            };
+            emitted.push(x);
             s.driven.push((id, t_emit, p));
             s.particles += 1;
         }
