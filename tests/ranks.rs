@@ -352,6 +352,52 @@ fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
     }
 }
 
+/// A checkpoint written over 2 ranks with a piece gone, or damaged, is refused when
+/// resumed (on 2 ranks or in one process) with an error that names the piece, and
+/// the run's result is left as it was.
+#[test]
+fn a_missing_or_damaged_piece_is_refused_and_the_result_kept() {
+    use mpscast_pipeline::checkpoint::piece_path;
+    let tmp = tempfile::tempdir().unwrap();
+    let case = case_file(tmp.path(), "falling.yaml", FALLING);
+    let part = run_split(&case, tmp.path(), 2, &["time.max_steps=30"]);
+    let ck = newest_checkpoint(&part);
+    let result = std::fs::read(part.join("result.nc")).unwrap();
+    let piece = piece_path(&ck, 1);
+    let good = std::fs::read(&piece).unwrap();
+    let mut damaged = good.clone();
+    let mid = damaged.len() / 2;
+    damaged[mid] ^= 0x10;
+    for (what, bytes) in [("missing", None), ("damaged", Some(damaged))] {
+        match &bytes {
+            None => std::fs::remove_file(&piece).unwrap(),
+            Some(b) => std::fs::write(&piece, b).unwrap(),
+        }
+        for split in ["2", "1"] {
+            let o = bin()
+                .args(["resume", ck.to_str().unwrap(), "--split", split])
+                .output()
+                .unwrap();
+            assert!(
+                !o.status.success(),
+                "{what} piece, --split {split}: resumed"
+            );
+            let e = stderr(&o);
+            assert!(
+                e.contains(&format!("{}", piece.display())) && e.contains("piece 1"),
+                "{what} piece, --split {split}: {e}"
+            );
+            assert_eq!(
+                std::fs::read(part.join("result.nc")).unwrap(),
+                result,
+                "{what} piece: the result changed"
+            );
+        }
+    }
+    std::fs::write(&piece, &good).unwrap();
+    run_ok(&["resume", ck.to_str().unwrap(), "--split", "2"]);
+}
+
 /// The block falls out of the domain's bottom (y = −0.05 m) at 0.119 s: on 2 ranks
 /// the run stops at the step one rank stops, with the same diagnosis (the same
 /// particles) as on one rank, and leaves a checkpoint of its last good step that
