@@ -105,9 +105,9 @@ impl SplitRun {
         Self::build(comm, setup, state, regions, false)
     }
 
-    /// This rank's share of the run resumed from checkpoint `path` into `share`
-    /// ([`mpscast_pipeline::driver::restore_share`]): its own piece with the split
-    /// it was written with, or its rows of the whole table.
+    /// This rank's share of a run resumed from a checkpoint (`share`, from
+    /// [`mpscast_pipeline::driver::restore_share`]): its own piece with the split it
+    /// was written with, or its rows of the whole table.
     pub fn resumed(
         comm: Arc<dyn Comm>,
         share: &mpscast_pipeline::driver::Share,
