@@ -15,6 +15,14 @@ fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
 }
 
+/// Positions the same bits in every frame of the results in `one` and `many` (`n`
+/// ranks), temperatures within 1e-9 K (the conduction's sums go in another order).
+fn assert_moves_of_one_rank(one: &Path, many: &Path, n: usize) {
+    assert_eq!(largest_difference(one, many, "position"), 0.0, "{n} ranks");
+    let dt = largest_difference(one, many, "temperature");
+    assert!(dt < 1e-9, "{n} ranks: temperature differs by {dt:e} K");
+}
+
 /// Writes the case `text` to `dir/name` and gives its path.
 fn case_file(dir: &Path, name: &str, text: &str) -> String {
     let case = dir.join(name);
@@ -267,13 +275,7 @@ fn a_falling_block_migrates_between_ranks_and_keeps_one_ranks_results() {
     let one = run_split(&case, tmp.path(), 1, &[]);
     for n in [2, 3] {
         let many = run_split(&case, tmp.path(), n, &[]);
-        assert_eq!(
-            largest_difference(&one, &many, "position"),
-            0.0,
-            "{n} ranks"
-        );
-        let dt = largest_difference(&one, &many, "temperature");
-        assert!(dt < 1e-9, "{n} ranks: temperature differs by {dt:e} K");
+        assert_moves_of_one_rank(&one, &many, n);
         let steps = |d: &Path| summary(d)["stages"]["ballistic_motion"]["particle_steps"].clone();
         assert_eq!(steps(&one), steps(&many), "{n} ranks: particle-steps");
     }
@@ -582,13 +584,7 @@ output: {every: 0.02}
         for k in ["moves", "vented", "removed", "seeded", "seeds_skipped"] {
             assert_eq!(a[k], b[k], "{n} ranks: air {k}");
         }
-        assert_eq!(
-            largest_difference(&one, &many, "position"),
-            0.0,
-            "{n} ranks"
-        );
-        let dt = largest_difference(&one, &many, "temperature");
-        assert!(dt < 1e-9, "{n} ranks: temperature differs by {dt:e} K");
+        assert_moves_of_one_rank(&one, &many, n);
         // the heat's balance holds the air's removed energy too: one rank's, to
         // round-off
         let balance = |d: &Path| {
