@@ -354,16 +354,33 @@ fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
     }
 }
 
-/// A checkpoint written over 2 ranks with a piece gone, or damaged, is refused when
-/// resumed (on 2 ranks or in one process) with an error that names the piece, and
-/// the run's result is left as it was.
+/// A run over 2 ranks stopped by `time.max_steps` says how to go on over 2 ranks. Its
+/// checkpoint with a piece gone, or damaged, is refused when resumed (on 2 ranks or
+/// in one process) with an error that names the piece, and the run's result is left
+/// as it was.
 #[test]
 fn a_missing_or_damaged_piece_is_refused_and_the_result_kept() {
     use mpscast_pipeline::checkpoint::piece_path;
     let tmp = tempfile::tempdir().unwrap();
     let case = case_file(tmp.path(), "falling.yaml", FALLING);
-    let part = run_split(&case, tmp.path(), 2, &["time.max_steps=30"]);
+    let part = tmp.path().join("r2");
+    let o = bin()
+        .args([
+            "run",
+            &case,
+            "--out",
+            part.to_str().unwrap(),
+            "--split",
+            "2",
+        ])
+        .args(["--set", "time.max_steps=30"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
     let ck = newest_checkpoint(&part);
+    // the way on is over as many ranks
+    let again = format!("to go on: mpscast resume {} --split 2 --set", ck.display());
+    assert!(stderr(&o).contains(&again), "{}", stderr(&o));
     let result = std::fs::read(part.join("result.nc")).unwrap();
     let piece = piece_path(&ck, 1);
     let good = std::fs::read(&piece).unwrap();

@@ -83,7 +83,23 @@ fn interrupt_flag() -> Arc<AtomicBool> {
     flag
 }
 
-fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
+/// How a run goes on from a checkpoint: over as many ranks as it ran on.
+fn resume_command(spread: &Spread, checkpoint: &Path) -> String {
+    match spread {
+        Spread::Comm(c) if c.size() > 1 => format!(
+            "mpirun -np {} mpscast resume {}",
+            c.size(),
+            checkpoint.display()
+        ),
+        Spread::Threads(n) if *n > 1 => {
+            format!("mpscast resume {} --split {n}", checkpoint.display())
+        }
+        _ => format!("mpscast resume {}", checkpoint.display()),
+    }
+}
+
+fn finish(runner: &mut Runner, spread: &Spread) -> Result<ExitCode> {
+    let what = "finished";
     let flag = interrupt_flag();
     let mut rep = Reporter::new(
         runner.setup.case.config.time.end,
@@ -117,8 +133,8 @@ fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
             if s.status == Status::MaxSteps {
                 if let Some(ck) = &s.last_checkpoint {
                     eprintln!(
-                        "to go on: mpscast resume {} --set time.max_steps=N",
-                        ck.display()
+                        "to go on: {} --set time.max_steps=N",
+                        resume_command(spread, ck)
                     );
                 }
             }
@@ -142,6 +158,17 @@ fn finish(runner: &mut Runner, what: &str) -> Result<ExitCode> {
             // after a SIGHUP the terminal may be gone: the checkpoint and summary are
             // written, so a failed message must not turn the exit into a panic
             let _ = writeln!(std::io::stderr(), "{e}");
+            if let (
+                RunError::Interrupted { checkpoint, .. },
+                Spread::Comm(_) | Spread::Threads(_),
+            ) = (&e, spread)
+            {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "over as many ranks (each reads its own piece): {}",
+                    resume_command(spread, checkpoint)
+                );
+            }
             Ok(ExitCode::from(130))
         }
         Err(e) => Err(e.into()),
@@ -228,12 +255,13 @@ fn over_ranks(
     lead: impl FnOnce(Arc<dyn Comm>, &Runner) -> Result<SplitRun>,
     follow: impl Fn(Arc<dyn Comm>) -> Result<Follower> + Clone + Send + 'static,
 ) -> Result<ExitCode> {
-    match spread {
+    match &spread {
         Spread::Comm(comm) if comm.size() > 1 => {
+            let comm = comm.clone();
             if comm.rank() == 0 {
                 let runner = agree_started(&*comm, start())?;
                 let split = lead(comm, &runner)?;
-                finish(&mut runner.with_engine(split.lead()), "finished")
+                finish(&mut runner.with_engine(split.lead()), &spread)
             } else {
                 agree_started(&*comm, Ok(()))?;
                 let (split, setup) = follow(comm)?;
@@ -244,9 +272,9 @@ fn over_ranks(
                 Ok(ExitCode::SUCCESS)
             }
         }
-        Spread::Threads(n) if n > 1 => {
+        Spread::Threads(n) if *n > 1 => {
             let runner = start()?;
-            let mut comms = ThreadComm::group(n).into_iter();
+            let mut comms = ThreadComm::group(*n).into_iter();
             let first: Arc<dyn Comm> = Arc::new(comms.next().expect("a first rank"));
             let others: Vec<_> = comms
                 .map(|comm| {
@@ -260,11 +288,11 @@ fn over_ranks(
                 .collect();
             let split = lead(first, &runner)?;
             let mut runner = runner.with_engine(split.lead());
-            let done = finish(&mut runner, "finished");
+            let done = finish(&mut runner, &spread);
             join(others)?;
             done
         }
-        _ => finish(&mut start()?, "finished"),
+        _ => finish(&mut start()?, &spread),
     }
 }
 

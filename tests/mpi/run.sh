@@ -144,6 +144,7 @@ sleep 1.5
 pkill -INT -f "^$mpi run $case --out $work/cut" || true
 wait "$launcher" && fail "the interrupted run exited 0" || true
 grep -q "interrupted" "$work/cut.err" || { cat "$work/cut.err" >&2; fail "no interruption reported"; }
+grep -q "mpirun -np 2 mpscast resume" "$work/cut.err" || { cat "$work/cut.err" >&2; fail "no resume over 2 ranks suggested"; }
 ck=$(ls "$work"/cut/checkpoints/*.ckpt | tail -1)
 # each rank wrote its rows as its piece, the first the manifest (with the split)
 [ -f "$ck.rank0" ] && [ -f "$ck.rank1" ] || fail "no piece a rank beside $ck"
