@@ -322,7 +322,7 @@ fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
             "the pieces read back in id order"
         );
         assert_eq!(
-            mpscast_stages::decompose::split::saved_regions(&ck).map(|r| r.len()),
+            mpscast_stages::decompose::split::saved_split(&ck).map(|s| s.regions.len()),
             Some(2),
             "the split is in the manifest"
         );
@@ -352,6 +352,45 @@ fn a_split_run_resumes_to_the_same_bits_on_as_many_ranks() {
             assert_eq!(largest_difference(&whole, &part, "position"), 0.0);
         }
     }
+}
+
+/// Conduction through a 1:2 spacing jump on 3 ranks, the first rank's piece all of
+/// the fine spacing: stopped at step 10 and resumed on 3 ranks (each its own piece),
+/// it ends with the same bits as the run that went through. The ghosts keep the width
+/// the split was made with (from the coarse spacing), kept in the manifest.
+#[test]
+fn a_split_run_of_two_spacings_resumes_to_the_same_bits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let case = repo()
+        .join("configs/validation/conduction_jump.yaml")
+        .display()
+        .to_string();
+    let whole = run_split(&case, &tmp.path().join("whole"), 3, &["time.end=3"]);
+    let part = run_split(&case, tmp.path(), 3, &["time.end=3", "time.max_steps=10"]);
+    let ck = newest_checkpoint(&part);
+    let m = mpscast_pipeline::checkpoint::read_manifest(&ck)
+        .unwrap()
+        .unwrap();
+    let first = mpscast_pipeline::checkpoint::read_piece(&ck, &m, 0).unwrap();
+    assert!(
+        first.r0.iter().all(|&r| r == 0.0005),
+        "rank 0 holds the fine rows alone"
+    );
+    let saved = mpscast_stages::decompose::split::saved_split(&ck).unwrap();
+    assert!(
+        saved.width > 2.0 * 0.001,
+        "the width is the coarse spacing's: {}",
+        saved.width
+    );
+    run_ok(&[
+        "resume",
+        ck.to_str().unwrap(),
+        "--split",
+        "3",
+        "--set",
+        "time.max_steps=100000",
+    ]);
+    assert_last_frames_identical(&whole.join("result.nc"), &part.join("result.nc"));
 }
 
 /// A run over 2 ranks stopped by `time.max_steps` says how to go on over 2 ranks. Its

@@ -348,7 +348,7 @@ pub fn resume(checkpoint: &Path, set: &[String], spread: Spread, caps: &Caps) ->
         },
         |comm, runner| {
             split::check(&runner.setup).context("a run over ranks")?;
-            let regions = split::saved_regions(checkpoint);
+            let regions = split::saved_split(checkpoint);
             Ok(SplitRun::with_regions(
                 comm,
                 &runner.setup,

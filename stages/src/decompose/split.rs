@@ -94,15 +94,15 @@ impl SplitRun {
         Self::with_regions(comm, setup, state, None)
     }
 
-    /// The same with the boxes `regions` if given (a checkpoint's split, for as many
-    /// ranks), else by bisection.
+    /// The same with the split `saved` if given (a checkpoint's, for as many ranks),
+    /// else by bisection.
     pub fn with_regions(
         comm: Arc<dyn Comm>,
         setup: &RunSetup,
         state: &RunState,
-        regions: Option<Vec<Region>>,
+        saved: Option<SavedSplit>,
     ) -> Result<Self, SplitError> {
-        Self::build(comm, setup, state, regions, false)
+        Self::build(comm, setup, state, saved, false)
     }
 
     /// This rank's share of a run resumed from a checkpoint (`share`, from
@@ -112,14 +112,18 @@ impl SplitRun {
         comm: Arc<dyn Comm>,
         share: &mpscast_pipeline::driver::Share,
     ) -> Result<Self, SplitError> {
-        let regions = share.split.as_deref().and_then(decode_regions);
-        if share.piece && regions.as_ref().is_none_or(|r| r.len() != comm.size()) {
+        let saved = share.split.as_deref().and_then(SavedSplit::decode);
+        if share.piece
+            && saved
+                .as_ref()
+                .is_none_or(|s| s.regions.len() != comm.size())
+        {
             return Err(SplitError(
                 "the checkpoint's manifest has a piece for each rank but no split that reads"
                     .into(),
             ));
         }
-        Self::build(comm, &share.setup, &share.state, regions, share.piece)
+        Self::build(comm, &share.setup, &share.state, saved, share.piece)
     }
 
     /// `state`'s rows are this rank's already when `piece`.
@@ -127,45 +131,39 @@ impl SplitRun {
         comm: Arc<dyn Comm>,
         setup: &RunSetup,
         state: &RunState,
-        regions: Option<Vec<Region>>,
+        saved: Option<SavedSplit>,
         piece: bool,
     ) -> Result<Self, SplitError> {
         check(setup)?;
         let t = &state.table;
-        let (part, mine) = match regions.filter(|r| r.len() == comm.size()) {
-            Some(regions) if piece => (
-                Partition {
-                    method: Method::Bisection,
-                    rank: vec![],
-                    regions,
-                },
-                (0..t.len()).collect(),
-            ),
-            Some(regions) => {
-                let d = t.dim;
-                let me = comm.rank();
-                let owner = |x: &[f64]| regions.iter().position(|r| r.contains(x)).unwrap_or(0);
-                let mine = (0..t.len())
-                    .filter(|&i| owner(&t.position[i * d..(i + 1) * d]) == me)
-                    .collect();
-                (
-                    Partition {
-                        method: Method::Bisection,
-                        rank: vec![],
-                        regions,
-                    },
-                    mine,
-                )
+        let (regions, width, mine) = match saved.filter(|s| s.regions.len() == comm.size()) {
+            // the split the run had, and its ghosts' width: a rank's piece need not
+            // hold the largest particles the width was made for
+            Some(SavedSplit { regions, width }) => {
+                let mine = if piece {
+                    (0..t.len()).collect()
+                } else {
+                    let d = t.dim;
+                    let me = comm.rank();
+                    (0..t.len())
+                        .filter(|&i| owner(&regions, &t.position[i * d..(i + 1) * d]) == me)
+                        .collect()
+                };
+                (regions, width, mine)
             }
-            None => share(&*comm, t),
+            None => {
+                let (part, mine) = share(&*comm, t);
+                let reach = setup
+                    .stages
+                    .iter()
+                    .filter(|s| !s.writes().is_empty())
+                    .map(|s| s.reach(&setup.case.config.kernel))
+                    .fold(0.0, f64::max);
+                // every rank holds the whole table here
+                let r0max = t.r0.iter().cloned().fold(setup.case.config.r0, f64::max);
+                (part.regions, (2.0 * reach + 2.0) * r0max, mine)
+            }
         };
-        let reach = setup
-            .stages
-            .iter()
-            .filter(|s| !s.writes().is_empty())
-            .map(|s| s.reach(&setup.case.config.kernel))
-            .fold(0.0, f64::max);
-        let r0max = t.r0.iter().cloned().fold(setup.case.config.r0, f64::max);
         let local = RunState {
             step: state.step,
             time: state.time,
@@ -186,9 +184,9 @@ impl SplitRun {
                 .map(|s| !s.writes().is_empty())
                 .collect(),
             comm,
-            regions: part.regions,
+            regions,
             local,
-            width: (2.0 * reach + 2.0) * r0max,
+            width,
         })
     }
 
@@ -208,7 +206,7 @@ impl SplitRun {
     }
 
     fn owner(&self, x: &[f64]) -> usize {
-        self.regions.iter().position(|r| r.contains(x)).unwrap_or(0)
+        owner(&self.regions, x)
     }
 
     /// This rank's rows followed by its ghosts, rank by rank, and the plan of their
@@ -621,7 +619,10 @@ impl Engine for Leader {
         snap.table.next_id = self.0.local.table.next_id;
         let manifest = Manifest {
             snapshot: snap,
-            split: encode(&self.0.regions),
+            split: encode(&SavedSplit {
+                regions: self.0.regions.clone(),
+                width: self.0.width,
+            }),
             pieces,
         };
         checkpoint::write_manifest(dir, &manifest, keep)
@@ -717,17 +718,32 @@ fn decode<T: serde::de::DeserializeOwned>(b: &[u8]) -> T {
         .0
 }
 
-/// The split the run of checkpoint `path` was written with over ranks, if its
-/// manifest has one that reads.
-pub fn saved_regions(path: &Path) -> Option<Vec<Region>> {
-    let m = checkpoint::read_manifest(path).ok()??;
-    decode_regions(&m.split)
+/// The rank whose box of `regions` holds `x`.
+fn owner(regions: &[Region], x: &[f64]) -> usize {
+    regions.iter().position(|r| r.contains(x)).unwrap_or(0)
 }
 
-fn decode_regions(bytes: &[u8]) -> Option<Vec<Region>> {
-    bincode::serde::decode_from_slice(bytes, bincode::config::standard())
-        .ok()
-        .map(|(r, _)| r)
+/// The split a checkpoint of a run over ranks keeps, so that a run resumed on as many
+/// ranks takes the same steps: the ranks' boxes and the ghosts' width, m.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SavedSplit {
+    pub regions: Vec<Region>,
+    pub width: f64,
+}
+
+impl SavedSplit {
+    fn decode(bytes: &[u8]) -> Option<SavedSplit> {
+        bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+            .ok()
+            .map(|(s, _)| s)
+    }
+}
+
+/// The split the run of checkpoint `path` was written with over ranks, if its
+/// manifest has one that reads.
+pub fn saved_split(path: &Path) -> Option<SavedSplit> {
+    let m = checkpoint::read_manifest(path).ok()??;
+    SavedSplit::decode(&m.split)
 }
 
 #[cfg(test)]
