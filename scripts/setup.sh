@@ -17,8 +17,9 @@ command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 # probes with it)
 command -v cc >/dev/null 2>&1 || need+=(gcc libc6-dev)
 # the signal tests (tests/restart.rs, tests/hostile.rs) run the kill program, not the
-# shell's builtin; Debian's procps has it, and a slim image may not
-type -P kill >/dev/null 2>&1 || need+=(procps)
+# shell's builtin, and tests/mpi/run.sh runs pkill; Debian's procps has both, and a
+# slim image may not
+{ type -P kill && type -P pkill; } >/dev/null 2>&1 || need+=(procps)
 # tests/readers/run.sh makes a throw-away virtual environment for the Python readers.
 # Debian's python3 has the venv module but not ensurepip, without which creating one
 # fails, so the test is ensurepip (python3-venv brings it, and python3 if missing)

@@ -31,6 +31,8 @@ fail() { echo "FAIL: $*" >&2; failed=1; }
 # the data of a result's variables, every digit of every double
 data() { ncdump -p 9,17 -v "$2" "$1" | sed -n '/^data:/,$p'; }
 vars=time,position,velocity,temperature,enthalpy,solid_fraction,kind
+# waits (10 s at most) for a run's first frame, the file $1
+started() { for _ in $(seq 1 200); do [ -f "$1" ] && return; sleep 0.05; done; }
 
 for case in conduction_1d stefan_sn conduction_1d_implicit; do
   file=$case set=()
@@ -136,10 +138,7 @@ mpirun_n 2 "$mpi" run "$case" --out "$work/cut" >/dev/null 2>"$work/cut.err" &
 launcher=$!
 # interrupt once the run has stepped for a while: every rank gets SIGINT, as from a
 # scheduler's signal to a job's tasks
-for _ in $(seq 1 200); do
-  [ -f "$work/cut/result.nc" ] && break
-  sleep 0.05
-done
+started "$work/cut/result.nc"
 sleep 1.5
 pkill -INT -f "^$mpi run $case --out $work/cut" || true
 wait "$launcher" && fail "the interrupted run exited 0" || true
@@ -161,10 +160,7 @@ fi
 hyd3=configs/validation/hydrostatic_3d.yaml
 timeout 300 mpirun "${as_root[@]}" --oversubscribe -np 2 "$mpi" run "$hyd3" --out "$work/launcher" >/dev/null 2>"$work/launcher.err" &
 launcher=$!
-for _ in $(seq 1 200); do
-  [ -f "$work/launcher/result.nc" ] && break
-  sleep 0.05
-done
+started "$work/launcher/result.nc"
 sleep 2
 kill -INT "$launcher"
 wait "$launcher" && fail "the run interrupted through mpirun exited 0" || true
