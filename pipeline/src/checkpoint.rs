@@ -396,6 +396,14 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Snapshot, CheckpointError> {
     Ok(s)
 }
 
+/// The bytes of the checkpoint file `path`.
+fn read_checkpoint_bytes(path: &Path) -> Result<Vec<u8>, CheckpointError> {
+    read_bytes(path).map_err(|cause| CheckpointError::Read {
+        path: path.to_path_buf(),
+        cause,
+    })
+}
+
 /// The bytes of the regular file `path`.
 fn read_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
     // a device or pipe (/dev/zero) would be read without end
@@ -408,10 +416,7 @@ fn read_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
 /// The checkpoint at `path`, whole: a run over ranks' pieces put back together into
 /// one table in id order.
 pub fn read(path: &Path) -> Result<Snapshot, CheckpointError> {
-    let bytes = read_bytes(path).map_err(|cause| CheckpointError::Read {
-        path: path.to_path_buf(),
-        cause,
-    })?;
+    let bytes = read_checkpoint_bytes(path)?;
     if !bytes.starts_with(MANIFEST_MAGIC) {
         return decode(&bytes, path);
     }
@@ -434,10 +439,7 @@ pub fn read(path: &Path) -> Result<Snapshot, CheckpointError> {
 
 /// The manifest at `path` if it is one (None for a whole checkpoint).
 pub fn read_manifest(path: &Path) -> Result<Option<Manifest>, CheckpointError> {
-    let bytes = read_bytes(path).map_err(|cause| CheckpointError::Read {
-        path: path.to_path_buf(),
-        cause,
-    })?;
+    let bytes = read_checkpoint_bytes(path)?;
     if !bytes.starts_with(MANIFEST_MAGIC) {
         return Ok(None);
     }
@@ -487,7 +489,8 @@ pub fn read_piece(
     let bytes = read_bytes(&at).map_err(|e| fail(format!("cannot read it: {e}")))?;
     let payload =
         unseal(&bytes, PIECE_MAGIC, piece_layout(), &at).map_err(|e| fail(e.to_string()))?;
-    let crc = crc32fast::hash(payload);
+    // the header's CRC, which unseal checked against the payload
+    let crc = u32::from_le_bytes(bytes[28..32].try_into().unwrap());
     if payload.len() as u64 != want.bytes || crc != want.checksum {
         return Err(fail(format!(
             "{} bytes of CRC {crc:08x}, the manifest's piece is {} bytes of CRC {:08x} (a piece of another checkpoint?)",
@@ -539,7 +542,7 @@ pub fn write_manifest(dir: &Path, m: &Manifest, keep: usize) -> Result<PathBuf, 
         path: path.clone(),
         cause: source,
     })?;
-    prune(dir, &path, keep);
+    prune(dir, &path, m.pieces.len(), keep);
     Ok(path)
 }
 
@@ -551,55 +554,51 @@ pub fn path_of(dir: &Path, step: u64) -> PathBuf {
 /// Removes the checkpoint `path` and the files that belong to it (its pieces).
 pub fn remove(path: &Path) -> std::io::Result<()> {
     fs::remove_file(path)?;
-    remove_pieces(path, |_| true);
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    remove_pieces(path.parent().unwrap_or(Path::new(".")), |ckpt, _| {
+        ckpt == name
+    });
     Ok(())
 }
 
-/// Removes the pieces beside checkpoint `path` whose rank `drop` chooses.
-fn remove_pieces(path: &Path, drop: impl Fn(usize) -> bool) {
-    let (Some(dir), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str())) else {
-        return;
-    };
-    let prefix = format!("{name}.rank");
+/// The checkpoint's file name and the rank of the piece named `name`.
+fn piece_of(name: &str) -> Option<(&str, usize)> {
+    let (ckpt, rank) = name.rsplit_once(".rank")?;
+    Some((ckpt, rank.parse().ok()?))
+}
+
+/// Removes the pieces in `dir` that `drop` (the checkpoint's file name, the rank)
+/// chooses.
+fn remove_pieces(dir: &Path, drop: impl Fn(&str, usize) -> bool) {
     for e in fs::read_dir(dir).into_iter().flatten().flatten() {
-        let rank = e.file_name().to_str().and_then(|n| {
-            n.strip_prefix(&prefix)
-                .and_then(|r| r.parse::<usize>().ok())
-        });
-        if rank.is_some_and(&drop) {
+        let name = e.file_name();
+        if name
+            .to_str()
+            .and_then(piece_of)
+            .is_some_and(|(ckpt, rank)| drop(ckpt, rank))
+        {
             let _ = fs::remove_file(e.path());
         }
     }
 }
 
-/// Keeps the newest `keep` checkpoints of `dir` (`written` among them), and removes
-/// pieces that belong to no checkpoint or to another split of `written`'s step (a
-/// run that wrote it again on fewer ranks).
-fn prune(dir: &Path, written: &Path, keep: usize) {
+/// Keeps the newest `keep` checkpoints of `dir` (`written`, of `ranks` pieces, among
+/// them), and removes the pieces that belong to no checkpoint (theirs removed, or a
+/// manifest never written) or to another split of `written`'s step (a run that wrote
+/// it again on fewer ranks).
+fn prune(dir: &Path, written: &Path, ranks: usize, keep: usize) {
     let mut old = list(dir);
     old.retain(|p| p != written);
     let n = old.len();
     if n + 1 > keep {
         for p in &old[..n + 1 - keep] {
-            let _ = remove(p);
+            let _ = fs::remove_file(p);
         }
     }
-    let ranks = read_manifest(written)
-        .ok()
-        .flatten()
-        .map_or(0, |m| m.pieces.len());
-    remove_pieces(written, |k| k >= ranks);
-    // pieces whose manifest is gone (a rank's piece of a step whose manifest was
-    // never written)
-    for e in fs::read_dir(dir).into_iter().flatten().flatten() {
-        let p = e.path();
-        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if let Some((ckpt, rank)) = name.rsplit_once(".rank") {
-            if rank.parse::<usize>().is_ok() && !dir.join(ckpt).exists() {
-                let _ = fs::remove_file(&p);
-            }
-        }
-    }
+    let name = written.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    remove_pieces(dir, |ckpt, rank| {
+        (ckpt == name && rank >= ranks) || !dir.join(ckpt).exists()
+    });
 }
 
 /// Writes `bytes` to `path` atomically: a reader sees the old file or the new one,
@@ -636,7 +635,7 @@ pub fn write(dir: &Path, s: &Snapshot, keep: usize) -> Result<PathBuf, Checkpoin
         path: path.clone(),
         cause: source,
     })?;
-    prune(dir, &path, keep);
+    prune(dir, &path, 0, keep);
     Ok(path)
 }
 
