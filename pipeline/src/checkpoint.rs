@@ -421,12 +421,10 @@ pub fn read(path: &Path) -> Result<Snapshot, CheckpointError> {
         return decode(&bytes, path);
     }
     let m = decode_manifest(&bytes, path)?;
-    let mut t = ParticleTable::new(m.snapshot.table.dim);
-    for k in 0..m.pieces.len() {
-        t.append(&read_piece(path, &m, k)?);
-    }
-    let mut t = t.sorted_by_id();
-    t.next_id = m.snapshot.table.next_id;
+    let pieces = (0..m.pieces.len())
+        .map(|k| read_piece(path, &m, k))
+        .collect::<Result<Vec<_>, _>>()?;
+    let t = ParticleTable::merged(m.snapshot.table.dim, m.snapshot.table.next_id, pieces);
     t.check_consistent()
         .map_err(|message| CheckpointError::Decode {
             path: path.to_path_buf(),

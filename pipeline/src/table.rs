@@ -337,6 +337,22 @@ impl ParticleTable {
         self.retain(&keep);
     }
 
+    /// The rows of the tables `parts` (each rank's, say) in ascending id order, with
+    /// the id counter `next_id`: the table one process would hold.
+    pub fn merged(
+        dim: usize,
+        next_id: u32,
+        parts: impl IntoIterator<Item = ParticleTable>,
+    ) -> ParticleTable {
+        let mut t = ParticleTable::new(dim);
+        for part in parts {
+            t.append(&part);
+        }
+        let mut t = t.sorted_by_id();
+        t.next_id = next_id;
+        t
+    }
+
     /// The rows in ascending id order (the order of a table that one process
     /// built and stepped: rows are appended with rising ids and removed in place).
     pub fn sorted_by_id(&self) -> ParticleTable {

@@ -519,13 +519,8 @@ impl SplitRun {
 /// The rows of tables other ranks encoded (`parts`, empty ones skipped), in id order,
 /// with `next_id`: a rank's rows as one process would hold them.
 fn merged(dim: usize, next_id: u32, parts: &[Vec<u8>]) -> ParticleTable {
-    let mut t = ParticleTable::new(dim);
-    for bytes in parts.iter().filter(|b| !b.is_empty()) {
-        t.append(&decode::<ParticleTable>(bytes));
-    }
-    let mut t = t.sorted_by_id();
-    t.next_id = next_id;
-    t
+    let parts = parts.iter().filter(|b| !b.is_empty()).map(|b| decode(b));
+    ParticleTable::merged(dim, next_id, parts)
 }
 
 /// The bisection of a whole table over the ranks, and this rank's rows of it.
